@@ -1,0 +1,58 @@
+"""Scene data types: typed obstacle primitives and the planning problem.
+
+Poses are T_base_obstacle: position [m] and a unit quaternion, wxyz, in the robot base frame.
+Sizes: box `size_m` = full extents (x, y, z); cylinder `size_m` = (radius, height, 0) with its
+axis along the obstacle's local z; sphere `size_m` = (radius, 0, 0). The table/floor is an ordinary
+box obstacle whose top face is at z = 0 (named "table").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+FORMAT_VERSION = 1
+OBSTACLE_KINDS = ("box", "cylinder", "sphere")
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """One primitive obstacle."""
+
+    kind: str  # one of OBSTACLE_KINDS
+    size_m: tuple[float, float, float]
+    position_m: tuple[float, float, float]
+    quat_wxyz: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    name: str = ""
+
+    def T_base_obstacle(self) -> np.ndarray:
+        """(4, 4) pose of the obstacle in the base frame."""
+        w, x, y, z = self.quat_wxyz
+        R = np.array(
+            [
+                [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+            ]
+        )
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, self.position_m
+        return T
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A planning problem: obstacles (true primitives), start and goal joint configurations."""
+
+    env: int  # scene family 1..7 (7 = held out, "unseen")
+    seed: int
+    obstacles: tuple[Obstacle, ...]
+    start_rad: np.ndarray = field(repr=False)  # (6,)
+    goal_rad: np.ndarray = field(repr=False)  # (6,)
+    version: int = FORMAT_VERSION
+
+    @property
+    def problem_id(self) -> str:
+        """Stable identifier: env and seed."""
+        return f"env{self.env}-seed{self.seed}"
