@@ -14,6 +14,8 @@ import numpy as np
 
 FORMAT_VERSION = 1
 OBSTACLE_KINDS = ("box", "cylinder", "sphere")
+NUM_WAYPOINTS = 128  # T: waypoints of every project trajectory, start and goal included
+TRAJECTORY_DT_S = 0.05  # time between waypoints [s]; a trajectory lasts (T - 1) * dt = 6.35 s
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,216 @@
+"""Collision geometry of one scene: fcl shapes plus a vectorized numpy broad phase.
+
+The only module of fmlog that imports python-fcl. The robot's capsules (DH link frames) become
+`fcl.Capsule`s, obstacles `fcl.Box` / `fcl.Cylinder` / `fcl.Sphere`. fcl is called only on
+(configuration, capsule, obstacle) triples - and (configuration, capsule, capsule) self pairs -
+that a conservative numpy bound cannot rule out: each capsule is covered by a chain of spheres
+(`fmlog.robot.spheres.fit_capsule`, capsule inside their union), and a sphere whose exact distance
+to an obstacle primitive exceeds its radius cannot touch it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import fcl
+import numpy as np
+
+from fmlog.robot import load_ur5e
+from fmlog.robot.spheres import fit_capsule
+from fmlog.scene.types import Obstacle
+
+_COVER_OVERSHOOT_M = 0.01  # sphere cover used only for culling (tighter than the optimizer's)
+_EPS_M = 1e-6
+_KIND_CODE = {"box": 0, "cylinder": 1, "sphere": 2}
+# The shoulder link only turns about the base axis; its shoulder-column capsule reaches 1.4 cm
+# below the table top (z = 0) by construction, at every q. Contacts of link 1 with the obstacle
+# named "table" are therefore not collisions.
+TABLE_NAME = "table"
+_TABLE_EXEMPT_LINKS = (1,)
+
+
+@dataclass(frozen=True)
+class Hit:
+    """First contact found: configuration index in the batch, capsule index, other party."""
+
+    config: int
+    capsule: int
+    obstacle: int  # index into obstacles, or -1 for self-collision
+    other_capsule: int = -1
+
+
+def _capsule_frame(p0: np.ndarray, p1: np.ndarray) -> np.ndarray:
+    """T_link_capsule (4, 4): fcl capsule frame (axis z, centred) in the DH link frame."""
+    axis = p1 - p0
+    z = axis / np.linalg.norm(axis)
+    x = np.cross(z, [1.0, 0, 0]) if abs(z[0]) < 0.9 else np.cross(z, [0, 1.0, 0])
+    x /= np.linalg.norm(x)
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    T[:3, 3] = (p0 + p1) / 2
+    return T
+
+
+class RobotGeometry:
+    """Robot-side collision data, built once: capsules, their sphere cover, self pairs."""
+
+    def __init__(self):
+        robot = load_ur5e()
+        self.robot = robot
+        caps = robot.capsules
+        self.capsule_link = np.array([c.link for c in caps])
+        self.T_link_capsule = np.stack([_capsule_frame(np.asarray(c.p0_m), np.asarray(c.p1_m)) for c in caps])
+        self.fcl_objects = [
+            fcl.CollisionObject(fcl.Capsule(c.radius_m, float(np.linalg.norm(np.subtract(c.p1_m, c.p0_m)))))
+            for c in caps
+        ]
+        s_cap, s_centre, s_rad = [], [], []
+        for ci, c in enumerate(caps):
+            centres, r = fit_capsule(c, _COVER_OVERSHOOT_M)
+            s_cap += [ci] * len(centres)
+            s_centre.append(centres)
+            s_rad += [r] * len(centres)
+        self.sphere_capsule = np.array(s_cap)  # (K,)
+        self.sphere_link = self.capsule_link[self.sphere_capsule]
+        self.sphere_centre_link = np.concatenate(s_centre)  # (K, 3)
+        self.sphere_radius = np.array(s_rad)  # (K,)
+        obstacle_caps = [i for i, c in enumerate(caps) if c.link in robot.obstacle_links]
+        self.obstacle_spheres = np.flatnonzero(np.isin(self.sphere_capsule, obstacle_caps))
+        pairs = set(tuple(sorted(p)) for p in robot.self_collision_pairs)
+        ia, ib = [], []
+        for a in range(len(s_cap)):
+            for b in range(len(s_cap)):
+                if (self.sphere_link[a], self.sphere_link[b]) in pairs:
+                    ia.append(a)
+                    ib.append(b)
+        self.self_a, self.self_b = np.array(ia, dtype=int), np.array(ib, dtype=int)
+
+    def link_poses(self, q: np.ndarray) -> np.ndarray:
+        """q: (M, 6) [rad] -> T_base_link (M, 7, 4, 4)."""
+        return self.robot.link_poses(q)
+
+    def sphere_centres(self, T_base_link: np.ndarray) -> np.ndarray:
+        """(M, 7, 4, 4) -> cover sphere centres (M, K, 3) [m] in the base frame."""
+        T = T_base_link[:, self.sphere_link]  # (M, K, 4, 4)
+        return np.einsum("mkij,kj->mki", T[..., :3, :3], self.sphere_centre_link) + T[..., :3, 3]
+
+    def capsule_transform(self, T_base_link: np.ndarray, m: int, capsule: int) -> fcl.Transform:
+        T = T_base_link[m, self.capsule_link[capsule]] @ self.T_link_capsule[capsule]
+        return fcl.Transform(T[:3, :3], T[:3, 3])
+
+
+_ROBOT_GEOMETRY: RobotGeometry | None = None
+
+
+def robot_geometry() -> RobotGeometry:
+    global _ROBOT_GEOMETRY
+    if _ROBOT_GEOMETRY is None:
+        _ROBOT_GEOMETRY = RobotGeometry()
+    return _ROBOT_GEOMETRY
+
+
+def _fcl_shape(o: Obstacle):
+    sx, sy, sz = (float(v) for v in o.size_m)
+    if o.kind == "box":
+        return fcl.Box(sx, sy, sz)
+    if o.kind == "cylinder":
+        return fcl.Cylinder(sx, sy)
+    return fcl.Sphere(sx)
+
+
+class CollisionWorld:
+    """Obstacles of one scene with the robot: broad phase in numpy, narrow phase in fcl."""
+
+    def __init__(self, obstacles: Sequence[Obstacle]):
+        self.obstacles = tuple(obstacles)
+        self.geo = robot_geometry()
+        self.request = fcl.CollisionRequest()
+        self.fcl_objects = []
+        n = len(self.obstacles)
+        self.R = np.zeros((n, 3, 3))
+        self.t = np.zeros((n, 3))
+        self.kind = np.zeros(n, dtype=int)
+        self.half = np.zeros((n, 3))  # box: half extents; cylinder: (r, h/2, -); sphere: (r, -, -)
+        for i, o in enumerate(self.obstacles):
+            T = o.T_base_obstacle()
+            self.R[i], self.t[i] = T[:3, :3], T[:3, 3]
+            self.kind[i] = _KIND_CODE[o.kind]
+            s = np.asarray(o.size_m, float)
+            self.half[i] = s / 2 if o.kind == "box" else (s[0], s[1] / 2, 0.0) if o.kind == "cylinder" else (s[0], 0, 0)
+            self.fcl_objects.append(fcl.CollisionObject(_fcl_shape(o), fcl.Transform(T[:3, :3], T[:3, 3])))
+        self.num_fcl_calls = 0
+        geo = self.geo
+        # (obstacle-link sphere, obstacle) pairs never tested: exempt table contacts, see above.
+        obs_link = geo.sphere_link[geo.obstacle_spheres]
+        is_table = np.array([o.name == TABLE_NAME for o in self.obstacles], dtype=bool)
+        self.exempt = np.isin(obs_link, _TABLE_EXEMPT_LINKS)[:, None] & is_table[None, :]  # (K', O)
+
+    # ---- broad phase -------------------------------------------------------------------------
+    def _obstacle_candidates(self, centres: np.ndarray) -> np.ndarray:
+        """centres (M, K', 3) of obstacle-link spheres -> (M, K', O) bool: may touch."""
+        local = np.einsum("mkj,oji->mkoi", centres, self.R) - np.einsum("oj,oji->oi", self.t, self.R)
+        box = np.linalg.norm(np.maximum(np.abs(local) - self.half, 0.0), axis=-1)
+        radial = np.maximum(np.linalg.norm(local[..., :2], axis=-1) - self.half[:, 0], 0.0)
+        axial = np.maximum(np.abs(local[..., 2]) - self.half[:, 1], 0.0)
+        cyl = np.hypot(radial, axial)
+        sph = np.maximum(np.linalg.norm(local, axis=-1) - self.half[:, 0], 0.0)
+        dist = np.where(self.kind == 0, box, np.where(self.kind == 1, cyl, sph))  # (M, K', O)
+        r = self.geo.sphere_radius[self.geo.obstacle_spheres][None, :, None]
+        return (dist <= r + _EPS_M) & ~self.exempt
+
+    def _candidates(self, centres: np.ndarray, self_collision: bool) -> list[tuple[int, int, int, int]]:
+        """Candidate triples (m, capsule, obstacle or -1, other capsule or -1), sorted by m."""
+        geo = self.geo
+        out = []
+        if self.obstacles:
+            near = self._obstacle_candidates(centres[:, geo.obstacle_spheres])
+            m, k, o = np.nonzero(near)
+            if m.size:
+                trip = np.unique(np.stack([m, geo.sphere_capsule[geo.obstacle_spheres][k], o], 1), axis=0)
+                out += [(int(a), int(b), int(c), -1) for a, b, c in trip]
+        if self_collision and geo.self_a.size:
+            gap = np.linalg.norm(centres[:, geo.self_a] - centres[:, geo.self_b], axis=-1)
+            near = gap <= geo.sphere_radius[geo.self_a] + geo.sphere_radius[geo.self_b] + _EPS_M
+            m, p = np.nonzero(near)
+            if m.size:
+                trip = np.unique(np.stack([m, geo.sphere_capsule[geo.self_a[p]], geo.sphere_capsule[geo.self_b[p]]], 1), axis=0)
+                out += [(int(a), int(b), -1, int(c)) for a, b, c in trip]
+        out.sort()
+        return out
+
+    # ---- narrow phase ------------------------------------------------------------------------
+    def _collides(self, T: np.ndarray, m: int, cap: int, obs: int, other: int) -> bool:
+        geo = self.geo
+        a = geo.fcl_objects[cap]
+        a.setTransform(geo.capsule_transform(T, m, cap))
+        if obs >= 0:
+            b = self.fcl_objects[obs]
+        else:
+            b = geo.fcl_objects[other]
+            b.setTransform(geo.capsule_transform(T, m, other))
+        self.num_fcl_calls += 1
+        return fcl.collide(a, b, self.request, fcl.CollisionResult()) > 0
+
+    def first_hit(self, q: np.ndarray, self_collision: bool = True, chunk: int = 512) -> Hit | None:
+        """q: (M, 6) [rad], in motion order -> the earliest colliding configuration, or None."""
+        q = np.asarray(q, float).reshape(-1, 6)
+        for lo in range(0, len(q), chunk):
+            T = self.geo.link_poses(q[lo : lo + chunk])
+            centres = self.geo.sphere_centres(T)
+            for m, cap, obs, other in self._candidates(centres, self_collision):
+                if self._collides(T, m, cap, obs, other):
+                    return Hit(lo + m, cap, obs, other)
+        return None
+
+    def in_collision(self, q: np.ndarray, self_collision: bool = True) -> np.ndarray:
+        """q: (M, 6) [rad] -> (M,) bool, every configuration judged (no early exit across configs)."""
+        q = np.asarray(q, float).reshape(-1, 6)
+        bad = np.zeros(len(q), dtype=bool)
+        if len(q) == 0:
+            return bad
+        T = self.geo.link_poses(q)
+        for m, cap, obs, other in self._candidates(self.geo.sphere_centres(T), self_collision):
+            if not bad[m] and self._collides(T, m, cap, obs, other):
+                bad[m] = True
+        return bad
