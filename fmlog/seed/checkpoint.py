@@ -1,0 +1,160 @@
+"""Seed-network checkpoints: safetensors weights + JSON metadata, nothing unpickled.
+
+Sits between `train` (writes, resumes) and `make_initializer` (reads). A checkpoint is a folder:
+`weights.safetensors` (float32, or float16 for shipping), `optimizer.safetensors` (AdamW moments,
+optional) and `checkpoint.json` (schema version, model kind, ModelConfig, TrainConfig, normalizer,
+epoch, history, optimizer hyper-parameters, fmlog version, git revision).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+
+import fmlog
+from fmlog.errors import CheckpointError
+from fmlog.seed.config import ModelConfig
+from fmlog.seed.fm_model import FlowMatchingNet
+from fmlog.seed.normalizer import JointNormalizer
+from fmlog.seed.transformer_model import TransformerNet
+
+SCHEMA_VERSION = 1
+META_FILE, WEIGHTS_FILE, OPTIM_FILE = "checkpoint.json", "weights.safetensors", "optimizer.safetensors"
+NETWORKS = {"fm": FlowMatchingNet, "transformer": TransformerNet}
+
+
+def build_network(kind: str, cfg: ModelConfig) -> torch.nn.Module:
+    """A freshly initialized network of `kind` ('fm' or 'transformer')."""
+    if kind not in NETWORKS:
+        raise CheckpointError(f"unknown model kind {kind!r}; valid: {sorted(NETWORKS)}")
+    return NETWORKS[kind](cfg)
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """A loaded checkpoint: the network (eval mode, float32), its normalizer and the raw metadata."""
+
+    model: torch.nn.Module
+    normalizer: JointNormalizer
+    meta: dict
+    path: Path
+    optimizer_state: dict | None = None  # torch optimizer state_dict, or None if not saved
+
+
+def _git_rev() -> str:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True, text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() if out.returncode == 0 else "unknown"
+
+
+def _optim_to_tensors(state: dict) -> tuple[dict[str, torch.Tensor], list]:
+    tensors = {f"state.{i}.{k}": v.detach().cpu().contiguous() if torch.is_tensor(v) else torch.tensor(v)
+               for i, s in state["state"].items() for k, v in s.items()}
+    return tensors, state["param_groups"]
+
+
+def _optim_from_tensors(tensors: dict[str, torch.Tensor], groups: list) -> dict:
+    state: dict[int, dict] = {}
+    for key, v in tensors.items():
+        _, i, k = key.split(".", 2)
+        state.setdefault(int(i), {})[k] = v
+    return {"state": state, "param_groups": groups}
+
+
+def save_checkpoint(out_dir: str | Path, model: torch.nn.Module, normalizer: JointNormalizer, *, train_config: dict,
+                    epoch: int, history: list[dict], optimizer: torch.optim.Optimizer | None = None,
+                    weights_dtype: str = "float32") -> Path:
+    """Write the checkpoint folder atomically-per-file (tmp + rename, metadata last). Returns out_dir."""
+    if weights_dtype not in ("float32", "float16"):
+        raise CheckpointError(f"weights_dtype={weights_dtype!r}; allowed: float32, float16")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    dtype = getattr(torch, weights_dtype)
+    weights = {k: v.detach().to("cpu", dtype).contiguous() for k, v in model.state_dict().items()}
+    save_file(weights, out / (WEIGHTS_FILE + ".tmp"))
+    os.replace(out / (WEIGHTS_FILE + ".tmp"), out / WEIGHTS_FILE)
+    groups = None
+    if optimizer is not None:
+        tensors, groups = _optim_to_tensors(optimizer.state_dict())
+        save_file(tensors, out / (OPTIM_FILE + ".tmp"))
+        os.replace(out / (OPTIM_FILE + ".tmp"), out / OPTIM_FILE)
+    meta = {
+        "schema_version": SCHEMA_VERSION, "model_kind": model.kind, "model_config": model.cfg.to_dict(),
+        "train_config": train_config, "normalizer": normalizer.to_dict(), "epoch": epoch, "history": history,
+        "optimizer_param_groups": groups, "weights_dtype": weights_dtype,
+        "fmlog_version": fmlog.__version__, "git_rev": _git_rev(),
+    }
+    (out / (META_FILE + ".tmp")).write_text(json.dumps(meta, indent=1))
+    os.replace(out / (META_FILE + ".tmp"), out / META_FILE)
+    return out
+
+
+def _mismatch(path: Path, field: str, found, expected) -> CheckpointError:
+    return CheckpointError(f"{path}: field {field!r} is {found!r} but {expected!r} was expected")
+
+
+def read_meta(path: Path) -> dict:
+    """checkpoint.json of folder `path`, checked for schema version; CheckpointError if absent or bad."""
+    meta_path = path / META_FILE
+    if not meta_path.is_file():
+        raise CheckpointError(f"no checkpoint at {path} (missing {META_FILE}); train one with "
+                              f"`fmlog train --model {{fm,transformer}} --out {path} ...`")
+    try:
+        meta = json.loads(meta_path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as err:
+        raise CheckpointError(f"{meta_path}: not valid JSON ({err})") from err
+    if meta.get("schema_version") != SCHEMA_VERSION:
+        raise _mismatch(meta_path, "schema_version", meta.get("schema_version"), SCHEMA_VERSION)
+    return meta
+
+
+def load_checkpoint(path: str | Path, *, expect_kind: str | None = None, expect_model_config: ModelConfig | None = None,
+                    expect_train_config: dict | None = None, device: str = "cpu", with_optimizer: bool = False) -> Checkpoint:
+    """Rebuild the network stored in folder `path`; CheckpointError naming the file and field on any mismatch."""
+    path = Path(path)
+    meta = read_meta(path)
+    meta_path = path / META_FILE
+    kind = meta.get("model_kind")
+    if expect_kind is not None and kind != expect_kind:
+        raise _mismatch(meta_path, "model_kind", kind, expect_kind)
+    try:
+        cfg = ModelConfig.from_dict(meta["model_config"])
+    except (KeyError, TypeError, fmlog.ConfigError) as err:
+        raise CheckpointError(f"{meta_path}: field 'model_config' is malformed ({err})") from err
+    if expect_model_config is not None:
+        for k, v in expect_model_config.to_dict().items():
+            if cfg.to_dict()[k] != v:
+                raise _mismatch(meta_path, f"model_config.{k}", cfg.to_dict()[k], v)
+    if expect_train_config is not None:
+        stored = meta.get("train_config") or {}
+        for k, v in expect_train_config.items():
+            if k != "device" and stored.get(k) != v:
+                raise _mismatch(meta_path, f"train_config.{k}", stored.get(k), v)
+    model = build_network(kind, cfg)
+    try:
+        weights = load_file(path / WEIGHTS_FILE)
+    except (OSError, SafetensorError) as err:
+        raise CheckpointError(f"{path / WEIGHTS_FILE}: cannot read weights ({err})") from err
+    expected = model.state_dict()
+    for k in sorted(set(expected) | set(weights)):
+        if k not in weights or k not in expected or weights[k].shape != expected[k].shape:
+            raise _mismatch(path / WEIGHTS_FILE, f"tensor {k}", tuple(weights[k].shape) if k in weights else None,
+                            tuple(expected[k].shape) if k in expected else None)
+    model.load_state_dict({k: v.float() for k, v in weights.items()})
+    model.to(device).eval()
+    optim = None
+    if with_optimizer and (path / OPTIM_FILE).is_file() and meta.get("optimizer_param_groups"):
+        try:
+            optim = _optim_from_tensors(load_file(path / OPTIM_FILE), meta["optimizer_param_groups"])
+        except (OSError, SafetensorError) as err:
+            raise CheckpointError(f"{path / OPTIM_FILE}: cannot read optimizer state ({err})") from err
+    return Checkpoint(model, JointNormalizer.from_dict(meta.get("normalizer", {}), str(meta_path)), meta, path, optim)

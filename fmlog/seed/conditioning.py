@@ -1,0 +1,65 @@
+"""Condition encoders shared by the FM and Transformer seed networks.
+
+Sits between a `SeedCondition` (normalized start/goal, subsampled cloud) and the networks:
+cloud -> PointNet++ (cloud_dim), start / goal -> one linear layer each (start_dim / goal_dim),
+FM time -> sinusoidal features + MLP (time_dim).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+from fmlog.seed.pointnet import PointNetEncoder
+
+
+@dataclass(frozen=True)
+class EncodedCondition:
+    """Everything the networks need from one batch of problems, encoded once.
+
+    embedding: (B, cloud_dim + start_dim + goal_dim); cloud_tokens: (B, P2, C2 + 3);
+    start / goal: (B, D) normalized.
+    """
+
+    embedding: torch.Tensor
+    cloud_tokens: torch.Tensor
+    start: torch.Tensor
+    goal: torch.Tensor
+
+    def repeat(self, s: int) -> "EncodedCondition":
+        """Broadcast every problem to S seeds: (B, ...) -> (B*S, ...)."""
+        return EncodedCondition(*(x.repeat_interleave(s, dim=0) for x in
+                                  (self.embedding, self.cloud_tokens, self.start, self.goal)))
+
+
+class ConditionEncoder(nn.Module):
+    """(points (B, N, 4), start (B, D), goal (B, D)) -> EncodedCondition."""
+
+    def __init__(self, cfg):
+        super().__init__()
+        self.cloud = PointNetEncoder(cfg)
+        self.start = nn.Linear(cfg.dof, cfg.start_dim)
+        self.goal = nn.Linear(cfg.dof, cfg.goal_dim)
+
+    def forward(self, points: torch.Tensor, start: torch.Tensor, goal: torch.Tensor) -> EncodedCondition:
+        cloud, tokens = self.cloud(points)
+        emb = torch.cat([cloud, self.start(start), self.goal(goal)], dim=-1)
+        return EncodedCondition(emb, tokens, start, goal)
+
+
+class TimeEmbedding(nn.Module):
+    """t: (B,) in [0, 1] -> (B, dim): sinusoidal features (DiT style, t scaled by 1000) then a 2-layer MLP."""
+
+    def __init__(self, dim: int, max_period: float = 10000.0):
+        super().__init__()
+        self.dim, self.max_period = dim, max_period
+        self.mlp = nn.Sequential(nn.Linear(dim, dim), nn.SiLU(), nn.Linear(dim, dim))
+
+    def forward(self, t: torch.Tensor) -> torch.Tensor:
+        half = self.dim // 2
+        freqs = torch.exp(-math.log(self.max_period) * torch.arange(half, device=t.device, dtype=torch.float32) / half)
+        args = 1000.0 * t.float().unsqueeze(-1) * freqs  # (B, half)
+        return self.mlp(torch.cat([torch.cos(args), torch.sin(args)], dim=-1))

@@ -1,0 +1,124 @@
+"""Named model sizes of the seed networks (`tiny`, `cpu`, `paper`), shared by both learned initializers.
+
+Sits under `fmlog.seed`: `train` builds a network from a `ModelConfig`, the checkpoint stores it,
+and `make_initializer` rebuilds the same network from the stored copy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+from fmlog.errors import ConfigError
+
+HORIZON = 128  # T waypoints
+DOF = 6  # D joints
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    """Sizes of the FM velocity network and of the Transformer regressor (same condition encoders).
+
+    num_layers: SE-Transformer blocks of the FM net (odd: (L-1)/2 input, 1 middle, (L-1)/2 output).
+    tf_encoder_layers / tf_decoder_layers: the deterministic Transformer's depth, chosen per preset so its
+    per-token trunk compute matches the FM stack (a decoder layer ~ 10-14 C^2 MACs/token, an FM block
+    ~ 8-12 C^2); the FM net has more parameters because AdaLN regresses 6C values per block from
+    the condition (cheap: once per sequence, not per token).
+    num_points: points the cloud is subsampled to before PointNet++ (paper 1024).
+    sa_npoints / sa_radii_m / sa_nsample / sa_mlp: the two set-abstraction levels; then a global SA
+    to `cloud_dim`.
+    """
+
+    preset: str = "custom"
+    latent_dim: int = 128
+    num_layers: int = 5
+    num_heads: int = 4
+    mlp_ratio: float = 4.0
+    se_reduction: int = 8
+    cloud_dim: int = 256
+    start_dim: int = 64
+    goal_dim: int = 64
+    time_dim: int = 128
+    num_points: int = 512
+    sa_npoints: tuple[int, int] = (128, 32)
+    sa_radii_m: tuple[float, float] = (0.15, 0.4)
+    sa_nsample: tuple[int, int] = (16, 16)
+    sa_mlp: tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]] = ((32, 32, 64), (64, 64, 128), (128, 256))
+    tf_encoder_layers: int = 2
+    tf_decoder_layers: int = 3
+    horizon: int = HORIZON
+    dof: int = DOF
+
+    def __post_init__(self):
+        def bad(field: str, value, allowed: str):
+            raise ConfigError(f"ModelConfig.{field}={value!r} is invalid; allowed: {allowed}")
+
+        for name in ("latent_dim", "num_heads", "cloud_dim", "start_dim", "goal_dim", "time_dim",
+                     "num_points", "horizon", "dof", "se_reduction", "tf_encoder_layers", "tf_decoder_layers"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or v < 1:
+                bad(name, v, "a positive int")
+        if self.num_layers < 1 or self.num_layers % 2 == 0:
+            bad("num_layers", self.num_layers, "an odd positive int (input blocks, middle block, output blocks)")
+        if self.latent_dim % self.num_heads:
+            bad("latent_dim", self.latent_dim, f"a multiple of num_heads={self.num_heads}")
+        if self.time_dim % 2:
+            bad("time_dim", self.time_dim, "an even int (sin and cos halves)")
+        if self.horizon // self.se_reduction < 1:
+            bad("se_reduction", self.se_reduction, f"<= horizon={self.horizon}")
+        if self.mlp_ratio <= 0:
+            bad("mlp_ratio", self.mlp_ratio, "> 0")
+        if len(self.sa_npoints) != 2 or len(self.sa_radii_m) != 2 or len(self.sa_nsample) != 2 or len(self.sa_mlp) != 3:
+            bad("sa_*", (self.sa_npoints, self.sa_radii_m, self.sa_nsample), "2 SA levels + 1 global MLP")
+        if not (self.num_points >= self.sa_npoints[0] >= self.sa_npoints[1] >= 1):
+            bad("sa_npoints", self.sa_npoints, f"decreasing and <= num_points={self.num_points}")
+        if self.sa_mlp[2][-1] != self.cloud_dim:
+            bad("sa_mlp", self.sa_mlp, f"the global MLP must end at cloud_dim={self.cloud_dim}")
+
+    @property
+    def cond_dim(self) -> int:
+        """Width of the concatenated condition embedding [cloud, start, goal, time]."""
+        return self.cloud_dim + self.start_dim + self.goal_dim + self.time_dim
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "ModelConfig":
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ConfigError(f"ModelConfig got unknown fields {unknown}; known: {sorted(known)}")
+
+        def tup(v):
+            return tuple(tup(x) for x in v) if isinstance(v, (list, tuple)) else v
+
+        return cls(**{k: tup(v) for k, v in d.items()})
+
+
+MODEL_PRESETS: dict[str, ModelConfig] = {
+    "tiny": ModelConfig(
+        preset="tiny", latent_dim=32, num_layers=3, num_heads=2, mlp_ratio=2.0, se_reduction=8,
+        cloud_dim=32, start_dim=16, goal_dim=16, time_dim=16, num_points=128,
+        sa_npoints=(32, 8), sa_radii_m=(0.2, 0.5), sa_nsample=(8, 8),
+        sa_mlp=((16, 16), (32, 32), (32,)), tf_encoder_layers=1, tf_decoder_layers=2,
+    ),
+    "cpu": ModelConfig(
+        preset="cpu", latent_dim=128, num_layers=5, num_heads=4, mlp_ratio=2.0, se_reduction=8,
+        cloud_dim=128, start_dim=64, goal_dim=64, time_dim=64, num_points=256,
+        sa_npoints=(64, 16), sa_radii_m=(0.15, 0.4), sa_nsample=(16, 16),
+        sa_mlp=((32, 32, 64), (64, 128), (128,)), tf_encoder_layers=2, tf_decoder_layers=4,
+    ),
+    "paper": ModelConfig(
+        preset="paper", latent_dim=512, num_layers=9, num_heads=8, mlp_ratio=4.0, se_reduction=8,
+        cloud_dim=256, start_dim=64, goal_dim=64, time_dim=128, num_points=1024,
+        sa_npoints=(512, 128), sa_radii_m=(0.1, 0.3), sa_nsample=(32, 32),
+        sa_mlp=((64, 64, 128), (128, 128, 256), (256, 512, 256)), tf_encoder_layers=2, tf_decoder_layers=8,
+    ),
+}
+
+
+def model_preset(name: str) -> ModelConfig:
+    """The named model size; ConfigError listing the presets for an unknown name."""
+    if name not in MODEL_PRESETS:
+        raise ConfigError(f"unknown model preset {name!r}; valid: {sorted(MODEL_PRESETS)}")
+    return MODEL_PRESETS[name]
