@@ -75,6 +75,19 @@ class RobotGeometry:
         self.sphere_link = self.capsule_link[self.sphere_capsule]
         self.sphere_centre_link = np.concatenate(s_centre)  # (K, 3)
         self.sphere_radius = np.array(s_rad)  # (K,)
+        # Per obstacle link: a bounding sphere of its cover (link frame) and its cover spheres (padded).
+        self.obstacle_link_ids = np.array(sorted(robot.obstacle_links))
+        kmax = max(int(np.sum(self.sphere_link == li)) for li in self.obstacle_link_ids)
+        self.link_centre = np.zeros((len(self.obstacle_link_ids), 3))
+        self.link_radius = np.zeros(len(self.obstacle_link_ids))
+        self.link_spheres = np.full((len(self.obstacle_link_ids), kmax), -1)
+        for j, li in enumerate(self.obstacle_link_ids):
+            ks = np.flatnonzero(self.sphere_link == li)
+            c = self.sphere_centre_link[ks]
+            centre = (c.min(0) + c.max(0)) / 2
+            self.link_centre[j] = centre
+            self.link_radius[j] = np.max(np.linalg.norm(c - centre, axis=1) + self.sphere_radius[ks])
+            self.link_spheres[j, : len(ks)] = ks
         obstacle_caps = [i for i, c in enumerate(caps) if c.link in robot.obstacle_links]
         self.obstacle_spheres = np.flatnonzero(np.isin(self.sphere_capsule, obstacle_caps))
         pairs = set(tuple(sorted(p)) for p in robot.self_collision_pairs)
@@ -142,33 +155,52 @@ class CollisionWorld:
         self.num_fcl_calls = 0
         geo = self.geo
         # (obstacle-link sphere, obstacle) pairs never tested: exempt table contacts, see above.
-        obs_link = geo.sphere_link[geo.obstacle_spheres]
         is_table = np.array([o.name == TABLE_NAME for o in self.obstacles], dtype=bool)
-        self.exempt = np.isin(obs_link, _TABLE_EXEMPT_LINKS)[:, None] & is_table[None, :]  # (K', O)
+        self.exempt_sphere = np.isin(geo.sphere_link, _TABLE_EXEMPT_LINKS)[:, None] & is_table[None, :]  # (K, O)
+        self.Rt_t = np.einsum("oji,oj->oi", self.R, self.t)  # (O, 3): R_o^T t_o
 
     # ---- broad phase -------------------------------------------------------------------------
-    def _obstacle_candidates(self, centres: np.ndarray) -> np.ndarray:
-        """centres (M, K', 3) of obstacle-link spheres -> (M, K', O) bool: may touch."""
-        local = np.einsum("mkj,oji->mkoi", centres, self.R) - np.einsum("oj,oji->oi", self.t, self.R)
-        box = np.linalg.norm(np.maximum(np.abs(local) - self.half, 0.0), axis=-1)
-        radial = np.maximum(np.linalg.norm(local[..., :2], axis=-1) - self.half[:, 0], 0.0)
-        axial = np.maximum(np.abs(local[..., 2]) - self.half[:, 1], 0.0)
-        cyl = np.hypot(radial, axial)
-        sph = np.maximum(np.linalg.norm(local, axis=-1) - self.half[:, 0], 0.0)
-        dist = np.where(self.kind == 0, box, np.where(self.kind == 1, cyl, sph))  # (M, K', O)
-        r = self.geo.sphere_radius[self.geo.obstacle_spheres][None, :, None]
-        return (dist <= r + _EPS_M) & ~self.exempt
+    def _distance(self, local: np.ndarray, o: np.ndarray | slice) -> np.ndarray:
+        """Exact distance [m] (0 inside) of points given in obstacle frames; local (..., 3), o indexes obstacles."""
+        half, kind = self.half[o], self.kind[o]
+        box = np.linalg.norm(np.maximum(np.abs(local) - half, 0.0), axis=-1)
+        radial = np.maximum(np.linalg.norm(local[..., :2], axis=-1) - half[..., 0], 0.0)
+        cyl = np.hypot(radial, np.maximum(np.abs(local[..., 2]) - half[..., 1], 0.0))
+        sph = np.maximum(np.linalg.norm(local, axis=-1) - half[..., 0], 0.0)
+        return np.where(kind == 0, box, np.where(kind == 1, cyl, sph))
 
-    def _candidates(self, centres: np.ndarray, self_collision: bool) -> list[tuple[int, int, int, int]]:
+    def _obstacle_candidates(self, T: np.ndarray, centres: np.ndarray) -> np.ndarray:
+        """T (M, 7, 4, 4), cover centres (M, K, 3) -> unique (m, capsule, obstacle) rows that may touch."""
+        geo = self.geo
+        M, O = len(T), len(self.obstacles)
+        Tl = T[:, geo.obstacle_link_ids]  # (M, L, 4, 4)
+        lc = np.einsum("mlij,lj->mli", Tl[..., :3, :3], geo.link_centre) + Tl[..., :3, 3]  # (M, L, 3)
+        # local_o = R_o^T (p - t_o), all obstacles at once with one matmul
+        Rflat = self.R.transpose(1, 0, 2).reshape(3, 3 * O)  # columns: obstacle o, axis i
+        local = (lc.reshape(-1, 3) @ Rflat).reshape(M, -1, O, 3) - self.Rt_t
+        near = self._distance(local, slice(None)) <= geo.link_radius[None, :, None] + _EPS_M  # (M, L, O)
+        m, j, o = np.nonzero(near)
+        if m.size == 0:
+            return np.zeros((0, 3), dtype=int)
+        ks = geo.link_spheres[j]  # (N, kmax), -1 padded
+        valid = ks >= 0
+        ks = np.where(valid, ks, 0)
+        p = centres[m[:, None], ks]  # (N, kmax, 3)
+        loc = np.einsum("nji,nkj->nki", self.R[o], p - self.t[o][:, None])
+        d = self._distance(loc, o[:, None])
+        hit = valid & (d <= geo.sphere_radius[ks] + _EPS_M) & ~self.exempt_sphere[ks, o[:, None]]
+        n, k = np.nonzero(hit)
+        if n.size == 0:
+            return np.zeros((0, 3), dtype=int)
+        return np.unique(np.stack([m[n], geo.sphere_capsule[ks[n, k]], o[n]], 1), axis=0)
+
+    def _candidates(self, T: np.ndarray, centres: np.ndarray, self_collision: bool) -> list[tuple[int, int, int, int]]:
         """Candidate triples (m, capsule, obstacle or -1, other capsule or -1), sorted by m."""
         geo = self.geo
         out = []
         if self.obstacles:
-            near = self._obstacle_candidates(centres[:, geo.obstacle_spheres])
-            m, k, o = np.nonzero(near)
-            if m.size:
-                trip = np.unique(np.stack([m, geo.sphere_capsule[geo.obstacle_spheres][k], o], 1), axis=0)
-                out += [(int(a), int(b), int(c), -1) for a, b, c in trip]
+            trip = self._obstacle_candidates(T, centres)
+            out += [(int(a), int(b), int(c), -1) for a, b, c in trip]
         if self_collision and geo.self_a.size:
             gap = np.linalg.norm(centres[:, geo.self_a] - centres[:, geo.self_b], axis=-1)
             near = gap <= geo.sphere_radius[geo.self_a] + geo.sphere_radius[geo.self_b] + _EPS_M
@@ -198,7 +230,7 @@ class CollisionWorld:
         for lo in range(0, len(q), chunk):
             T = self.geo.link_poses(q[lo : lo + chunk])
             centres = self.geo.sphere_centres(T)
-            for m, cap, obs, other in self._candidates(centres, self_collision):
+            for m, cap, obs, other in self._candidates(T, centres, self_collision):
                 if self._collides(T, m, cap, obs, other):
                     return Hit(lo + m, cap, obs, other)
         return None
@@ -210,7 +242,7 @@ class CollisionWorld:
         if len(q) == 0:
             return bad
         T = self.geo.link_poses(q)
-        for m, cap, obs, other in self._candidates(self.geo.sphere_centres(T), self_collision):
+        for m, cap, obs, other in self._candidates(T, self.geo.sphere_centres(T), self_collision):
             if not bad[m] and self._collides(T, m, cap, obs, other):
                 bad[m] = True
         return bad
