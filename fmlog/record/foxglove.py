@@ -1,0 +1,207 @@
+"""Foxglove well-known protobuf messages: encode recorder inputs, decode back to numpy.
+
+The MCAP side of `fmlog.record` for point clouds, depth/segmentation images, camera calibration and
+pose, scene primitives, meshes and log lines. Decoders return `dict[str, np.ndarray]` + attrs so
+`fmlog.record.read` can treat every topic as an array bundle.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
+from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+from foxglove_schemas_protobuf.Log_pb2 import Log
+from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
+from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
+from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+
+from fmlog.record.geometry import matrix_from_quat_wxyz, quat_wxyz_from_matrix, quat_wxyz_from_z_to
+
+BASE_FRAME = "base_link"
+CLASSES = {c.DESCRIPTOR.full_name: c for c in
+           (CameraCalibration, FrameTransform, Log, PointCloud, RawImage, SceneUpdate)}
+_POINT_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("label", "<i4")])
+_IMAGE_ENCODINGS = {"32FC1": np.dtype("<f4"), "32SC1": np.dtype("<i4")}
+_F = PackedElementField
+
+
+def _stamp(msg, t_ns: int) -> None:
+    msg.timestamp.FromNanoseconds(int(t_ns))
+
+
+def point_cloud(xyz_m: np.ndarray, labels: np.ndarray, frame_id: str, t_ns: int) -> PointCloud:
+    """xyz_m (N, 3) float32 [m], labels (N,) int -> PointCloud with fields x, y, z, label (int32)."""
+    packed = np.empty(len(xyz_m), _POINT_DTYPE)
+    packed["x"], packed["y"], packed["z"] = xyz_m[:, 0], xyz_m[:, 1], xyz_m[:, 2]
+    packed["label"] = labels
+    msg = PointCloud(frame_id=frame_id, point_stride=16, data=packed.tobytes())
+    msg.pose.orientation.w = 1.0
+    for i, name in enumerate(("x", "y", "z")):
+        msg.fields.add(name=name, offset=4 * i, type=_F.FLOAT32)
+    msg.fields.add(name="label", offset=12, type=_F.INT32)
+    _stamp(msg, t_ns)
+    return msg
+
+
+def image(img: np.ndarray, frame_id: str, t_ns: int) -> RawImage:
+    """(H, W) float32 depth [m] -> 32FC1, (H, W) int32 class ids -> 32SC1."""
+    enc = "32FC1" if img.dtype.kind == "f" else "32SC1"
+    arr = np.ascontiguousarray(img, dtype=_IMAGE_ENCODINGS[enc])
+    msg = RawImage(frame_id=frame_id, width=arr.shape[1], height=arr.shape[0], encoding=enc,
+                   step=4 * arr.shape[1], data=arr.tobytes())
+    _stamp(msg, t_ns)
+    return msg
+
+
+def calibration(K: np.ndarray, width: int, height: int, frame_id: str, t_ns: int) -> CameraCalibration:
+    K = np.asarray(K, dtype=np.float64)
+    P = np.zeros((3, 4))
+    P[:, :3] = K
+    msg = CameraCalibration(frame_id=frame_id, width=width, height=height, distortion_model="plumb_bob",
+                            D=[0.0] * 5, K=K.ravel().tolist(), R=np.eye(3).ravel().tolist(), P=P.ravel().tolist())
+    _stamp(msg, t_ns)
+    return msg
+
+
+def frame_transform(T_parent_child: np.ndarray, parent: str, child: str, t_ns: int) -> FrameTransform:
+    T = np.asarray(T_parent_child, dtype=np.float64)
+    msg = FrameTransform(parent_frame_id=parent, child_frame_id=child)
+    msg.translation.x, msg.translation.y, msg.translation.z = T[:3, 3]
+    w, x, y, z = quat_wxyz_from_matrix(T[:3, :3])
+    msg.rotation.x, msg.rotation.y, msg.rotation.z, msg.rotation.w = x, y, z, w
+    _stamp(msg, t_ns)
+    return msg
+
+
+def log(text: str, level: str, name: str, t_ns: int) -> Log:
+    lvl = Log.Level.Value(level.upper()) if level.upper() in Log.Level.keys() else Log.Level.INFO
+    msg = Log(level=lvl, message=text, name=name)
+    _stamp(msg, t_ns)
+    return msg
+
+
+def _entity(update: SceneUpdate, entity_id: str, t_ns: int, metadata: dict):
+    e = update.entities.add(id=entity_id, frame_id=BASE_FRAME)
+    _stamp(e, t_ns)
+    for k, v in metadata.items():
+        e.metadata.add(key=k, value=v if isinstance(v, str) else json.dumps(v))
+    return e
+
+
+def _pose(prim, position, quat_wxyz) -> None:
+    prim.pose.position.x, prim.pose.position.y, prim.pose.position.z = map(float, position)
+    w, x, y, z = map(float, quat_wxyz)
+    prim.pose.orientation.x, prim.pose.orientation.y, prim.pose.orientation.z, prim.pose.orientation.w = x, y, z, w
+
+
+def _rgba(prim, rgba) -> None:
+    prim.color.r, prim.color.g, prim.color.b, prim.color.a = rgba
+
+
+def obstacles_update(obstacles, t_ns: int) -> SceneUpdate:
+    """One entity per obstacle (cube / cylinder / sphere primitive); metadata keeps kind/size/name."""
+    up = SceneUpdate()
+    for i, ob in enumerate(obstacles):
+        e = _entity(up, ob.name or f"obstacle{i}", t_ns, {"kind": ob.kind, "size_m": list(ob.size_m),
+                                                         "position_m": list(ob.position_m),
+                                                         "quat_wxyz": list(ob.quat_wxyz), "name": ob.name})
+        if ob.kind == "box":
+            p = e.cubes.add()
+            p.size.x, p.size.y, p.size.z = ob.size_m
+        elif ob.kind == "cylinder":
+            p = e.cylinders.add(bottom_scale=1.0, top_scale=1.0)
+            p.size.x = p.size.y = 2 * ob.size_m[0]
+            p.size.z = ob.size_m[1]
+        else:
+            p = e.spheres.add()
+            p.size.x = p.size.y = p.size.z = 2 * ob.size_m[0]
+        _pose(p, ob.position_m, ob.quat_wxyz)
+        _rgba(p, (0.35, 0.6, 1.0, 0.8) if ob.name != "table" else (0.5, 0.45, 0.4, 1.0))
+    return up
+
+
+def capsules_update(entity_id: str, p0, p1, radii, t_ns: int, rgba, metadata: dict) -> SceneUpdate:
+    """Capsules drawn as a cylinder + two end spheres each."""
+    up = SceneUpdate()
+    e = _entity(up, entity_id, t_ns, metadata)
+    quats = quat_wxyz_from_z_to(p1 - p0)
+    for a, b, r, q in zip(p0, p1, radii, quats):
+        c = e.cylinders.add(bottom_scale=1.0, top_scale=1.0)
+        c.size.x = c.size.y = 2 * r
+        c.size.z = float(np.linalg.norm(b - a))
+        _pose(c, (a + b) / 2, q)
+        _rgba(c, rgba)
+        for end in (a, b):
+            s = e.spheres.add()
+            s.size.x = s.size.y = s.size.z = 2 * r
+            _pose(s, end, (1, 0, 0, 0))
+            _rgba(s, rgba)
+    return up
+
+
+def mesh_update(entity_id: str, vertices_m: np.ndarray, triangles: np.ndarray, t_ns: int) -> SceneUpdate:
+    up = SceneUpdate()
+    e = _entity(up, entity_id, t_ns, {"vertices_dtype": np.asarray(vertices_m).dtype.str,
+                                          "triangles_dtype": np.asarray(triangles).dtype.str})
+    tri = e.triangles.add()
+    _pose(tri, (0, 0, 0), (1, 0, 0, 0))
+    _rgba(tri, (0.3, 0.9, 0.5, 0.7))
+    for v in np.asarray(vertices_m, dtype=np.float64):
+        pt = tri.points.add()
+        pt.x, pt.y, pt.z = v
+    tri.indices.extend(np.asarray(triangles).ravel().tolist())
+    return up
+
+
+# ---- decoders: message -> (arrays, attrs) ----------------------------------------------------
+def decode(schema_name: str, data: bytes) -> tuple[dict[str, np.ndarray], dict]:
+    msg = CLASSES[schema_name].FromString(data)
+    return _DECODERS[schema_name](msg)
+
+
+def _dec_points(msg: PointCloud):
+    packed = np.frombuffer(msg.data, _POINT_DTYPE)
+    xyz = np.stack([packed["x"], packed["y"], packed["z"]], axis=-1)
+    return {"xyz_m": xyz, "labels": packed["label"].copy()}, {"frame_id": msg.frame_id}
+
+
+def _dec_image(msg: RawImage):
+    arr = np.frombuffer(msg.data, _IMAGE_ENCODINGS[msg.encoding]).reshape(msg.height, msg.width)
+    return {"image": arr}, {"frame_id": msg.frame_id, "encoding": msg.encoding}
+
+
+def _dec_calibration(msg: CameraCalibration):
+    return ({"K": np.array(msg.K).reshape(3, 3)},
+            {"frame_id": msg.frame_id, "width": msg.width, "height": msg.height})
+
+
+def _dec_transform(msg: FrameTransform):
+    T = np.eye(4)
+    r = msg.rotation
+    T[:3, :3] = matrix_from_quat_wxyz(np.array([r.w, r.x, r.y, r.z]))
+    T[:3, 3] = msg.translation.x, msg.translation.y, msg.translation.z
+    return {"T": T}, {"parent": msg.parent_frame_id, "child": msg.child_frame_id}
+
+
+def _dec_log(msg: Log):
+    return {}, {"text": msg.message, "level": Log.Level.Name(msg.level), "name": msg.name}
+
+
+def _dec_scene(msg: SceneUpdate):
+    arrays, entities = {}, []
+    for e in msg.entities:
+        meta = {kv.key: kv.value for kv in e.metadata}
+        entities.append({"id": e.id, **meta})
+        for tri in e.triangles:
+            arrays["vertices_m"] = np.array([[p.x, p.y, p.z] for p in tri.points],
+                                            dtype=meta.get("vertices_dtype", "<f8")).reshape(-1, 3)
+            arrays["triangles"] = np.array(tri.indices, dtype=meta.get("triangles_dtype", "<i8")).reshape(-1, 3)
+    return arrays, {"entities": entities}
+
+
+_DECODERS = {"foxglove.PointCloud": _dec_points, "foxglove.RawImage": _dec_image,
+             "foxglove.CameraCalibration": _dec_calibration, "foxglove.FrameTransform": _dec_transform,
+             "foxglove.Log": _dec_log, "foxglove.SceneUpdate": _dec_scene}

@@ -1,0 +1,72 @@
+"""The MCAP half of a recording: protobuf messages in small (64 KiB) chunks, one file per run.
+
+Written by `Recorder`; read by `fmlog.record.read`. Each (topic, problem_id) gets its own channel
+whose metadata names the run and problem, so a reader can filter on the summary without decoding.
+The file is written as `.<name>.mcap.part` and renamed on close: a `.part` file is an unfinished
+(or killed) run whose complete chunks `fmlog recordings salvage` recovers.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from mcap.writer import CompressionType, Writer
+from mcap_protobuf.schema import build_file_descriptor_set
+
+from fmlog.record import foxglove as fx
+from fmlog.record import schema as own
+
+CHUNK_SIZE = 64 * 1024
+PROFILE = "fmlog"
+_COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
+
+
+class McapStream:
+    """Append-only protobuf MCAP writer: `write(topic, schema_name, message_bytes, t_ns)`."""
+
+    def __init__(self, path: Path, run: str, compression: str = "zstd", chunk_size: int = CHUNK_SIZE):
+        self.path = Path(path)
+        self.part = self.path.with_name(f".{self.path.name}.part")
+        self.run = run
+        self._file = open(self.part, "wb")
+        self._writer = Writer(self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression])
+        self._writer.start(profile=PROFILE, library="fmlog.record")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[tuple[str, str], int] = {}
+        self._seq = 0
+        self.num_messages = 0
+
+    def metadata(self, name: str, values: dict[str, str]) -> None:
+        self._writer.add_metadata(name, values)
+
+    def _schema_id(self, name: str) -> int:
+        if name not in self._schemas:
+            if name.startswith("fmlog."):
+                data = own.schema_data()
+            else:
+                data = build_file_descriptor_set(fx.CLASSES[name]).SerializeToString()
+            self._schemas[name] = self._writer.register_schema(name=name, encoding="protobuf", data=data)
+        return self._schemas[name]
+
+    def _channel_id(self, topic: str, schema_name: str, problem_id: str) -> int:
+        key = (topic, problem_id)
+        if key not in self._channels:
+            self._channels[key] = self._writer.register_channel(
+                topic=topic, message_encoding="protobuf", schema_id=self._schema_id(schema_name),
+                metadata={"run": self.run, "problem_id": problem_id})
+        return self._channels[key]
+
+    def write(self, topic: str, schema_name: str, data: bytes, t_ns: int, problem_id: str = "") -> None:
+        ch = self._channel_id(topic, schema_name, problem_id)
+        self._writer.add_message(ch, log_time=t_ns, data=data, publish_time=t_ns, sequence=self._seq)
+        self._seq += 1
+        self.num_messages += 1
+
+    def close(self) -> None:
+        """Finish (summary + index), fsync, rename `.part` to the final name."""
+        self._writer.finish()
+        self._file.flush()
+        os.fsync(self._file.fileno())
+        self._file.close()
+        os.replace(self.part, self.path)

@@ -1,0 +1,318 @@
+"""`Recorder`: the pipeline's one writer; every stage result goes to MCAP and Rerun through it.
+
+One recorder per run writes `run_dir/<name>.mcap` (protobuf, for analysis) and
+`run_dir/<name>.rrd` (for the Rerun viewer) under the same topic names (see `TOPICS`). Messages
+carry the run id and the current problem id (`set_problem`). `NullRecorder` has the same API and
+does nothing, for overhead measurements and for runs that record nothing.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as _dt
+import json
+import subprocess
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+
+import fmlog
+from fmlog.errors import RecordingError
+from fmlog.record import schema as own
+from fmlog.record import topics as tp
+
+
+def git_revision() -> str:
+    """`git rev-parse HEAD` of the fmlog checkout, or "unknown"."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(fmlog.__file__).parent, capture_output=True,
+                             text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return out.stdout.strip() if out.returncode == 0 and out.stdout.strip() else "unknown"
+
+
+def _shape(name: str, arr, ndim: int, last: int | None = None) -> np.ndarray:
+    a = np.asarray(arr)
+    if a.ndim != ndim or (last is not None and a.shape[-1] != last):
+        want = f"{ndim}-D" + (f" with last axis {last}" if last is not None else "")
+        raise RecordingError(f"{name} has shape {a.shape}; expected {want}")
+    return a
+
+
+class Recorder:
+    """Writes one run. Use as a context manager; see the module docstring and `TOPICS`.
+
+    metadata: resolved config, seeds, ... (JSON-able); version, git revision and run id are added.
+    compression: MCAP chunk compression, "zstd" | "lz4" | "none".
+    """
+
+    def __init__(self, run_dir, name: str = "run", metadata: dict | None = None, mcap: bool = True,
+                 rerun: bool = True, compression: str = "zstd"):
+        self.run_dir = Path(run_dir)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        meta = dict(metadata or {})
+        self.run = str(meta.pop("run_id", None) or
+                       f"{name}-{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:6]}")
+        self.metadata = {"run": self.run, "fmlog_version": fmlog.__version__, "git_revision": git_revision(),
+                         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(), **meta}
+        self.problem_id = ""
+        self._stage_index, self._stage = 0, ""
+        self._opt_iter, self._opt_index, self._last_local = 0, 0, None
+        self._problem_index = 0
+        self._last_t = 0
+        self._closed = False
+        self._mcap = self._rerun = None
+        for existing in (self.run_dir / f"{name}.mcap", self.run_dir / f"{name}.rrd"):
+            if existing.exists():
+                raise RecordingError(f"{existing} exists; pick another run name or directory")
+        if mcap:
+            from fmlog.record.mcap_stream import McapStream
+
+            self._mcap = McapStream(self.run_dir / f"{name}.mcap", self.run, compression=compression)
+            self._mcap.metadata("fmlog", {k: v if isinstance(v, str) else json.dumps(v, default=str)
+                                          for k, v in self.metadata.items()})
+        if rerun:
+            from fmlog.record.rerun_stream import RerunStream
+
+            self._rerun = RerunStream(self.run_dir / f"{name}.rrd", self.run, self.metadata)
+            self._rerun.set_time(tp.TIMELINE_STAGE, 0)
+
+    # ---- plumbing ---------------------------------------------------------------------------
+    @property
+    def paths(self) -> list[Path]:
+        return [s.path for s in (self._mcap, self._rerun) if s is not None]
+
+    def _now(self) -> int:
+        self._last_t = max(time.time_ns(), self._last_t + 1)
+        return self._last_t
+
+    def _write(self, topic: str, schema_name: str, data: bytes, t_ns: int | None = None) -> None:
+        if self._closed:
+            raise RecordingError(f"recorder of run {self.run} is closed; {topic} was not written")
+        if self._mcap is not None:
+            self._mcap.write(topic, schema_name, data, self._now() if t_ns is None else t_ns, self.problem_id)
+
+    def _bundle(self, topic: str, attrs: dict | None, arrays: dict) -> None:
+        if self._mcap is not None:
+            self._write(topic, own.ARRAY_BUNDLE, own.encode_bundle(self.run, self.problem_id, attrs, arrays))
+
+    # ---- API ----------------------------------------------------------------------------------
+    @contextlib.contextmanager
+    def stage(self, name: str):
+        """Advance the `stage` timeline; on exit record `wall_time_s` to /metrics and flush."""
+        self._stage_index += 1
+        prev, self._stage = self._stage, name
+        if self._rerun is not None:
+            self._rerun.set_time(tp.TIMELINE_STAGE, self._stage_index)
+        t0 = time.perf_counter()
+        try:
+            yield self
+        finally:
+            self.metrics(name, {"wall_time_s": time.perf_counter() - t0, "stage_index": self._stage_index})
+            self._stage = prev
+            self.flush()
+
+    def set_problem(self, problem_id: str):
+        """Subsequent messages carry `problem_id`; as a context manager, restores the previous on exit."""
+        prev, self.problem_id = self.problem_id, str(problem_id)
+        self._problem_index += 1
+        if self._rerun is not None:
+            self._rerun.set_time(tp.TIMELINE_PROBLEM, self._problem_index)
+        return _Restore(self, prev)
+
+    def scene(self, problem) -> None:
+        """Static scene: /scene/problem, /scene/obstacles, /scene/robot (start), /scene/goal."""
+        from fmlog.record import foxglove as fx
+        from fmlog.record.geometry import robot_capsules
+
+        attrs = {"env": problem.env, "seed": problem.seed, "version": problem.version,
+                 "problem_id": problem.problem_id,
+                 "obstacles": [{"kind": o.kind, "size_m": list(o.size_m), "position_m": list(o.position_m),
+                                "quat_wxyz": list(o.quat_wxyz), "name": o.name} for o in problem.obstacles]}
+        self._bundle("/scene/problem", attrs, {"start_rad": np.asarray(problem.start_rad),
+                                               "goal_rad": np.asarray(problem.goal_rad)})
+        if self._mcap is not None:
+            t = self._now()
+            self._write("/scene/obstacles", "foxglove.SceneUpdate",
+                        fx.obstacles_update(problem.obstacles, t).SerializeToString(), t)
+            for topic, q, rgba in (("/scene/robot", problem.start_rad, (1.0, 0.55, 0.0, 1.0)),
+                                   ("/scene/goal", problem.goal_rad, (0.3, 0.85, 0.45, 0.4))):
+                p0, p1, r, _ = robot_capsules(q)
+                up = fx.capsules_update(topic.rsplit("/", 1)[1], p0, p1, r, t, rgba,
+                                        {"q_rad": np.asarray(q, dtype=float).tolist()})
+                self._write(topic, "foxglove.SceneUpdate", up.SerializeToString(), t)
+        if self._rerun is not None:
+            self._rerun.scene(problem)
+
+    def camera(self, i: int, depth_m, segmentation, K, T_base_cam) -> None:
+        """depth_m (H, W) float32 [m], segmentation (H, W) int32, K (3, 3), T_base_cam (4, 4)."""
+        from fmlog.record import foxglove as fx
+
+        depth_m = _shape("depth_m", depth_m, 2).astype(np.float32, copy=False)
+        segmentation = _shape("segmentation", segmentation, 2).astype(np.int32, copy=False)
+        if self._mcap is not None:
+            t, frame = self._now(), f"camera_{int(i)}"
+            h, w = depth_m.shape
+            self._write(tp.camera_topic(i, "pose"), "foxglove.FrameTransform",
+                        fx.frame_transform(T_base_cam, fx.BASE_FRAME, frame, t).SerializeToString(), t)
+            self._write(tp.camera_topic(i, "calibration"), "foxglove.CameraCalibration",
+                        fx.calibration(K, w, h, frame, t).SerializeToString(), t)
+            self._write(tp.camera_topic(i, "depth"), "foxglove.RawImage", fx.image(depth_m, frame, t).SerializeToString(), t)
+            self._write(tp.camera_topic(i, "segmentation"), "foxglove.RawImage",
+                        fx.image(segmentation, frame, t).SerializeToString(), t)
+        if self._rerun is not None:
+            self._rerun.camera(i, depth_m, segmentation, K, T_base_cam)
+
+    def points(self, topic: str, xyz_m, labels, camera: int | None = None) -> None:
+        """xyz_m (N, 3) float32 [m] base frame, labels (N,) int (1 robot, 0 obstacle).
+
+        camera: the cloud of one camera only; written to `<topic>/<camera>`."""
+        from fmlog.record import foxglove as fx
+
+        xyz_m = _shape("xyz_m", xyz_m, 2, 3).astype(np.float32, copy=False)
+        labels = _shape("labels", labels, 1)
+        if len(labels) != len(xyz_m):
+            raise RecordingError(f"{topic}: {len(labels)} labels for {len(xyz_m)} points")
+        topic = topic if camera is None else f"{topic}/{int(camera)}"
+        if self._mcap is not None:
+            t = self._now()
+            self._write(topic, "foxglove.PointCloud", fx.point_cloud(xyz_m, labels, fx.BASE_FRAME, t).SerializeToString(), t)
+        if self._rerun is not None:
+            self._rerun.points(topic, xyz_m, labels)
+
+    def mesh(self, topic: str, vertices_m, triangles) -> None:
+        """vertices_m (V, 3) [m], triangles (F, 3) int vertex indices."""
+        from fmlog.record import foxglove as fx
+
+        vertices_m, triangles = _shape("vertices_m", vertices_m, 2, 3), _shape("triangles", triangles, 2, 3)
+        if self._mcap is not None:
+            t = self._now()
+            self._write(topic, "foxglove.SceneUpdate", fx.mesh_update("mesh", vertices_m, triangles, t).SerializeToString(), t)
+        if self._rerun is not None:
+            self._rerun.mesh(topic, vertices_m, triangles)
+
+    def trajectories(self, topic: str, q_rad, ee_path_m=None, **attrs) -> None:
+        """q_rad (S, T, D) float32 [rad]; ee_path_m (S, T, 3) [m] or None (drawn from FK in Rerun)."""
+        q_rad = _shape("q_rad", q_rad, 3)
+        arrays = {"q_rad": q_rad} if ee_path_m is None else {"q_rad": q_rad, "ee_path_m": _shape("ee_path_m", ee_path_m, 3, 3)}
+        self._bundle(topic, attrs, arrays)
+        if self._rerun is not None:
+            self._rerun.paths(topic, q_rad, ee_path_m)
+
+    def iterate(self, iteration: int, cost, terms: dict | None = None, q_rad=None, ee_path_m=None) -> None:
+        """One optimizer iteration: cost (S,), terms {name: (S,)}, optional q (S, T, D) / ee (S, T, 3).
+
+        `opt_iter` counts every call of the run (unique); `iteration` is the local one. A local
+        iteration not above the previous one starts a new optimization (`optimization` attr)."""
+        terms = dict(terms or {})
+        if self._last_local is not None and iteration <= self._last_local:
+            self._opt_index += 1
+        self._last_local = int(iteration)
+        self._opt_iter += 1
+        arrays = {"cost": np.asarray(cost), **{f"term/{k}": np.asarray(v) for k, v in terms.items()}}
+        if q_rad is not None:
+            arrays["q_rad"] = _shape("q_rad", q_rad, 3)
+        if ee_path_m is not None:
+            arrays["ee_path_m"] = _shape("ee_path_m", ee_path_m, 3, 3)
+        self._bundle("/optimize/iterate", {"iteration": int(iteration), "opt_iter": self._opt_iter,
+                                           "optimization": self._opt_index, "stage": self._stage}, arrays)
+        if self._rerun is not None:
+            self._rerun.set_time(tp.TIMELINE_OPT_ITER, self._opt_iter)
+            self._rerun.set_time(tp.TIMELINE_OPT_ITER_LOCAL, int(iteration))
+            self._rerun.iterate(cost, terms)
+            if q_rad is not None or ee_path_m is not None:
+                self._rerun.paths("/optimize/iterate/paths", q_rad, ee_path_m)
+
+    def arrays(self, topic: str, attrs: dict | None = None, **arrays) -> None:
+        """A generic bundle of named numpy arrays + JSON-able attrs (MCAP only)."""
+        self._bundle(topic, attrs, arrays)
+
+    def metrics(self, stage: str, summary: dict) -> None:
+        """One /metrics row: run, stage, problem_id and the flat scalars of `summary`."""
+        bad = {k: type(v).__name__ for k, v in summary.items() if not isinstance(v, (bool, int, float, str, np.number))}
+        if bad:
+            raise RecordingError(f"metrics of stage {stage!r} must be flat scalars; got {bad}")
+        if self._mcap is not None:
+            self._write("/metrics", own.METRICS, own.encode_metrics(self.run, self.problem_id, stage, summary))
+        if self._rerun is not None:
+            self._rerun.metrics(stage, summary)
+
+    def log(self, text: str, level: str = "INFO") -> None:
+        from fmlog.record import foxglove as fx
+
+        if self._mcap is not None:
+            t = self._now()
+            self._write("/log", "foxglove.Log", fx.log(text, level, self.run, t).SerializeToString(), t)
+        if self._rerun is not None:
+            self._rerun.log(text, level)
+
+    def flush(self) -> None:
+        if self._rerun is not None:
+            self._rerun.flush()
+
+    def close(self) -> None:
+        """Finish both files (index, footer) and rename them from `.part`. Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        for s in (self._mcap, self._rerun):
+            if s is not None:
+                s.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+class _Restore:
+    def __init__(self, rec, prev: str):
+        self.rec, self.prev = rec, prev
+
+    def __enter__(self):
+        return self.rec
+
+    def __exit__(self, *exc):
+        self.rec.problem_id = self.prev
+        return False
+
+
+class NullRecorder:
+    """Same API as `Recorder`; records nothing."""
+
+    run = "null"
+    problem_id = ""
+    paths: list = []
+
+    def __init__(self, *args, **kwargs):
+        pass
+
+    @contextlib.contextmanager
+    def stage(self, name: str):
+        yield self
+
+    def set_problem(self, problem_id: str):
+        return _Restore(self, self.problem_id)
+
+    def scene(self, problem) -> None: ...
+    def camera(self, i, depth_m, segmentation, K, T_base_cam) -> None: ...
+    def points(self, topic, xyz_m, labels, camera=None) -> None: ...
+    def mesh(self, topic, vertices_m, triangles) -> None: ...
+    def trajectories(self, topic, q_rad, ee_path_m=None, **attrs) -> None: ...
+    def iterate(self, iteration, cost, terms=None, q_rad=None, ee_path_m=None) -> None: ...
+    def arrays(self, topic, attrs=None, **arrays) -> None: ...
+    def metrics(self, stage, summary) -> None: ...
+    def log(self, text, level="INFO") -> None: ...
+    def flush(self) -> None: ...
+    def close(self) -> None: ...
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False

@@ -1,0 +1,151 @@
+"""The Rerun half of a recording: the same topics as entity paths, in a `.rrd` file sink.
+
+Written by `Recorder` alongside MCAP, for looking at a run: a 3-D scene (obstacles, robot capsules,
+clouds, mesh, end-effector paths, cameras), a grid of depth images and the cost plots, laid out by
+a default blueprint that travels inside the file. Timelines: `stage`, `opt_iter` (run-unique),
+`opt_iter_local`, `problem`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from fmlog.record import topics as tp
+from fmlog.record.geometry import ee_positions, quat_wxyz_from_z_to, robot_capsules
+
+ROBOT_RGBA = (255, 140, 0, 255)
+GOAL_RGBA = (80, 220, 120, 110)
+OBSTACLE_RGBA = (60, 160, 255, 200)
+TABLE_RGBA = (150, 130, 110, 255)
+
+
+def blueprint(num_cameras: int) -> rrb.Blueprint:
+    """3-D scene | (depth-image grid over cost plots)."""
+    cams = [rrb.Spatial2DView(name=f"camera {i} depth", origin=f"/camera/{i}", contents=["$origin/depth"])
+            for i in range(num_cameras)]
+    right = [rrb.Grid(*cams, name="depth")] if cams else []
+    right.append(rrb.TimeSeriesView(name="cost", origin="/optimize/iterate"))
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(name="scene", origin="/", contents=[
+                "/scene/**", "/perception/**", "/seed/**", "/optimize/**", "/camera/**",
+                "- /camera/*/segmentation", "- /metrics/**"]),
+            rrb.Vertical(*right, row_shares=[3, 2] if cams else None),
+            column_shares=[3, 2],
+        ),
+        rrb.TimePanel(state="collapsed"),
+        collapse_panels=True,
+    )
+
+
+def _classes(table: dict) -> rr.AnnotationContext:
+    return rr.AnnotationContext([rr.AnnotationInfo(id=k, label=n, color=c) for k, (n, c) in table.items()])
+
+
+class RerunStream:
+    """Logs recorder calls to one `rr.RecordingStream` saved at `path` (via `.part`)."""
+
+    def __init__(self, path: Path, run: str, metadata: dict):
+        self.path = Path(path)
+        self.part = self.path.with_name(f".{self.path.name}.part")
+        self.rec = rr.RecordingStream("fmlog", recording_id=run)
+        self._cameras: set[int] = set()
+        self.rec.save(self.part, default_blueprint=blueprint(0))
+        self.rec.send_recording_name(run)
+        self.rec.send_property("fmlog", rr.AnyValues(**{k: v if isinstance(v, str) else json.dumps(v)
+                                                         for k, v in metadata.items()}))
+        self.rec.log("/run/metadata", rr.TextDocument("```json\n" + json.dumps(metadata, indent=2) + "\n```",
+                                                      media_type=rr.MediaType.MARKDOWN), static=True)
+        self.rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        self.rec.log("/camera", _classes(tp.SEGMENTATION_CLASSES), static=True)
+        self.rec.log("/perception", _classes(tp.POINT_CLASSES), static=True)
+
+    def set_time(self, timeline: str, value: int) -> None:
+        self.rec.set_time(timeline, sequence=int(value))
+
+    def scene(self, problem) -> None:
+        obs = problem.obstacles
+        for kind in ("box", "cylinder", "sphere"):
+            sel = [o for o in obs if o.kind == kind]
+            if not sel:
+                continue
+            centers = [o.position_m for o in sel]
+            quats = [rr.Quaternion(xyzw=[*o.quat_wxyz[1:], o.quat_wxyz[0]]) for o in sel]
+            colors = [TABLE_RGBA if o.name == "table" else OBSTACLE_RGBA for o in sel]
+            labels = [o.name or f"{kind}{i}" for i, o in enumerate(sel)]
+            path = f"/scene/obstacles/{kind}es" if kind == "box" else f"/scene/obstacles/{kind}s"
+            if kind == "box":
+                arch = rr.Boxes3D(sizes=[o.size_m for o in sel], centers=centers, quaternions=quats,
+                                  colors=colors, labels=labels, fill_mode="solid", show_labels=False)
+            elif kind == "cylinder":
+                arch = rr.Cylinders3D(lengths=[o.size_m[1] for o in sel], radii=[o.size_m[0] for o in sel],
+                                      centers=centers, quaternions=quats, colors=colors, labels=labels,
+                                      fill_mode="solid", show_labels=False)
+            else:
+                arch = rr.Ellipsoids3D(radii=[[o.size_m[0]] * 3 for o in sel], centers=centers, colors=colors,
+                                       labels=labels, fill_mode="solid", show_labels=False)
+            self.rec.log(path, arch, static=True)
+        self._robot("/scene/robot", problem.start_rad, ROBOT_RGBA)
+        self._robot("/scene/goal", problem.goal_rad, GOAL_RGBA)
+        ee = ee_positions(problem.goal_rad)
+        self.rec.log("/scene/goal/ee", rr.Points3D([ee], radii=0.02, colors=[(40, 200, 80)], labels=["goal"]),
+                     static=True)
+
+    def _robot(self, path: str, q_rad, rgba) -> None:
+        p0, p1, r, names = robot_capsules(q_rad)
+        q = quat_wxyz_from_z_to(p1 - p0)
+        self.rec.log(path, rr.Capsules3D(lengths=np.linalg.norm(p1 - p0, axis=-1), radii=r, translations=p0,
+                                         quaternions=[rr.Quaternion(xyzw=[*v[1:], v[0]]) for v in q],
+                                         colors=[rgba] * len(r), labels=names, show_labels=False), static=True)
+
+    def camera(self, i: int, depth_m, segmentation, K, T_base_cam) -> None:
+        base = f"/camera/{int(i)}"
+        T = np.asarray(T_base_cam, dtype=np.float64)
+        h, w = depth_m.shape
+        self.rec.log(base, rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]),
+                     rr.Pinhole(image_from_camera=np.asarray(K, dtype=np.float64), resolution=[w, h],
+                                camera_xyz=rr.ViewCoordinates.RDF, image_plane_distance=0.15))
+        self.rec.log(f"{base}/depth", rr.DepthImage(depth_m, meter=1.0, colormap="turbo"))
+        self.rec.log(f"{base}/segmentation", rr.SegmentationImage(segmentation))
+        if int(i) not in self._cameras:
+            self._cameras.add(int(i))
+            self.rec.send_blueprint(blueprint(max(self._cameras) + 1))
+
+    def points(self, topic: str, xyz_m, labels) -> None:
+        self.rec.log(topic, rr.Points3D(xyz_m, class_ids=np.asarray(labels, dtype=np.uint16), radii=0.004))
+
+    def mesh(self, topic: str, vertices_m, triangles) -> None:
+        self.rec.log(topic, rr.Mesh3D(vertex_positions=vertices_m, triangle_indices=triangles,
+                                      albedo_factor=(80, 230, 130, 160)))
+
+    def paths(self, topic: str, q_rad, ee_path_m) -> None:
+        ee = ee_positions(q_rad) if ee_path_m is None else np.asarray(ee_path_m)  # (S, T, 3)
+        self.rec.log(topic, rr.LineStrips3D(ee, radii=0.003))
+
+    def iterate(self, cost, terms: dict) -> None:
+        self.rec.log("/optimize/iterate/cost", rr.Scalars(np.asarray(cost, dtype=np.float64)))
+        for name, v in terms.items():
+            self.rec.log(f"/optimize/iterate/terms/{name}", rr.Scalars(np.asarray(v, dtype=np.float64)))
+
+    def metrics(self, stage: str, summary: dict) -> None:
+        for k, v in summary.items():
+            if isinstance(v, (bool, int, float, np.number)) and not isinstance(v, str):
+                self.rec.log(f"/metrics/{stage}/{k}", rr.Scalars(float(v)))
+
+    def log(self, text: str, level: str) -> None:
+        self.rec.log("/log", rr.TextLog(text, level=level.upper()))
+
+    def flush(self) -> None:
+        self.rec.flush()
+
+    def close(self) -> None:
+        self.rec.send_blueprint(blueprint(max(self._cameras) + 1 if self._cameras else 0))
+        self.rec.flush()
+        self.rec.disconnect()
+        os.replace(self.part, self.path)
