@@ -1,0 +1,212 @@
+"""Training the seed networks (`fm` velocity field or deterministic `transformer`) from a `TrainingSet`.
+
+Sits between the dataset (built from recordings by the pipeline) and the checkpoints that
+`make_initializer` loads. AdamW, linear warm-up then cosine decay (per step), one random camera
+and a random point subset per sample per epoch, validation loss per split each epoch, a checkpoint
+after every epoch, resume from the last one. Prints nothing but the tqdm progress bar; metrics go
+to the returned history and to `on_epoch(epoch, metrics)`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Callable
+
+import torch
+from tqdm import tqdm
+
+from fmlog.errors import ConfigError
+from fmlog.seed.checkpoint import META_FILE, build_network, load_checkpoint, save_checkpoint
+from fmlog.seed.cloud import random_subsample, strided_subsample
+from fmlog.seed.config import DOF, HORIZON, model_preset
+from fmlog.seed.loss import fm_loss, regression_loss
+from fmlog.seed.normalizer import JointNormalizer
+
+LOSSES = {"fm": fm_loss, "transformer": regression_loss}
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """preset: ModelConfig preset name; warmup_epochs then cosine decay to lr * min_lr_ratio (if cosine)."""
+
+    preset: str = "cpu"
+    epochs: int = 60
+    batch_size: int = 64
+    lr: float = 1e-3
+    warmup_epochs: int = 3
+    cosine: bool = True
+    min_lr_ratio: float = 0.01
+    weight_decay: float = 0.01
+    grad_clip: float = 1.0
+    seed: int = 0
+    device: str = "cpu"
+    progress: bool = True
+
+    def __post_init__(self):
+        model_preset(self.preset)
+        for name in ("epochs", "batch_size"):
+            if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
+                raise ConfigError(f"TrainConfig.{name}={getattr(self, name)!r}; must be an int >= 1")
+        if not 0 <= self.warmup_epochs < self.epochs + 1:
+            raise ConfigError(f"TrainConfig.warmup_epochs={self.warmup_epochs}; allowed 0..epochs={self.epochs}")
+        if self.lr <= 0 or not 0 <= self.min_lr_ratio <= 1 or self.weight_decay < 0 or self.grad_clip <= 0:
+            raise ConfigError(f"TrainConfig lr={self.lr}, min_lr_ratio={self.min_lr_ratio}, weight_decay="
+                              f"{self.weight_decay}, grad_clip={self.grad_clip}: need lr>0, 0<=min_lr_ratio<=1, wd>=0, clip>0")
+
+    def to_dict(self) -> dict:
+        return {k: v for k, v in asdict(self).items() if k != "progress"}
+
+
+TRAIN_PRESETS: dict[str, TrainConfig] = {
+    "tiny": TrainConfig(preset="tiny", epochs=5, batch_size=16, lr=2e-3, warmup_epochs=1, progress=False),
+    "cpu": TrainConfig(preset="cpu", epochs=60, batch_size=64, lr=1e-3, warmup_epochs=3),
+    "paper": TrainConfig(preset="paper", epochs=1000, batch_size=64, lr=3e-4, warmup_epochs=100, device="auto"),
+}
+
+
+@dataclass
+class TrainingSet:
+    """M expert problems. trajectories_rad (M, T, D), start_rad / goal_rad (M, D) [rad],
+    clouds (M, C, N, 4) float32 [m + label] (C cameras per problem), env (M,) int64 environment id."""
+
+    trajectories_rad: torch.Tensor
+    start_rad: torch.Tensor
+    goal_rad: torch.Tensor
+    clouds: torch.Tensor
+    env: torch.Tensor
+
+    def __post_init__(self):
+        m = self.trajectories_rad.shape[0]
+        want = {"trajectories_rad": (m, HORIZON, DOF), "start_rad": (m, DOF), "goal_rad": (m, DOF), "env": (m,)}
+        for name, shape in want.items():
+            if tuple(getattr(self, name).shape) != shape:
+                raise ConfigError(f"TrainingSet.{name} has shape {tuple(getattr(self, name).shape)}; expected {shape}")
+        c = self.clouds
+        if c.ndim != 4 or c.shape[0] != m or c.shape[-1] != 4 or c.shape[1] < 1 or c.shape[2] < 1:
+            raise ConfigError(f"TrainingSet.clouds has shape {tuple(c.shape)}; expected ({m}, C, N, 4)")
+        if m < 1:
+            raise ConfigError("TrainingSet is empty (M = 0)")
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if v.is_floating_point() and not bool(torch.isfinite(v).all()):
+                raise ConfigError(f"TrainingSet.{f.name} contains NaN or inf")
+
+    def __len__(self) -> int:
+        return self.trajectories_rad.shape[0]
+
+    def to(self, device) -> "TrainingSet":
+        return TrainingSet(*(getattr(self, f.name).to(device) for f in fields(self)))
+
+
+@dataclass(frozen=True)
+class TrainResult:
+    """out_dir: the checkpoint folder; history: one flat metrics dict per epoch (all epochs, incl. resumed)."""
+
+    out_dir: Path
+    model_kind: str
+    history: list[dict] = field(default_factory=list)
+    start_epoch: int = 0
+    time_s: float = 0.0
+
+    def summary(self) -> dict[str, float | int | bool | str]:
+        last = self.history[-1] if self.history else {}
+        return {"model_kind": self.model_kind, "epochs": len(self.history), "resumed_at_epoch": self.start_epoch,
+                "time_s": self.time_s, **{k: v for k, v in last.items() if k.endswith("loss")}}
+
+
+def lr_at(step: int, steps_per_epoch: int, cfg: TrainConfig) -> float:
+    """Learning rate of optimizer step `step` (0-based): linear warm-up, then cosine (or constant)."""
+    warm, total = cfg.warmup_epochs * steps_per_epoch, cfg.epochs * steps_per_epoch
+    if step < warm:
+        return cfg.lr * (step + 1) / warm
+    if not cfg.cosine:
+        return cfg.lr
+    progress = (step - warm) / max(1, total - warm)
+    return cfg.lr * (cfg.min_lr_ratio + (1 - cfg.min_lr_ratio) * 0.5 * (1 + math.cos(math.pi * progress)))
+
+
+def make_batch(data: TrainingSet, idx: torch.Tensor, num_points: int, norm: JointNormalizer,
+               generator: torch.Generator | None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Rows idx -> (x1 (b, T, D), points (b, n, 4), start (b, D), goal (b, D)), all normalized.
+
+    generator given: one random camera and random point subset per row; None: camera 0, strided points.
+    """
+    b, cams = idx.shape[0], data.clouds.shape[1]
+    if generator is None:
+        pts = torch.stack([strided_subsample(c, num_points) for c in data.clouds[idx, 0]])
+    else:
+        cam = torch.randint(cams, (b,), generator=generator, device=idx.device)
+        pts = random_subsample(data.clouds[idx, cam], num_points, generator)
+    return (norm.normalize(data.trajectories_rad[idx]), pts, norm.normalize(data.start_rad[idx]),
+            norm.normalize(data.goal_rad[idx]))
+
+
+def evaluate(model, data: TrainingSet, norm: JointNormalizer, batch_size: int, seed: int) -> float:
+    """Mean loss over a split with fixed noise (comparable across epochs)."""
+    loss_fn, gen = LOSSES[model.kind], torch.Generator(data.start_rad.device).manual_seed(seed)
+    total, count = 0.0, 0
+    with torch.no_grad():
+        for i in range(0, len(data), batch_size):
+            idx = torch.arange(i, min(i + batch_size, len(data)), device=data.start_rad.device)
+            x1, pts, s, g = make_batch(data, idx, model.cfg.num_points, norm, None)
+            total += float(loss_fn(model, x1, model.encode(pts, s, g), gen)) * len(idx)
+            count += len(idx)
+    return total / count
+
+
+def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingSet], config: TrainConfig,
+          out_dir: str | Path, on_epoch: Callable[[int, dict], None] | None = None) -> TrainResult:
+    """Train `model_kind` ('fm' or 'transformer'); resumes from out_dir's checkpoint if there is one."""
+    from fmlog.seed.interface import resolve_device
+
+    if model_kind not in LOSSES:
+        raise ConfigError(f"model_kind={model_kind!r}; valid: {sorted(LOSSES)}")
+    t_start, out = time.perf_counter(), Path(out_dir)
+    dev = resolve_device(config.device)
+    mcfg = model_preset(config.preset)
+    train_set, val_sets = train_set.to(dev), {k: v.to(dev) for k, v in val_sets.items()}
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(config.seed)
+        model = build_network(model_kind, mcfg).to(dev)
+    opt = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    norm, history, start = JointNormalizer.fit(train_set.trajectories_rad.cpu()), [], 0
+    if (out / META_FILE).is_file():
+        ck = load_checkpoint(out, expect_kind=model_kind, expect_model_config=mcfg,
+                             expect_train_config=config.to_dict(), device=str(dev), with_optimizer=True)
+        model.load_state_dict(ck.model.state_dict())
+        if ck.optimizer_state is not None:
+            opt.load_state_dict(ck.optimizer_state)
+        norm, history, start = ck.normalizer, list(ck.meta["history"]), int(ck.meta["epoch"])
+    loss_fn, steps = LOSSES[model_kind], math.ceil(len(train_set) / config.batch_size)
+    bar = tqdm(range(start, config.epochs), desc=f"train {model_kind}", disable=not config.progress,
+               initial=start, total=config.epochs)
+    for epoch in bar:
+        model.train()
+        gen = torch.Generator(dev).manual_seed(config.seed * 1_000_003 + epoch)
+        perm, t_ep, run_loss = torch.randperm(len(train_set), generator=gen, device=dev), time.perf_counter(), 0.0
+        for i in range(steps):
+            for group in opt.param_groups:
+                group["lr"] = lr_at(epoch * steps + i, steps, config)
+            x1, pts, s, g = make_batch(train_set, perm[i * config.batch_size:(i + 1) * config.batch_size],
+                                       mcfg.num_points, norm, gen)
+            loss = loss_fn(model, x1, model.encode(pts, s, g), gen)
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)
+            opt.step()
+            run_loss += float(loss)
+        model.eval()
+        metrics = {"epoch": epoch, "train_loss": run_loss / steps, "lr": opt.param_groups[0]["lr"],
+                   "epoch_time_s": time.perf_counter() - t_ep}
+        for name, vs in val_sets.items():
+            metrics[f"val_{name}_loss"] = evaluate(model, vs, norm, config.batch_size, config.seed + 7919)
+        history.append(metrics)
+        save_checkpoint(out, model, norm, train_config=config.to_dict(), epoch=epoch + 1, history=history, optimizer=opt)
+        bar.set_postfix(loss=f"{metrics['train_loss']:.4f}")
+        if on_epoch is not None:
+            on_epoch(epoch, metrics)
+    bar.close()
+    return TrainResult(out, model_kind, history, start, time.perf_counter() - t_start)
