@@ -121,7 +121,7 @@ def check(problem: Problem, traj_rad, config: CheckConfig = CheckConfig()) -> Ve
         i = int(np.flatnonzero(~inside)[0])
         j = _first_bad_joint(q[i])
         lo, hi = robot.joint_limits[j]
-        problems.append((float(i), None, None, f"joint {j} ({robot.joint_names[j]}) = {q[i, j]:.4f} rad outside [{lo:.4f}, {hi:.4f}]"))
+        problems.append((float(i), None, None, f"joint {j + 1} ({robot.joint_names[j]}) = {q[i, j]:.4f} rad outside [{lo:.4f}, {hi:.4f}]"))
     for bad, what, val, unit in ((v_bad, "velocity", v_max, "rad/s"), (a_bad, "acceleration", a_max, "rad/s^2"), (j_bad, "jerk", j_max, "rad/s^3")):
         if bad is not None:
             problems.append((bad, None, None, f"{what} limit exceeded (max {val:.4g} {unit})"))
@@ -181,7 +181,7 @@ def check_configuration(problem_or_obstacles, q_rad, self_collision: bool = True
     elif not inside:
         j = _first_bad_joint(q)
         lo, hi = robot.joint_limits[j]
-        reason = f"joint {j} ({robot.joint_names[j]}) = {q[j]:.4f} rad outside [{lo:.4f}, {hi:.4f}]"
+        reason = f"joint {j + 1} ({robot.joint_names[j]}) = {q[j]:.4f} rad outside [{lo:.4f}, {hi:.4f}]"
     return ConfigurationVerdict(inside and hit is None, inside, hit is None, link, obstacle, reason)
 
 

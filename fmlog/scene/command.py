@@ -1,0 +1,25 @@
+"""`fmlog scene --env E --seed S --out P.json`: sample one problem and write it (byte-identical per (E, S))."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from fmlog.errors import ProblemError
+from fmlog.scene.io import save_problem
+from fmlog.scene.sampler import sample_problem
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--env", type=int, required=True, help="scene family 1..7 (7 = held out)")
+    parser.add_argument("--seed", type=int, required=True, help="sampling seed (>= 0)")
+    parser.add_argument("--out", type=Path, required=True, help="problem JSON to write")
+
+
+def run(args: argparse.Namespace) -> int:
+    problem = sample_problem(args.env, args.seed)
+    if not args.out.parent.is_dir():
+        raise ProblemError(f"{args.out}: folder {args.out.parent} does not exist")
+    save_problem(problem, args.out)
+    print(f"{args.out}: {problem.problem_id}, {len(problem.obstacles)} obstacles")
+    return 0

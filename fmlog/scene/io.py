@@ -1,0 +1,175 @@
+"""Problem files: one JSON format for planning problems, written and validated here.
+
+Sits at the start of the data flow: `fmlog scene` writes these files, every later stage reads
+them through `load_problem`. A file is one JSON object with exactly these fields::
+
+    {
+      "format_version": 1,                 # int, must equal fmlog.scene.types.FORMAT_VERSION
+      "env": 3,                            # int, scene family 1..7 (7 = held out, "unseen")
+      "seed": 42,                          # int >= 0, the sampling seed
+      "start_rad": [q1, ..., q6],          # 6 finite numbers [rad], inside the joint limits
+      "goal_rad":  [q1, ..., q6],          # 6 finite numbers [rad], inside the joint limits
+      "obstacles": [                       # list of primitives, poses in the robot base frame
+        {"name": "table",                  # str, unique in the file
+         "kind": "box",                    # "box" | "cylinder" | "sphere"
+         "size_m": [sx, sy, sz],           # box: full extents; cylinder: [radius, height, 0]
+                                           # (axis = local z); sphere: [radius, 0, 0]; used
+                                           # entries > 0, unused entries 0
+         "position_m": [x, y, z],          # centre [m]
+         "quat_wxyz": [w, x, y, z]}        # unit quaternion (|q| within 1e-6 of 1), wxyz
+      ]
+    }
+
+Units are metres and radians; the base frame is `base_link` (z up, table top at z = 0). Start
+and goal must also be free of obstacle and self contact (checked with `fmlog.check`). Any
+violation raises `ProblemError` naming the file and the field. Floats are written with Python's
+shortest round-trip repr, keys in the order above, so the same problem gives byte-identical files.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from fmlog.errors import ProblemError
+from fmlog.robot import load_ur5e
+from fmlog.scene.types import FORMAT_VERSION, OBSTACLE_KINDS, Obstacle, Problem
+
+_FIELDS = ("format_version", "env", "seed", "start_rad", "goal_rad", "obstacles")
+_OBSTACLE_FIELDS = ("name", "kind", "size_m", "position_m", "quat_wxyz")
+_USED_SIZES = {"box": 3, "cylinder": 2, "sphere": 1}
+
+
+def problem_to_dict(problem: Problem) -> dict:
+    """The problem as the JSON-ready dict of the format above."""
+    return {
+        "format_version": int(problem.version),
+        "env": int(problem.env),
+        "seed": int(problem.seed),
+        "start_rad": [float(v) for v in problem.start_rad],
+        "goal_rad": [float(v) for v in problem.goal_rad],
+        "obstacles": [
+            {
+                "name": o.name,
+                "kind": o.kind,
+                "size_m": [float(v) for v in o.size_m],
+                "position_m": [float(v) for v in o.position_m],
+                "quat_wxyz": [float(v) for v in o.quat_wxyz],
+            }
+            for o in problem.obstacles
+        ],
+    }
+
+
+def save_problem(problem: Problem, path) -> Path:
+    """Write `problem` to `path` (JSON, deterministic bytes). Returns the path."""
+    path = Path(path)
+    path.write_text(json.dumps(problem_to_dict(problem), indent=1) + "\n")
+    return path
+
+
+def _err(where: str, field: str, msg: str) -> ProblemError:
+    return ProblemError(f'{where}: field "{field}": {msg}')
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _vector(where: str, field: str, v, n: int) -> np.ndarray:
+    if not isinstance(v, list) or len(v) != n:
+        raise _err(where, field, f"must be a list of {n} numbers, got {json.dumps(v)[:80]}")
+    for i, x in enumerate(v):
+        if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+            raise _err(where, field, f"entry {i} = {json.dumps(x)} is not a finite number")
+    return np.array(v, dtype=np.float64)
+
+
+def _joints(where: str, field: str, v) -> np.ndarray:
+    q = _vector(where, field, v, 6)
+    robot = load_ur5e()
+    for j in range(6):
+        lo, hi = robot.joint_limits[j]
+        if not lo <= q[j] <= hi:
+            raise _err(where, field, f"joint {j + 1} ({robot.joint_names[j]}) = {q[j]:.4g} rad is outside [{lo:.4f}, {hi:.4f}]")
+    return q
+
+
+def _obstacle(where: str, i: int, d) -> Obstacle:
+    field = f"obstacles[{i}]"
+    if not isinstance(d, dict):
+        raise _err(where, field, "must be an object")
+    unknown = sorted(set(d) - set(_OBSTACLE_FIELDS))
+    if unknown:
+        raise _err(where, f"{field}.{unknown[0]}", f"unknown field; allowed: {', '.join(_OBSTACLE_FIELDS)}")
+    for k in _OBSTACLE_FIELDS:
+        if k not in d:
+            raise _err(where, f"{field}.{k}", "missing")
+    if not isinstance(d["name"], str):
+        raise _err(where, f"{field}.name", f"must be a string, got {json.dumps(d['name'])}")
+    if d["kind"] not in OBSTACLE_KINDS:
+        raise _err(where, f"{field}.kind", f"{json.dumps(d['kind'])} is not one of {', '.join(OBSTACLE_KINDS)}")
+    size = _vector(where, f"{field}.size_m", d["size_m"], 3)
+    used = _USED_SIZES[d["kind"]]
+    if np.any(size[:used] <= 0) or np.any(size[used:] != 0):
+        raise _err(where, f"{field}.size_m", f"{d['kind']} needs {used} positive entries then zeros, got {size.tolist()}")
+    pos = _vector(where, f"{field}.position_m", d["position_m"], 3)
+    quat = _vector(where, f"{field}.quat_wxyz", d["quat_wxyz"], 4)
+    if abs(np.linalg.norm(quat) - 1.0) > 1e-6:
+        raise _err(where, f"{field}.quat_wxyz", f"norm {np.linalg.norm(quat):.6g} is not 1 (unit quaternion, wxyz)")
+    return Obstacle(d["kind"], tuple(size.tolist()), tuple(pos.tolist()), tuple(quat.tolist()), d["name"])
+
+
+def problem_from_dict(d, where: str = "problem") -> Problem:
+    """Validate a parsed problem dict; `where` names the source in error messages."""
+    if not isinstance(d, dict):
+        raise ProblemError(f"{where}: top level must be a JSON object with fields {', '.join(_FIELDS)}")
+    unknown = sorted(set(d) - set(_FIELDS))
+    if unknown:
+        raise _err(where, unknown[0], f"unknown field; allowed: {', '.join(_FIELDS)}")
+    for k in _FIELDS:
+        if k not in d:
+            raise _err(where, k, "missing")
+    if d["format_version"] != FORMAT_VERSION or not _is_int(d["format_version"]):
+        raise _err(where, "format_version", f"{json.dumps(d['format_version'])} is not supported (expected {FORMAT_VERSION})")
+    if not _is_int(d["env"]) or not 1 <= d["env"] <= 7:
+        raise _err(where, "env", f"{json.dumps(d['env'])} must be an integer 1..7")
+    if not _is_int(d["seed"]) or d["seed"] < 0:
+        raise _err(where, "seed", f"{json.dumps(d['seed'])} must be an integer >= 0")
+    start = _joints(where, "start_rad", d["start_rad"])
+    goal = _joints(where, "goal_rad", d["goal_rad"])
+    if not isinstance(d["obstacles"], list):
+        raise _err(where, "obstacles", "must be a list of obstacle objects")
+    obstacles = tuple(_obstacle(where, i, o) for i, o in enumerate(d["obstacles"]))
+    names = [o.name for o in obstacles]
+    dup = next((n for n in names if names.count(n) > 1), None)
+    if dup is not None:
+        raise _err(where, "obstacles", f"name {json.dumps(dup)} is used twice; names must be unique")
+    problem = Problem(d["env"], d["seed"], obstacles, start, goal, d["format_version"])
+    from fmlog.check import check_configuration  # ground truth for "in collision"
+
+    for field, q in (("start_rad", start), ("goal_rad", goal)):
+        v = check_configuration(obstacles, q)
+        if not v.collision_free:
+            raise _err(where, field, f"configuration is in collision ({v.reason})")
+    return problem
+
+
+def load_problem(path) -> Problem:
+    """Read and validate a problem file; any defect raises ProblemError naming the file and field."""
+    path = Path(path)
+    where = path.name
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ProblemError(f"{path}: no such file") from None
+    except OSError as e:
+        raise ProblemError(f"{path}: cannot read ({e.strerror})") from None
+    try:
+        d = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ProblemError(f"{where}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    return problem_from_dict(d, where)

@@ -1,0 +1,91 @@
+"""`sample_problem(env, seed)`: one planning problem of a scene family, deterministic in (env, seed).
+
+Start of the data flow. A scene is built (`families.build_scene`), then a goal and a start
+configuration are rejection-sampled so that tool0 lies in two different target regions of the
+scene, both within joint limits and free of obstacle and self contact (ground truth,
+`fmlog.check.configs_in_collision`). Sampling is batched: the arm's pose with the pan joint at 0
+is computed for a batch of random joint vectors, then the pan angle is chosen to turn tool0
+towards a random point of the region (the pan joint turns everything about the base axis).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from fmlog.errors import ConfigError, ProblemError
+from fmlog.robot import load_ur5e
+from fmlog.scene.families import BUILDERS, Region, build_scene
+from fmlog.scene.types import Problem
+
+# Joint ranges sampled (a subset of the limits) [rad]: the shoulder lifts the arm above the table.
+_SAMPLE_LOW = np.array([-math.pi, -math.pi, -math.pi, -math.pi, -math.pi, -math.pi])
+_SAMPLE_HIGH = np.array([math.pi, 0.0, math.pi, math.pi, math.pi, math.pi])
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Sampling effort. batch: joint vectors per round; rounds: rounds per region;
+    scene_attempts: scenes drawn (from the same generator) before giving up."""
+
+    batch: int = 1024
+    rounds: int = 6
+    scene_attempts: int = 20
+
+    def __post_init__(self):
+        for name in ("batch", "rounds", "scene_attempts"):
+            v = getattr(self, name)
+            if not (isinstance(v, int) and v >= 1):
+                raise ConfigError(f"SceneConfig.{name} = {v!r}: must be an integer >= 1")
+
+
+def sample_in_region(obstacles, region: Region, rng: np.random.Generator, config: SceneConfig) -> np.ndarray | None:
+    """A free configuration (6,) [rad] with tool0 in `region`, or None after config.rounds rounds."""
+    from fmlog.check import configs_in_collision  # the ground truth decides what is free
+
+    robot = load_ur5e()
+    for _ in range(config.rounds):
+        q = rng.uniform(_SAMPLE_LOW, _SAMPLE_HIGH, (config.batch, 6))
+        q[:, 0] = 0.0
+        p0 = robot.fk(q)[:, :3, 3]  # (batch, 3) tool0 with pan = 0
+        target = region.sample(rng, config.batch)
+        pan = np.arctan2(target[:, 1], target[:, 0]) - np.arctan2(p0[:, 1], p0[:, 0])
+        q[:, 0] = (pan + math.pi) % (2 * math.pi) - math.pi
+        c, s = np.cos(q[:, 0]), np.sin(q[:, 0])
+        p = np.stack([c * p0[:, 0] - s * p0[:, 1], s * p0[:, 0] + c * p0[:, 1], p0[:, 2]], 1)
+        cand = q[region.contains(p)]
+        for lo in range(0, len(cand), 32):
+            chunk = cand[lo : lo + 32]
+            bad = configs_in_collision(obstacles, chunk)
+            if not bad.all():
+                return chunk[int(np.flatnonzero(~bad)[0])]
+    return None
+
+
+def sample_problem(env: int, seed: int, config: SceneConfig = SceneConfig()) -> Problem:
+    """One problem of family `env` (1..7), deterministic in (env, seed)."""
+    if env not in BUILDERS:
+        raise ConfigError(f"env = {env!r}: must be one of {sorted(BUILDERS)}")
+    if not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ConfigError(f"seed = {seed!r}: must be an integer >= 0")
+    rng = np.random.default_rng(np.random.SeedSequence([int(env), int(seed)]))
+    for _ in range(config.scene_attempts):
+        obstacles, regions = build_scene(env, rng)
+        order = rng.permutation(len(regions))
+        goal = start = None
+        for gi in order:
+            goal = sample_in_region(obstacles, regions[gi], rng, config)
+            if goal is not None:
+                break
+        if goal is None:
+            continue
+        for si in order:
+            if si != gi:
+                start = sample_in_region(obstacles, regions[si], rng, config)
+                if start is not None:
+                    break
+        if start is not None:
+            return Problem(int(env), int(seed), obstacles, start, goal)
+    raise ProblemError(f"env {env} seed {seed}: no free start and goal found in {config.scene_attempts} scenes")
