@@ -5,7 +5,7 @@ Data flow: scene -> **render** -> segment. `render(problem, RenderConfig(), rng)
 pybullet is imported only inside this package.
 """
 
-from fmlog.render.bullet import CLASS_BACKGROUND, CLASS_OBSTACLE, CLASS_ROBOT  # noqa: F401
+from fmlog.render.bullet import CLASS_BACKGROUND, CLASS_OBSTACLE, CLASS_ROBOT, BulletScene  # noqa: F401
 from fmlog.render.camera import intrinsics, linearize_depth, look_at  # noqa: F401
 from fmlog.render.config import RenderConfig  # noqa: F401
 from fmlog.render.render import CameraView, RenderResult, render  # noqa: F401
