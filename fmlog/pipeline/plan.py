@@ -1,0 +1,162 @@
+"""One planning problem through the whole chain, recorded.
+
+render -> segment -> reconstruct (perception, from one camera of the six) -> seed -> optimize ->
+check (ground truth, every optimized seed). `perceive` and `seed_and_optimize` are separate so
+evaluation can perceive once and try every initializer on the same collision field.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from fmlog.check import CheckConfig, check
+from fmlog.optimize import OptimizeConfig, optimize
+from fmlog.pipeline.rng import StageSeeds
+from fmlog.reconstruct import ReconstructConfig, reconstruct
+from fmlog.render import RenderConfig, render
+from fmlog.scene.types import Problem
+from fmlog.seed import SeedCondition, make_initializer
+from fmlog.segment import SegmentConfig, segment
+
+SDF_TOPIC = "/perception/sdf"
+INPUTS_TOPIC = "/plan/inputs"
+
+
+@dataclass(frozen=True)
+class PlanConfig:
+    """Everything one `fmlog plan` run depends on (recorded as run metadata)."""
+
+    init: str = "linear-batch"
+    num_seeds: int = 10
+    iterations: int = 25
+    camera: int = 0  # the view the planner perceives from (all cameras are rendered and recorded)
+    run_seed: int = 0
+    checkpoint_dir: str | None = None  # None: the checkpoints shipped in fmlog/seed/checkpoints
+    device: str = "cpu"
+    record_stride: int = 5  # trajectories every n-th optimizer iteration (costs: every iteration)
+    render: RenderConfig = RenderConfig()
+    segment: SegmentConfig = SegmentConfig()
+    reconstruct: ReconstructConfig = ReconstructConfig()
+    optimize: OptimizeConfig = OptimizeConfig()
+    check: CheckConfig = CheckConfig()
+
+
+@dataclass
+class Perception:
+    """What the planner knows of the scene: the labelled cloud (N, 4) and the collision field."""
+
+    points: np.ndarray
+    sdf: object  # fmlog.field.VoxelSdf
+    times_s: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class PlanOutcome:
+    init: str
+    success: bool
+    best_seed: int
+    seeds_rad: np.ndarray  # (S, T, D)
+    trajectories_rad: np.ndarray  # (S, T, D) optimized
+    feasible: np.ndarray  # (S,) ground truth
+    verdicts: list
+    times_s: dict[str, float]
+    optimize_result: object = None
+
+    def summary(self) -> dict:
+        return {"init": self.init, "success": self.success, "best_seed": self.best_seed,
+                "num_seeds": int(len(self.feasible)), "num_feasible": int(self.feasible.sum()),
+                **{f"{k}_s": v for k, v in self.times_s.items()}}
+
+
+def ee_paths(q_rad: np.ndarray) -> np.ndarray:
+    """(S, T, D) [rad] -> (S, T, 3) tool0 positions [m]."""
+    from fmlog.robot import load_ur5e
+
+    return load_ur5e().fk(np.asarray(q_rad, dtype=np.float64))[..., :3, 3].astype(np.float32)
+
+
+def perceive(problem: Problem, config: PlanConfig, rec, seeds: StageSeeds, cameras: int | None = None) -> Perception:
+    """Render the cameras, segment `config.camera`'s view, reconstruct the collision field."""
+    times = {}
+    rcfg = config.render if cameras is None else _with(config.render, num_cameras=cameras)
+    with rec.stage("render"):
+        t0 = time.perf_counter()
+        rendered = render(problem, rcfg, seeds.numpy("render"))
+        times["render"] = time.perf_counter() - t0
+        for i, v in enumerate(rendered.views):
+            rec.camera(i, v.depth_m, v.segmentation, v.K, v.T_base_cam)
+        rec.metrics("render", rendered.summary())
+    view = rendered.views[config.camera]
+    with rec.stage("segment"):
+        t0 = time.perf_counter()
+        seg = segment(view.depth_m, view.segmentation, view.K, view.T_base_cam, problem.start_rad,
+                      config.segment, seeds.numpy("segment"), camera=f"camera {config.camera}")
+        times["segment"] = time.perf_counter() - t0
+        rec.points("/perception/points_full", seg.xyz_m, seg.labels, camera=config.camera)
+        rec.points("/perception/points", seg.points[:, :3], seg.points[:, 3].astype(np.int32))
+        rec.metrics("segment", seg.summary())
+    with rec.stage("reconstruct"):
+        t0 = time.perf_counter()
+        rc = reconstruct(seg.obstacle_xyz_m, view.T_base_cam, config.reconstruct)
+        times["reconstruct"] = time.perf_counter() - t0
+        if len(rc.mesh_triangles):
+            rec.mesh("/perception/mesh", rc.mesh_vertices_m, rc.mesh_triangles)
+        rec.arrays(SDF_TOPIC, {"voxel_m": float(rc.sdf.voxel_m)}, origin_m=np.asarray(rc.sdf.origin_m, dtype=np.float64),
+                   sdf_m=np.asarray(rc.sdf.sdf_m, dtype=np.float32))
+        rec.metrics("reconstruct", rc.summary())
+    return Perception(points=seg.points.astype(np.float32), sdf=rc.sdf, times_s=times)
+
+
+def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConfig, rec, seeds: StageSeeds,
+                      initializer=None, check_snapshots: bool = False) -> PlanOutcome:
+    """Seed with `config.init`, optimize on the perceived field, check every seed on the true scene."""
+    init = initializer or make_initializer(config.init, checkpoint_dir=config.checkpoint_dir, device=config.device)
+    times = dict(perception.times_s)
+    cond = SeedCondition(np.asarray(problem.start_rad), np.asarray(problem.goal_rad), perception.points)
+    with rec.stage("seed"):
+        sr = init.sample(cond, config.num_seeds, seeds.torch("seed"))
+        times["seed"] = sr.time_s
+        q0 = sr.trajectories_rad.detach().cpu().float().numpy()
+        rec.trajectories("/seed/trajectories", q0, ee_paths(q0), init=config.init)
+        rec.arrays(INPUTS_TOPIC, {"init": config.init, "stage_seeds": seeds.as_dict()},
+                   start_rad=np.asarray(problem.start_rad), goal_rad=np.asarray(problem.goal_rad),
+                   points=perception.points, seeds_rad=q0)
+        rec.metrics("seed", sr.summary())
+    opt_cfg = _with(config.optimize, iterations=config.iterations, record_stride=1)
+    with rec.stage("optimize"):
+        res = optimize(sr.trajectories_rad.float(), torch.as_tensor(np.asarray(problem.start_rad), dtype=torch.float32),
+                       torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32), perception.sdf, opt_cfg,
+                       seeds.torch("optimize"))
+        times["optimize"] = res.time_s
+        for h in res.history:
+            q = None
+            if h.q is not None and h.iteration % max(1, config.record_stride) == 0:
+                q = h.q.detach().cpu().float().numpy()
+            rec.iterate(h.iteration, h.cost.detach().cpu().numpy(),
+                        {k: v.detach().cpu().numpy() for k, v in h.terms.items()}, q)
+        q1 = res.trajectories_rad.detach().cpu().float().numpy()
+        rec.trajectories("/optimize/result", q1, ee_paths(q1), init=config.init, best_seed=int(res.best_index))
+        rec.metrics("optimize", res.summary())
+    with rec.stage("check"):
+        t0 = time.perf_counter()
+        verdicts = [check(problem, q.astype(np.float64), config.check) for q in q1]
+        times["check"] = time.perf_counter() - t0
+        feasible = np.array([v.feasible for v in verdicts], dtype=bool)
+        rec.arrays("/check/verdict", {"verdicts": [v.summary() for v in verdicts]}, feasible=feasible)
+        for v in verdicts:
+            rec.metrics("check", v.summary())
+    cost = res.cost.detach().cpu().numpy()
+    best = int(np.flatnonzero(feasible)[np.argmin(cost[feasible])]) if feasible.any() else int(res.best_index)
+    outcome = PlanOutcome(config.init, bool(feasible.any()), best, q0, q1, feasible, verdicts, times, res)
+    rec.metrics("plan", outcome.summary())
+    return outcome
+
+
+def _with(cfg, **changes):
+    import dataclasses
+
+    return dataclasses.replace(cfg, **changes)

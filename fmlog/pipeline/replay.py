@@ -1,0 +1,85 @@
+"""Deterministic replay of a recorded plan: re-run seeding and optimization from the recorded inputs.
+
+Inputs are read back from the run's MCAP (cloud, collision field, start, goal, seeds, stage seeds)
+and its config.json; the re-run result is compared bit for bit with the recorded one.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from fmlog.errors import RecordingError
+from fmlog.pipeline.config_io import from_dict
+from fmlog.pipeline.plan import INPUTS_TOPIC, SDF_TOPIC, PlanConfig
+from fmlog.pipeline.run_dir import CONFIG_FILE, recording_path
+
+
+@dataclass
+class ReplayResult:
+    identical: bool
+    seeds_identical: bool | None  # None when the initializer could not be rebuilt here
+    trajectories_identical: bool
+    max_abs_diff_rad: float
+    time_s: float
+
+    def summary(self) -> dict:
+        return {"identical": self.identical, "seeds_identical": self.seeds_identical,
+                "trajectories_identical": self.trajectories_identical,
+                "max_abs_diff_rad": self.max_abs_diff_rad, "time_s": self.time_s}
+
+
+def _one(path: Path, topic: str):
+    from fmlog.record import read_arrays
+
+    bundles = read_arrays([path], topic)
+    if not bundles:
+        raise RecordingError(f"{path}: no {topic} message; the run did not get that far (see `fmlog recordings verify`)")
+    return bundles[-1]
+
+
+def replay(run_dir) -> ReplayResult:
+    from fmlog.field import VoxelSdf
+    from fmlog.optimize import optimize
+    from fmlog.seed import SeedCondition, make_initializer
+
+    run_dir = Path(run_dir)
+    mcap = recording_path(run_dir)
+    cfg_path = run_dir / CONFIG_FILE
+    if not cfg_path.exists():
+        raise RecordingError(f"{run_dir}: no {CONFIG_FILE}; expected the folder written by `fmlog plan --out`")
+    config: PlanConfig = from_dict(PlanConfig, json.loads(cfg_path.read_text()), where=str(cfg_path))
+    inputs, sdf_b, result = _one(mcap, INPUTS_TOPIC), _one(mcap, SDF_TOPIC), _one(mcap, "/optimize/result")
+    seeds = inputs.attrs["stage_seeds"]
+    t0 = time.perf_counter()
+    seeds_identical = None
+    try:
+        init = make_initializer(config.init, checkpoint_dir=config.checkpoint_dir, device=config.device)
+        cond = SeedCondition(inputs.arrays["start_rad"], inputs.arrays["goal_rad"], inputs.arrays["points"])
+        again = init.sample(cond, config.num_seeds, torch.Generator().manual_seed(int(seeds["seed"])))
+        seeds_identical = bool(np.array_equal(again.trajectories_rad.detach().cpu().float().numpy(),
+                                              inputs.arrays["seeds_rad"]))
+    except Exception as err:  # noqa: BLE001 - a missing checkpoint only skips the seed comparison
+        from fmlog.errors import FmlogError
+
+        if not isinstance(err, FmlogError):
+            raise
+    field = VoxelSdf(np.asarray(sdf_b.arrays["origin_m"]), float(sdf_b.attrs["voxel_m"]), sdf_b.arrays["sdf_m"])
+    import dataclasses
+
+    opt_cfg = dataclasses.replace(config.optimize, iterations=config.iterations, record_stride=1)
+    res = optimize(torch.as_tensor(inputs.arrays["seeds_rad"]).float(),
+                   torch.as_tensor(inputs.arrays["start_rad"], dtype=torch.float32),
+                   torch.as_tensor(inputs.arrays["goal_rad"], dtype=torch.float32), field, opt_cfg,
+                   torch.Generator().manual_seed(int(seeds["optimize"])))
+    q = res.trajectories_rad.detach().cpu().float().numpy()
+    recorded = result.arrays["q_rad"]
+    same = bool(q.shape == recorded.shape and np.array_equal(q, recorded))
+    diff = float(np.max(np.abs(q - recorded))) if q.shape == recorded.shape else float("inf")
+    identical = same and seeds_identical is not False
+    return ReplayResult(identical, seeds_identical, same, diff, time.perf_counter() - t0)

@@ -1,0 +1,38 @@
+"""`fmlog replay recordings/<run>/ [--view]`: re-run a recorded plan and report whether it is identical."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+
+def add_arguments(p) -> None:
+    p.add_argument("run_dir", help="a folder written by `fmlog plan --out`")
+    p.add_argument("--view", action="store_true", help="open the run's .rrd in the Rerun viewer afterwards")
+
+
+def run(args) -> int:
+    from fmlog.pipeline.replay import replay
+    from fmlog.pipeline.run_dir import recording_path
+
+    result = replay(args.run_dir)
+    json.dump(result.summary(), sys.stdout, indent=2)
+    print()
+    if args.view:
+        _open_viewer(recording_path(args.run_dir, ".rrd"))
+    return 0
+
+
+def _open_viewer(rrd) -> None:
+    """Start the Rerun viewer (the `rerun` executable installed with rerun-sdk) on the file."""
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    from fmlog.errors import FmlogError
+
+    exe = Path(sys.executable).parent / "rerun"
+    exe = str(exe) if exe.exists() else shutil.which("rerun")
+    if exe is None:
+        raise FmlogError(f"no `rerun` viewer executable found; install rerun-sdk, then run: rerun {rrd}")
+    subprocess.Popen([exe, str(rrd)])
