@@ -197,7 +197,7 @@ def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingS
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)
             opt.step()
-            run_loss += float(loss)
+            run_loss += loss.item()
         model.eval()
         metrics = {"epoch": epoch, "train_loss": run_loss / steps, "lr": opt.param_groups[0]["lr"],
                    "epoch_time_s": time.perf_counter() - t_ep}
