@@ -26,20 +26,29 @@ TABLE_RGBA = (150, 130, 110, 255)
 
 
 def blueprint(num_cameras: int) -> rrb.Blueprint:
-    """3-D scene | (depth-image grid over cost plots)."""
+    """3-D scene | (row of depth images over the cost plots, on the `opt_iter` timeline)."""
     cams = [rrb.Spatial2DView(name=f"camera {i} depth", origin=f"/camera/{i}", contents=["$origin/depth"])
             for i in range(num_cameras)]
-    right = [rrb.Grid(*cams, name="depth")] if cams else []
-    right.append(rrb.TimeSeriesView(name="cost", origin="/optimize/iterate"))
+    right = [rrb.Grid(*cams, name="depth", grid_columns=min(num_cameras, 3))] if cams else []
+    right.append(rrb.Horizontal(
+        rrb.TimeSeriesView(name="cost per seed", origin="/optimize/iterate/cost",
+                           plot_legend=rrb.PlotLegend(visible=False)),
+        rrb.TimeSeriesView(name="cost terms", origin="/optimize/iterate/terms",
+                           plot_legend=rrb.PlotLegend(visible=False))))
+    hidden = [f"- /camera/{i}/{kind}" for i in range(num_cameras) for kind in ("depth", "segmentation")]
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial3DView(name="scene", origin="/", contents=[
-                "/scene/**", "/perception/**", "/seed/**", "/optimize/**", "/camera/**",
-                "- /camera/*/segmentation", "- /metrics/**"]),
-            rrb.Vertical(*right, row_shares=[3, 2] if cams else None),
+            rrb.Spatial3DView(
+                name="scene", origin="/",
+                contents=["/scene/**", "/perception/points/**", "/perception/mesh/**", "/seed/**", "/optimize/**",
+                          "/camera/**", *hidden],
+                eye_controls=rrb.archetypes.EyeControls3D(position=(2.2, -1.6, 1.5), look_target=(0.3, 0.0, 0.2),
+                                                          eye_up=(0.0, 0.0, 1.0)),
+            ),
+            rrb.Vertical(*right, row_shares=[1, 2] if cams else None),
             column_shares=[3, 2],
         ),
-        rrb.TimePanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed", timeline=tp.TIMELINE_OPT_ITER),
         collapse_panels=True,
     )
 
@@ -63,6 +72,7 @@ class RerunStream:
         self.rec.log("/run/metadata", rr.TextDocument("```json\n" + json.dumps(metadata, indent=2) + "\n```",
                                                       media_type=rr.MediaType.MARKDOWN), static=True)
         self.rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        self.set_time(tp.TIMELINE_OPT_ITER, 0)  # so pre-optimization data shows on the opt_iter timeline
         self.rec.log("/camera", _classes(tp.SEGMENTATION_CLASSES), static=True)
         self.rec.log("/perception", _classes(tp.POINT_CLASSES), static=True)
 
