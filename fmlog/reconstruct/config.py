@@ -18,8 +18,8 @@ SDF_METHODS = ("edt", "raycast")
 class ReconstructConfig:
     """Obstacle reconstruction settings.
 
-    method "extrude": every observed obstacle point marks the voxels on its view ray from the
-    point to extrude_m behind it (space just behind a seen surface is probably solid).
+    method "extrude": every observed obstacle point marks the voxels on its view ray from
+    surface_offset_m to extrude_m behind it (space just behind a seen surface is probably solid).
     sdf_method "edt": signed Euclidean distance transform of the occupancy (scipy);
     "raycast": open3d RaycastingScene.compute_signed_distance on the voxel-surface mesh.
     """
@@ -29,6 +29,7 @@ class ReconstructConfig:
     shape: tuple[int, int, int] = (64, 64, 40)
     method: str = "extrude"
     extrude_m: float = 0.1
+    surface_offset_m: float = 0.015  # extrusion starts this far behind each seen point (half a voxel)
     sdf_method: str = "edt"
     min_points: int = 1
     build_mesh: bool = True
@@ -44,6 +45,8 @@ class ReconstructConfig:
             raise ConfigError(f"ReconstructConfig.sdf_method={self.sdf_method!r}: allowed {SDF_METHODS}")
         if not 0.0 <= self.extrude_m <= 1.0:
             raise ConfigError(f"ReconstructConfig.extrude_m={self.extrude_m}: allowed [0, 1] m")
+        if not 0.0 <= self.surface_offset_m <= self.voxel_m:
+            raise ConfigError(f"ReconstructConfig.surface_offset_m={self.surface_offset_m}: allowed [0, voxel_m]")
         if self.min_points < 1:
             raise ConfigError(f"ReconstructConfig.min_points={self.min_points}: need >= 1")
 

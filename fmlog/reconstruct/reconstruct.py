@@ -70,7 +70,8 @@ def reconstruct(obstacle_xyz_m, T_base_cam, config: ReconstructConfig) -> Recons
     xyz = xyz[np.all(np.isfinite(xyz), axis=1)]
     lo, hi = np.asarray(config.origin_m), np.asarray(config.upper_m)
     in_grid = int(np.all((xyz >= lo) & (xyz < hi), axis=1).sum())
-    occ = extrude_occupancy(xyz, T_base_cam[:3, 3], config.extrude_m, config.origin_m, config.voxel_m, config.shape)
+    occ = extrude_occupancy(xyz, T_base_cam[:3, 3], config.extrude_m, config.origin_m, config.voxel_m, config.shape,
+                            config.surface_offset_m)
     t1 = time.perf_counter()
     verts, tris = np.zeros((0, 3), np.float32), np.zeros((0, 3), np.int32)
     if config.build_mesh or config.sdf_method == "raycast":

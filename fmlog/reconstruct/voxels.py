@@ -10,29 +10,32 @@ import numpy as np
 from scipy.ndimage import distance_transform_edt
 
 
-def extrude_occupancy(xyz_m: np.ndarray, eye_m: np.ndarray, extrude_m: float, origin_m, voxel_m: float, shape) -> np.ndarray:
-    """Occupancy (X, Y, Z) bool: the voxels holding the points (M, 3) [m], plus the voxels on the
-    view ray from each such voxel's centre to extrude_m [m] behind it (away from the camera centre
-    eye_m (3,)), sampled every half voxel. Extruding from the occupied voxels rather than from every
-    point costs at most half a voxel of ray offset and is ~10x cheaper (a voxel holds ~15 points)."""
+def extrude_occupancy(xyz_m: np.ndarray, eye_m: np.ndarray, extrude_m: float, origin_m, voxel_m: float, shape,
+                      offset_m: float = 0.0) -> np.ndarray:
+    """Occupancy (X, Y, Z) bool: voxels on the view ray of each point (M, 3) [m] from offset_m to
+    extrude_m [m] behind it (away from the camera centre eye_m (3,)), sampled every half voxel.
+
+    offset_m ~ half a voxel removes the outward bias of voxelizing surface points (a voxel holding
+    a surface point has its centre in front of the surface half the time). Points are first thinned
+    to one per half-voxel cell (a 3 cm voxel face holds ~15 points at 320x240), which costs nothing
+    in coverage and ~4x in time.
+    """
     X, Y, Z = shape
     occ = np.zeros(X * Y * Z, dtype=bool)
     origin = np.asarray(origin_m, np.float32)
     u = (np.asarray(xyz_m, np.float32) - origin) / np.float32(voxel_m)  # voxel units
-    u = u[np.all((u >= 0) & (u < np.array(shape, np.float32)), axis=1)]
-    ijk = u.astype(np.int64)  # floor, since u >= 0
-    occ[(ijk[:, 0] * Y + ijk[:, 1]) * Z + ijk[:, 2]] = True
-    n_steps = int(np.ceil(extrude_m / (0.5 * voxel_m)))
-    if n_steps == 0:
-        return occ.reshape(shape)
-    surface = np.flatnonzero(occ)
-    centre = np.stack([surface // (Y * Z), (surface // Z) % Y, surface % Z], axis=1).astype(np.float32) + 0.5
-    ray = centre - (np.asarray(eye_m, np.float32) - origin) / np.float32(voxel_m)
+    cell = np.floor(u * 2.0).astype(np.int64)
+    cell -= cell.min(axis=0)
+    dims = cell.max(axis=0) + 1
+    _, first = np.unique((cell[:, 0] * dims[1] + cell[:, 1]) * dims[2] + cell[:, 2], return_index=True)
+    u = u[first]
+    ray = u - (np.asarray(eye_m, np.float32) - origin) / np.float32(voxel_m)
     ray /= np.maximum(np.linalg.norm(ray, axis=1, keepdims=True), 1e-9)
+    t0, t1 = offset_m / voxel_m, max(offset_m, extrude_m) / voxel_m
     hi = np.array(shape, dtype=np.float32)
-    for t in np.linspace(0.0, extrude_m / voxel_m, n_steps + 1, dtype=np.float32)[1:]:
-        p = centre + t * ray
-        p = p[np.all((p >= 0) & (p < hi), axis=1)].astype(np.int64)
+    for t in np.linspace(t0, t1, max(1, int(np.ceil((t1 - t0) * 2.0))) + 1, dtype=np.float32):
+        p = u + t * ray
+        p = p[np.all((p >= 0) & (p < hi), axis=1)].astype(np.int64)  # floor, since p >= 0
         occ[(p[:, 0] * Y + p[:, 1]) * Z + p[:, 2]] = True
     return occ.reshape(shape)
 
