@@ -84,7 +84,8 @@ def main() -> None:
               f"occupancy {1e3 * np.median(st['occupancy_s']):.1f}, EDT SDF {1e3 * np.median(st['sdf_s']):.1f}; "
               f"mesh adds {1e3 * np.median(st['mesh_s']):.1f})")
     allp = np.concatenate([stats[e]["perception_s"] for e in stats])
-    print(f"\nall families: perception median {1e3 * np.median(allp):.1f} ms, p90 {1e3 * np.percentile(allp, 90):.1f} ms")
+    print(f"\nall families: perception median {1e3 * np.median(allp):.1f} ms, p90 {1e3 * np.percentile(allp, 90):.1f} ms, "
+          f"min {1e3 * allp.min():.1f} ms (the min approximates an uncontended machine)")
 
 
 if __name__ == "__main__":
