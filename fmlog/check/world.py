@@ -88,8 +88,6 @@ class RobotGeometry:
             self.link_centre[j] = centre
             self.link_radius[j] = np.max(np.linalg.norm(c - centre, axis=1) + self.sphere_radius[ks])
             self.link_spheres[j, : len(ks)] = ks
-        obstacle_caps = [i for i, c in enumerate(caps) if c.link in robot.obstacle_links]
-        self.obstacle_spheres = np.flatnonzero(np.isin(self.sphere_capsule, obstacle_caps))
         pairs = set(tuple(sorted(p)) for p in robot.self_collision_pairs)
         ia, ib = [], []
         for a in range(len(s_cap)):
@@ -106,7 +104,7 @@ class RobotGeometry:
     def sphere_centres(self, T_base_link: np.ndarray) -> np.ndarray:
         """(M, 7, 4, 4) -> cover sphere centres (M, K, 3) [m] in the base frame."""
         T = T_base_link[:, self.sphere_link]  # (M, K, 4, 4)
-        return np.einsum("mkij,kj->mki", T[..., :3, :3], self.sphere_centre_link) + T[..., :3, 3]
+        return np.matmul(T[..., :3, :3], self.sphere_centre_link[:, :, None])[..., 0] + T[..., :3, 3]
 
     def capsule_transform(self, T_base_link: np.ndarray, m: int, capsule: int) -> fcl.Transform:
         T = T_base_link[m, self.capsule_link[capsule]] @ self.T_link_capsule[capsule]
@@ -154,31 +152,50 @@ class CollisionWorld:
             self.fcl_objects.append(fcl.CollisionObject(_fcl_shape(o), fcl.Transform(T[:3, :3], T[:3, 3])))
         self.num_fcl_calls = 0
         geo = self.geo
-        # (obstacle-link sphere, obstacle) pairs never tested: exempt table contacts, see above.
+        # (cover sphere, obstacle) pairs never tested: exempt table contacts, see TABLE_NAME.
         is_table = np.array([o.name == TABLE_NAME for o in self.obstacles], dtype=bool)
         self.exempt_sphere = np.isin(geo.sphere_link, _TABLE_EXEMPT_LINKS)[:, None] & is_table[None, :]  # (K, O)
+        self.kind_index = {c: np.flatnonzero(self.kind == c) for c in range(3) if np.any(self.kind == c)}
         self.Rt_t = np.einsum("oji,oj->oi", self.R, self.t)  # (O, 3): R_o^T t_o
 
     # ---- broad phase -------------------------------------------------------------------------
-    def _distance(self, local: np.ndarray, o: np.ndarray | slice) -> np.ndarray:
-        """Exact distance [m] (0 inside) of points given in obstacle frames; local (..., 3), o indexes obstacles."""
-        half, kind = self.half[o], self.kind[o]
-        box = np.linalg.norm(np.maximum(np.abs(local) - half, 0.0), axis=-1)
-        radial = np.maximum(np.linalg.norm(local[..., :2], axis=-1) - half[..., 0], 0.0)
-        cyl = np.hypot(radial, np.maximum(np.abs(local[..., 2]) - half[..., 1], 0.0))
-        sph = np.maximum(np.linalg.norm(local, axis=-1) - half[..., 0], 0.0)
-        return np.where(kind == 0, box, np.where(kind == 1, cyl, sph))
+    @staticmethod
+    def _kind_distance(code: int, local: np.ndarray, half: np.ndarray) -> np.ndarray:
+        """Exact distance [m] (0 inside) of points in an obstacle's frame; local, half (..., 3)."""
+        if code == 0:
+            return np.sqrt(np.square(np.maximum(np.abs(local) - half, 0.0)).sum(-1))
+        if code == 1:
+            radial = np.maximum(np.sqrt(np.square(local[..., :2]).sum(-1)) - half[..., 0], 0.0)
+            return np.hypot(radial, np.maximum(np.abs(local[..., 2]) - half[..., 1], 0.0))
+        return np.maximum(np.sqrt(np.square(local).sum(-1)) - half[..., 0], 0.0)
+
+    def _distance_all(self, local: np.ndarray) -> np.ndarray:
+        """local (..., O, 3) -> (..., O): each point against every obstacle (in that obstacle's frame)."""
+        out = np.empty(local.shape[:-1])
+        for code, idx in self.kind_index.items():
+            out[..., idx] = self._kind_distance(code, local[..., idx, :], self.half[idx])
+        return out
+
+    def _distance_rows(self, local: np.ndarray, o: np.ndarray) -> np.ndarray:
+        """local (N, k, 3) against obstacle o[n] per row -> (N, k)."""
+        out = np.empty(local.shape[:-1])
+        kind = self.kind[o]
+        for code in self.kind_index:
+            rows = np.flatnonzero(kind == code)
+            if rows.size:
+                out[rows] = self._kind_distance(code, local[rows], self.half[o[rows]][:, None])
+        return out
 
     def _obstacle_candidates(self, T: np.ndarray, centres: np.ndarray) -> np.ndarray:
         """T (M, 7, 4, 4), cover centres (M, K, 3) -> unique (m, capsule, obstacle) rows that may touch."""
         geo = self.geo
         M, O = len(T), len(self.obstacles)
         Tl = T[:, geo.obstacle_link_ids]  # (M, L, 4, 4)
-        lc = np.einsum("mlij,lj->mli", Tl[..., :3, :3], geo.link_centre) + Tl[..., :3, 3]  # (M, L, 3)
+        lc = np.matmul(Tl[..., :3, :3], geo.link_centre[:, :, None])[..., 0] + Tl[..., :3, 3]  # (M, L, 3)
         # local_o = R_o^T (p - t_o), all obstacles at once with one matmul
         Rflat = self.R.transpose(1, 0, 2).reshape(3, 3 * O)  # columns: obstacle o, axis i
         local = (lc.reshape(-1, 3) @ Rflat).reshape(M, -1, O, 3) - self.Rt_t
-        near = self._distance(local, slice(None)) <= geo.link_radius[None, :, None] + _EPS_M  # (M, L, O)
+        near = self._distance_all(local) <= geo.link_radius[None, :, None] + _EPS_M  # (M, L, O)
         m, j, o = np.nonzero(near)
         if m.size == 0:
             return np.zeros((0, 3), dtype=int)
@@ -186,8 +203,8 @@ class CollisionWorld:
         valid = ks >= 0
         ks = np.where(valid, ks, 0)
         p = centres[m[:, None], ks]  # (N, kmax, 3)
-        loc = np.einsum("nji,nkj->nki", self.R[o], p - self.t[o][:, None])
-        d = self._distance(loc, o[:, None])
+        loc = np.matmul(p - self.t[o][:, None], self.R[o])  # rows: (R_o^T (p - t_o))^T
+        d = self._distance_rows(loc, o)
         hit = valid & (d <= geo.sphere_radius[ks] + _EPS_M) & ~self.exempt_sphere[ks, o[:, None]]
         n, k = np.nonzero(hit)
         if n.size == 0:
@@ -224,7 +241,7 @@ class CollisionWorld:
         self.num_fcl_calls += 1
         return fcl.collide(a, b, self.request, fcl.CollisionResult()) > 0
 
-    def first_hit(self, q: np.ndarray, self_collision: bool = True, chunk: int = 512) -> Hit | None:
+    def first_hit(self, q: np.ndarray, self_collision: bool = True, chunk: int = 128) -> Hit | None:
         """q: (M, 6) [rad], in motion order -> the earliest colliding configuration, or None."""
         q = np.asarray(q, float).reshape(-1, 6)
         for lo in range(0, len(q), chunk):

@@ -82,7 +82,7 @@ def _radial_frame(rng: np.random.Generator, r_min: float, r_max: float) -> _Fram
     return _Frame((r * math.cos(yaw), r * math.sin(yaw)), yaw)
 
 
-def _open_box(f: _Frame, name: str, centre, size, open_side: str = "top") -> list[Obstacle]:
+def _open_box(f: _Frame, name: str, centre, size) -> list[Obstacle]:
     """Bottom and walls of a box open at the top (a bin or a drawer); centre/size in the frame."""
     cx, cy, cz = centre
     sx, sy, sz = size
@@ -163,7 +163,7 @@ def dresser(rng: np.random.Generator):
             dh = row_h - 0.04
             name = f"drawer{col}{r}"
             obs += _open_box(f, name, (-pull / 2, yc, zc), (pull, half_w - 0.02, dh))
-            regions.append(f.region(name, (-pull / 2, yc, zc + 0.0), (pull / 2 - 0.09, half_w / 2 - 0.09, dh / 2 - 0.02)))
+            regions.append(f.region(name, (-pull / 2, yc, zc), (pull / 2 - 0.09, half_w / 2 - 0.09, dh / 2 - 0.02)))
     obs.append(f.box("dresser_mirror", (0.03, width, 0.35), (depth - 0.05, 0, height + 0.175)))
     return obs, regions
 
