@@ -103,10 +103,10 @@ MODEL_PRESETS: dict[str, ModelConfig] = {
         sa_mlp=((16, 16), (32, 32), (32,)), tf_encoder_layers=1, tf_decoder_layers=2,
     ),
     "cpu": ModelConfig(
-        preset="cpu", latent_dim=128, num_layers=5, num_heads=4, mlp_ratio=2.0, se_reduction=8,
+        preset="cpu", latent_dim=128, num_layers=3, num_heads=4, mlp_ratio=2.0, se_reduction=8,
         cloud_dim=128, start_dim=64, goal_dim=64, time_dim=64, num_points=256,
         sa_npoints=(64, 16), sa_radii_m=(0.15, 0.4), sa_nsample=(16, 16),
-        sa_mlp=((32, 32, 64), (64, 128), (128,)), tf_encoder_layers=2, tf_decoder_layers=4,
+        sa_mlp=((32, 32, 64), (64, 128), (128,)), tf_encoder_layers=1, tf_decoder_layers=2,
     ),
     "paper": ModelConfig(
         preset="paper", latent_dim=512, num_layers=9, num_heads=8, mlp_ratio=4.0, se_reduction=8,

@@ -33,10 +33,10 @@ class TrainConfig:
     """preset: ModelConfig preset name; warmup_epochs then cosine decay to lr * min_lr_ratio (if cosine)."""
 
     preset: str = "cpu"
-    epochs: int = 60
+    epochs: int = 40
     batch_size: int = 64
     lr: float = 1e-3
-    warmup_epochs: int = 3
+    warmup_epochs: int = 2
     cosine: bool = True
     min_lr_ratio: float = 0.01
     weight_decay: float = 0.01
@@ -62,7 +62,9 @@ class TrainConfig:
 
 TRAIN_PRESETS: dict[str, TrainConfig] = {
     "tiny": TrainConfig(preset="tiny", epochs=5, batch_size=16, lr=2e-3, warmup_epochs=1, progress=False),
-    "cpu": TrainConfig(preset="cpu", epochs=60, batch_size=64, lr=1e-3, warmup_epochs=3),
+    # cpu: ~19 GFLOP per fwd+bwd step of 64 (FM), 32 steps per epoch on 2,000 problems -> ~20-30 s per
+    # epoch on 2 free cores, so 40 epochs fit the ~25 minute budget (estimate, see the seed report).
+    "cpu": TrainConfig(preset="cpu", epochs=40, batch_size=64, lr=1e-3, warmup_epochs=2),
     "paper": TrainConfig(preset="paper", epochs=1000, batch_size=64, lr=3e-4, warmup_epochs=100, device="auto"),
 }
 
