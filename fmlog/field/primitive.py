@@ -19,10 +19,6 @@ from fmlog.scene.types import OBSTACLE_KINDS, Obstacle
 _TINY = 1e-30  # keeps sqrt differentiable at 0 without moving any distance measurably
 
 
-def _safe_norm(x: torch.Tensor) -> torch.Tensor:
-    return (x * x).sum(-1).clamp_min(_TINY).sqrt()
-
-
 class PrimitiveSdf:
     """Signed distance [m] to the union of obstacles (min over them); negative inside."""
 
@@ -55,31 +51,79 @@ class PrimitiveSdf:
 
     def query(self, points_m: torch.Tensor) -> torch.Tensor:
         """points_m: (..., 3) [m] -> signed distance (...) [m] (1e3 everywhere when there are no obstacles)."""
-        t = self._tensors(points_m.device, points_m.dtype)
-        dists = []
+        return self.query_xyz(points_m[..., 0], points_m[..., 1], points_m[..., 2])
+
+    def query_xyz(self, x_m: torch.Tensor, y_m: torch.Tensor, z_m: torch.Tensor) -> torch.Tensor:
+        """Same as `query` with the coordinates as three tensors of one shape (...) [m] (faster layout)."""
+        return _PrimitiveDistance.apply(x_m, y_m, z_m, self)
+
+    def value_and_gradient(self, x_m, y_m, z_m):
+        """Coordinates (...) [m] -> distance (...) [m] and its gradient (3, ...), analytic, no autograd."""
+        t = self._tensors(x_m.device, x_m.dtype)
+        if not t:
+            return torch.full(x_m.shape, 1e3, dtype=x_m.dtype, device=x_m.device), x_m.new_zeros((3, *x_m.shape))
+        dists, grads = [], []
         for kind, (R, pos, size) in t.items():
-            # Local coordinates of every point in every obstacle: R^T (p - pos), (..., M, 3).
-            p_local = torch.einsum("mji,...mj->...mi", R, points_m.unsqueeze(-2) - pos)
-            dists.append(_KIND_SDF[kind](p_local, size))
-        if not dists:
-            return torch.full(points_m.shape[:-1], 1e3, dtype=points_m.dtype, device=points_m.device)
-        return torch.cat(dists, dim=-1).amin(dim=-1)
+            # Local coordinates R^T (p - pos) of every point in every obstacle, each (M, ...).
+            view = (R.shape[0],) + (1,) * x_m.dim()
+            rel = [c.detach().unsqueeze(0) - pos[:, i].view(view) for i, c in enumerate((x_m, y_m, z_m))]
+            local = [sum(R[:, j, i].view(view) * rel[j] for j in range(3)) for i in range(3)]
+            d, g_local = _KIND_SDF[kind](local, [size[:, i].view(view) for i in range(3)])
+            dists.append(d)
+            grads.append(torch.stack([sum(R[:, j, i].view(view) * g_local[i] for i in range(3)) for j in range(3)]))
+        d = torch.cat(dists, dim=0)  # (M, ...)
+        g = torch.cat(grads, dim=1)  # (3, M, ...)
+        value, arg = d.min(dim=0, keepdim=True)
+        grad = g.gather(1, arg.unsqueeze(0).expand(3, *arg.shape)).squeeze(1)
+        return value.squeeze(0), grad
 
 
-def _box(p: torch.Tensor, size: torch.Tensor) -> torch.Tensor:
-    q = p.abs() - 0.5 * size
-    return _safe_norm(q.clamp_min(0.0)) + q.amax(dim=-1).clamp_max(0.0)
+class _PrimitiveDistance(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, x_m, y_m, z_m, field: PrimitiveSdf):
+        value, grad = field.value_and_gradient(x_m, y_m, z_m)
+        ctx.save_for_backward(grad)
+        return value
+
+    @staticmethod
+    def backward(ctx, grad_out):
+        (grad,) = ctx.saved_tensors
+        g = grad * grad_out
+        return g[0], g[1], g[2], None
 
 
-def _cylinder(p: torch.Tensor, size: torch.Tensor) -> torch.Tensor:
-    dr = _safe_norm(p[..., :2]) - size[:, 0]
-    dz = p[..., 2].abs() - 0.5 * size[:, 1]
-    q = torch.stack([dr, dz], dim=-1)
-    return _safe_norm(q.clamp_min(0.0)) + q.amax(dim=-1).clamp_max(0.0)
+def _norm(*parts: torch.Tensor) -> torch.Tensor:
+    return sum(p * p for p in parts).clamp_min(_TINY).sqrt()
 
 
-def _sphere(p: torch.Tensor, size: torch.Tensor) -> torch.Tensor:
-    return _safe_norm(p) - size[:, 0]
+def _sign(x: torch.Tensor) -> torch.Tensor:
+    return torch.where(x >= 0, 1.0, -1.0).to(x.dtype)
+
+
+def _rounded(q: list[torch.Tensor]):
+    """Signed distance |max(q, 0)| + min(max_i q_i, 0) of per-axis gaps q, and its gradient in q."""
+    qp = [c.clamp_min(0.0) for c in q]
+    outside = _norm(*qp)
+    inner, arg = torch.stack(q).max(dim=0)
+    is_out = inner > 0
+    grad = [torch.where(is_out, qp[i] / outside, (arg == i).to(outside.dtype)) for i in range(len(q))]
+    return outside + inner.clamp_max(0.0), grad
+
+
+def _box(p, size):
+    d, g = _rounded([p[i].abs() - 0.5 * size[i] for i in range(3)])
+    return d, [g[i] * _sign(p[i]) for i in range(3)]
+
+
+def _cylinder(p, size):
+    r = _norm(p[0], p[1])
+    d, (g_r, g_z) = _rounded([r - size[0], p[2].abs() - 0.5 * size[1]])
+    return d, [g_r * p[0] / r, g_r * p[1] / r, g_z * _sign(p[2])]
+
+
+def _sphere(p, size):
+    n = _norm(*p)
+    return n - size[0], [c / n for c in p]
 
 
 _KIND_SDF = {"box": _box, "cylinder": _cylinder, "sphere": _sphere}

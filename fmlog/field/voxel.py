@@ -57,52 +57,63 @@ class VoxelSdf:
     def _tensors(self, device: torch.device, dtype: torch.dtype):
         key = (str(device), dtype)
         if key not in self._cache:
-            flat = torch.as_tensor(self.sdf_m.reshape(-1), device=device).to(dtype)
             X, Y, Z = self.shape
-            strides = torch.tensor([Y * Z, Z, 1], dtype=torch.long, device=device)
-            corner_offsets = torch.as_tensor(_CORNERS, device=device) @ strides  # (8,)
-            corners = torch.as_tensor(_CORNERS, dtype=dtype, device=device)
-            origin = torch.as_tensor(self.origin_m, dtype=dtype, device=device)
-            hi = torch.tensor([X - 1, Y - 1, Z - 1], dtype=dtype, device=device)
-            self._cache[key] = (flat, strides, corner_offsets, corners, origin, hi)
+            flat = torch.as_tensor(self.sdf_m.reshape(-1), device=device).to(dtype)
+            offsets = torch.as_tensor(_CORNERS @ np.array([Y * Z, Z, 1]), device=device)  # (8,)
+            self._cache[key] = (flat, offsets)
         return self._cache[key]
 
     def query(self, points_m: torch.Tensor) -> torch.Tensor:
         """Trilinear signed distance. points_m: (..., 3) [m] -> (...) [m], differentiable in points_m."""
-        return _TrilinearSdf.apply(points_m, self)
+        return self.query_xyz(points_m[..., 0], points_m[..., 1], points_m[..., 2])
 
-    def value_and_gradient(self, points_m: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """points_m: (..., 3) [m] -> distance (...) [m] and its spatial gradient (..., 3), no autograd."""
-        flat, strides, offsets, corners, origin, hi = self._tensors(points_m.device, points_m.dtype)
-        u = (points_m.detach() - origin) / self.voxel_m - 0.5  # continuous centre index, (..., 3)
-        outside = ((u < -0.5) | (u > hi + 0.5)).any(dim=-1)
-        uc = torch.minimum(u.clamp_min(0.0), hi)
-        i0 = torch.minimum(uc.floor(), hi - 1.0)
-        f = uc - i0  # (..., 3) in [0, 1]
-        base = (i0.long() * strides).sum(dim=-1, keepdim=True)  # (..., 1)
-        v = flat[base + offsets]  # (..., 8)
-        w = torch.where(corners.bool(), f.unsqueeze(-2), 1.0 - f.unsqueeze(-2))  # (..., 8, 3)
-        wx, wy, wz = w.unbind(-1)
-        sign = 2.0 * corners - 1.0  # (8, 3): d w / d f
-        value = (v * wx * wy * wz).sum(-1)
-        gx = (v * sign[:, 0] * wy * wz).sum(-1)
-        gy = (v * wx * sign[:, 1] * wz).sum(-1)
-        gz = (v * wx * wy * sign[:, 2]).sum(-1)
-        interior = (u >= 0.0) & (u <= hi)  # clamped coordinates carry no gradient
-        grad = torch.stack([gx, gy, gz], dim=-1) * interior / self.voxel_m
-        value = torch.where(outside, torch.full_like(value, self.free_distance_m), value)
-        grad = torch.where(outside.unsqueeze(-1), torch.zeros_like(grad), grad)
+    def query_xyz(self, x_m: torch.Tensor, y_m: torch.Tensor, z_m: torch.Tensor) -> torch.Tensor:
+        """Same as `query` with the coordinates as three tensors of one shape (...) [m] (faster layout)."""
+        return _TrilinearSdf.apply(x_m, y_m, z_m, self)
+
+    def value_and_gradient(self, x_m, y_m, z_m):
+        """Coordinates (...) [m] -> distance (...) [m] and its gradient (3, ...) [m/m], no autograd."""
+        flat, offsets = self._tensors(x_m.device, x_m.dtype)
+        shape = x_m.shape
+        base = torch.zeros(shape, dtype=torch.long, device=x_m.device)
+        outside = torch.zeros(shape, dtype=torch.bool, device=x_m.device)
+        frac, interior = [], []
+        for coord, o, n, stride in zip((x_m, y_m, z_m), self.origin_m, self.shape, (self.shape[1] * self.shape[2], self.shape[2], 1)):
+            u = (coord.detach() - o) * (1.0 / self.voxel_m) - 0.5  # continuous centre index
+            outside |= (u < -0.5) | (u > n - 0.5)
+            interior.append((u >= 0.0) & (u <= n - 1))  # clamped coordinates carry no gradient
+            uc = u.clamp(0.0, n - 1)
+            i0 = uc.floor().clamp_max(n - 2)
+            frac.append(uc - i0)
+            base += i0.long() * stride
+        fx, fy, fz = frac
+        v = flat[base.unsqueeze(0) + offsets.view(8, *([1] * len(shape)))]  # (8, ...), x slowest
+        v = v.view(4, 2, *shape)
+        dz = v[:, 1] - v[:, 0]  # (4, ...)
+        cz = v[:, 0] + fz * dz
+        cz, dz = cz.view(2, 2, *shape), dz.view(2, 2, *shape)
+        dy = cz[:, 1] - cz[:, 0]  # (2, ...)
+        cy = cz[:, 0] + fy * dy
+        dzy = dz[:, 0] + fy * (dz[:, 1] - dz[:, 0])  # (2, ...)
+        gx = cy[1] - cy[0]
+        value = cy[0] + fx * gx
+        gy = dy[0] + fx * (dy[1] - dy[0])
+        gz = dzy[0] + fx * (dzy[1] - dzy[0])
+        inv = 1.0 / self.voxel_m
+        grad = torch.stack([gx * interior[0], gy * interior[1], gz * interior[2]]) * (inv * ~outside)
+        value = torch.where(outside, self.free_distance_m, value)
         return value, grad
 
 
 class _TrilinearSdf(torch.autograd.Function):
     @staticmethod
-    def forward(ctx, points_m, field: VoxelSdf):
-        value, grad = field.value_and_gradient(points_m)
+    def forward(ctx, x_m, y_m, z_m, field: VoxelSdf):
+        value, grad = field.value_and_gradient(x_m, y_m, z_m)
         ctx.save_for_backward(grad)
         return value
 
     @staticmethod
     def backward(ctx, grad_out):
         (grad,) = ctx.saved_tensors
-        return grad_out.unsqueeze(-1) * grad, None
+        g = grad * grad_out
+        return g[0], g[1], g[2], None

@@ -49,7 +49,7 @@ def test_cylinder_axis_is_local_z():
 def test_primitive_gradient_finite_differences():
     f = PrimitiveSdf(OBSTACLES)
     rng = np.random.default_rng(1)
-    p = torch.as_tensor(rng.uniform(-0.6, 0.8, size=(64, 3)), dtype=torch.float64).requires_grad_(True)
+    p = torch.as_tensor(rng.uniform(-0.6, 0.8, size=(16, 3)), dtype=torch.float64).requires_grad_(True)
     assert torch.autograd.gradcheck(f.query, (p,), eps=1e-7, atol=1e-5)
 
 

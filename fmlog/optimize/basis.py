@@ -1,0 +1,29 @@
+"""Time parametrisation of the optimized trajectories: clamped cubic B-spline control points.
+
+q (T, D) = B (T, C) @ c (C, D). The spline is clamped, so q_0 = c_0 (held at the start) and
+q_{T-1} = c_{C-1}. C = T gives the identity (every waypoint is a variable).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import BSpline
+
+
+def bspline_basis(num_waypoints: int, num_control_points: int) -> np.ndarray:
+    """(T, C) float64 design matrix of a clamped uniform cubic B-spline sampled at T uniform times."""
+    T, C = num_waypoints, num_control_points
+    if C == 0 or C >= T:
+        return np.eye(T)
+    interior = np.linspace(0.0, 1.0, C - 2)[1:-1]
+    knots = np.concatenate([np.zeros(4), interior, np.ones(4)])
+    x = np.linspace(0.0, 1.0, T)
+    B = BSpline.design_matrix(x, knots, 3).toarray()
+    B[-1] = 0.0
+    B[-1, -1] = 1.0  # the design matrix at x = 1 is exact up to round-off; make it exact
+    return B
+
+
+def fit_free_points(B: np.ndarray) -> np.ndarray:
+    """(C-1, T) least-squares map from (q - B[:, :1] start) to the free control points c_1..c_{C-1}."""
+    return np.linalg.pinv(B[:, 1:])

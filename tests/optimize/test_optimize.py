@@ -1,0 +1,125 @@
+import fcl
+import numpy as np
+import pytest
+import torch
+
+from fmlog.errors import ConfigError, PlanningError
+from fmlog.field import PrimitiveSdf
+from fmlog.optimize import OptimizeConfig, TrajectoryCost, optimize
+from fmlog.robot import load_ur5e
+from fmlog.scene.types import Obstacle
+
+START = torch.tensor([0.0, -1.2, 1.4, -1.77, -1.57, 0.0])
+GOAL = torch.tensor([2.0, -1.2, 1.4, -1.77, -1.57, 0.0])
+TABLE = Obstacle("box", (2.0, 2.0, 0.1), (0.0, 0.0, -0.05), name="table")
+BLOCK = Obstacle("box", (0.2, 0.2, 0.4), (-0.25, -0.62, 0.2), name="block")  # on the straight line
+FIELD = PrimitiveSdf([TABLE, BLOCK])
+
+
+def linear(S=1, T=128):
+    return (START + (GOAL - START) * torch.linspace(0, 1, T)[:, None]).expand(S, T, 6).clone()
+
+
+def test_cost_gradient_matches_finite_differences():
+    cfg = OptimizeConfig(dtype="float64")
+    cost = TrajectoryCost(load_ur5e(), FIELD, START, GOAL, cfg, 8, torch.device("cpu"), torch.float64)
+    gen = torch.Generator().manual_seed(3)
+    q = (linear(1, 8).double() + 0.05 * torch.randn(1, 8, 6, generator=gen, dtype=torch.float64)).requires_grad_(True)
+    q.data[:, -1] += 0.3  # goal term active
+    assert cost.total(q)[1]["collision"].min() > 0  # the collision term is exercised
+    assert torch.autograd.gradcheck(lambda x: cost.total(x)[0], (q,), eps=1e-6, atol=1e-4, rtol=1e-4)
+
+
+def _fcl_capsules(robot, q):
+    T = robot.link_poses(q)
+    out = []
+    for c in robot.capsules:
+        if c.link not in robot.obstacle_links:
+            continue
+        p0, p1 = np.asarray(c.p0_m), np.asarray(c.p1_m)
+        axis = p1 - p0
+        L = np.linalg.norm(axis)
+        z = axis / L if L > 1e-9 else np.array([0, 0, 1.0])
+        x = np.cross(z, [1.0, 0, 0]) if abs(z[0]) < 0.9 else np.cross(z, [0, 1.0, 0])
+        x /= np.linalg.norm(x)
+        R = T[c.link, :3, :3] @ np.column_stack([x, np.cross(z, x), z])
+        t = T[c.link, :3, :3] @ ((p0 + p1) / 2) + T[c.link, :3, 3]
+        out.append((c, fcl.CollisionObject(fcl.Capsule(c.radius_m, L), fcl.Transform(R, t))))
+    return out
+
+
+def test_collision_cost_sign_agrees_with_fcl_capsules():
+    """Capsules penetrating the block (fcl) <=> a sphere penetrates (the spheres cover the capsules)."""
+    robot = load_ur5e()
+    cfg = OptimizeConfig(activation_distance_m=0.02)
+    field = PrimitiveSdf([BLOCK])
+    cost = TrajectoryCost(robot, field, START, GOAL, cfg, 4, torch.device("cpu"), torch.float64)
+    Tb = BLOCK.T_base_obstacle()
+    box = fcl.CollisionObject(fcl.Box(*BLOCK.size_m), fcl.Transform(Tb[:3, :3], Tb[:3, 3]))
+    agree, hits = 0, 0
+    for s in np.linspace(0.0, 1.0, 21):
+        q = (START + s * (GOAL - START)).double()
+        d_fcl = min(fcl.distance(o, box, fcl.DistanceRequest(), fcl.DistanceResult()) for _, o in _fcl_capsules(robot, q.numpy()))
+        penetrating = any(
+            fcl.collide(o, box, fcl.CollisionRequest(), fcl.CollisionResult()) for _, o in _fcl_capsules(robot, q.numpy()))
+        coll = cost.terms(q.expand(1, 4, 6))["collision"].item()
+        d_sph = cost.sphere_distances(q.view(1, 1, 6))[0].min().item()
+        hits += penetrating
+        if penetrating:
+            assert d_sph < 0 and coll > 0  # spheres cover capsules: no missed contact
+        elif d_fcl > cfg.activation_distance_m + 0.02:  # beyond activation + sphere overshoot
+            assert coll == 0.0 and d_sph > 0
+        agree += 1
+    assert hits >= 3 and agree == 21
+
+
+def test_solves_box_between_start_and_goal_from_linear_seed():
+    res0 = optimize(linear(), START, GOAL, FIELD, OptimizeConfig(iterations=0))
+    assert not res0.feasibility["collision_free"][0] and res0.terms["collision"][0] > 0
+    res = optimize(linear(), START, GOAL, FIELD, OptimizeConfig(iterations=40), torch.Generator().manual_seed(0))
+    assert bool(res.feasible[0])
+    q = res.trajectories_rad[0]
+    assert torch.equal(q[0], START)
+    assert (q[-1] - GOAL).abs().max() <= 0.01
+    assert res.feasibility["min_distance_m"][0] > 0
+
+
+def test_budget_zero_returns_the_seeds():
+    seeds = linear(3) + 0.01
+    seeds[:, 0] = START
+    res = optimize(seeds, START, GOAL, FIELD, OptimizeConfig(iterations=0))
+    assert torch.equal(res.trajectories_rad, seeds) and res.cost.shape == (3,)
+
+
+def test_deterministic_and_snapshots_equal_shorter_budgets():
+    seeds = linear(2)
+    cfg = OptimizeConfig(iterations=8, snapshot_iterations=(2, 5), particle_iterations=3)
+    a = optimize(seeds, START, GOAL, FIELD, cfg, torch.Generator().manual_seed(7))
+    b = optimize(seeds, START, GOAL, FIELD, cfg, torch.Generator().manual_seed(7))
+    assert torch.equal(a.trajectories_rad, b.trajectories_rad) and torch.equal(a.cost, b.cost)
+    for budget in (2, 5):
+        short = optimize(seeds, START, GOAL, FIELD, OptimizeConfig(iterations=budget, particle_iterations=3),
+                         torch.Generator().manual_seed(7))
+        snap = a.snapshots[budget]
+        assert torch.equal(snap.trajectories_rad, short.trajectories_rad)
+        assert torch.equal(snap.cost, short.cost) and torch.equal(snap.feasible, short.feasible)
+    # Identical seeds are spread by the particle noise.
+    assert not torch.equal(a.snapshots[2].trajectories_rad[0], a.snapshots[2].trajectories_rad[1])
+    assert [r.iteration for r in a.history] == list(range(9))
+
+
+def test_errors_name_the_field():
+    with pytest.raises(ConfigError, match="particles"):
+        OptimizeConfig(particles=0)
+    with pytest.raises(PlanningError, match="seeds_rad"):
+        optimize(torch.zeros(4, 6), START, GOAL, FIELD, OptimizeConfig())
+    with pytest.raises(PlanningError, match="Generator"):
+        optimize(linear(), START, GOAL, FIELD, OptimizeConfig(iterations=3))
+
+
+@pytest.mark.cuda
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")
+def test_runs_on_cuda():
+    res = optimize(linear(2).cuda(), START, GOAL, FIELD, OptimizeConfig(iterations=30, device="cuda"),
+                   torch.Generator().manual_seed(0))
+    assert res.trajectories_rad.device.type == "cuda" and bool(res.feasible.any())
