@@ -60,7 +60,7 @@ class Capsule:
 # Sized to the real arm (housing diameters 128/115/90 mm); coordinates in the DH frame F_link.
 CAPSULES: tuple[Capsule, ...] = (
     Capsule("base", 0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.05), 0.075),
-    Capsule("shoulder_column", 1, (0.0, -0.1125, 0.0), (0.0, 0.0, 0.0), 0.064),
+    Capsule("shoulder_column", 1, (0.0, -0.0725, 0.0), (0.0, 0.0, 0.0), 0.064),
     Capsule("shoulder_housing", 1, (0.0, 0.0, -0.02), (0.0, 0.0, 0.135), 0.064),
     Capsule("upper_arm", 2, (0.425, 0.0, 0.135), (0.0, 0.0, 0.135), 0.058),
     Capsule("elbow_housing", 2, (0.0, 0.0, 0.0), (0.0, 0.0, 0.135), 0.058),

@@ -12,10 +12,10 @@
   </link>
   <link name="shoulder_link">
     <inertial><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="0.000000 -0.000000 0.106250" rpy="0.000000 0.000000 1.570796"/><geometry><cylinder radius="0.0640" length="0.1125"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="0.000000 -0.000000 0.106250" rpy="0.000000 0.000000 1.570796"/><geometry><cylinder radius="0.0640" length="0.1125"/></geometry></collision>
-    <visual><origin xyz="0.000000 -0.000000 0.050000" rpy="0.000000 0.000000 1.570796"/><geometry><sphere radius="0.0640"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="0.000000 -0.000000 0.050000" rpy="0.000000 0.000000 1.570796"/><geometry><sphere radius="0.0640"/></geometry></collision>
+    <visual><origin xyz="0.000000 -0.000000 0.126250" rpy="0.000000 0.000000 1.570796"/><geometry><cylinder radius="0.0640" length="0.0725"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="0.000000 -0.000000 0.126250" rpy="0.000000 0.000000 1.570796"/><geometry><cylinder radius="0.0640" length="0.0725"/></geometry></collision>
+    <visual><origin xyz="0.000000 -0.000000 0.090000" rpy="0.000000 0.000000 1.570796"/><geometry><sphere radius="0.0640"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="0.000000 -0.000000 0.090000" rpy="0.000000 0.000000 1.570796"/><geometry><sphere radius="0.0640"/></geometry></collision>
     <visual><origin xyz="0.000000 0.000000 0.162500" rpy="0.000000 0.000000 1.570796"/><geometry><sphere radius="0.0640"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
     <collision><origin xyz="0.000000 0.000000 0.162500" rpy="0.000000 0.000000 1.570796"/><geometry><sphere radius="0.0640"/></geometry></collision>
     <visual><origin xyz="0.000000 -0.057500 0.162500" rpy="1.570796 -1.570796 0.000000"/><geometry><cylinder radius="0.0640" length="0.1550"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>

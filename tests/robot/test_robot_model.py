@@ -72,7 +72,7 @@ def _capsule_surface(rng, a, b, r, n):
 def test_sphere_model_covers_capsules_with_bounded_overshoot():
     robot = load_ur5e()
     rng = np.random.default_rng(2)
-    assert robot.num_spheres == 33
+    assert 25 <= robot.num_spheres <= 60  # the issue asks for about 25-60 spheres
     qs = random_q(rng, 4)
     overshoot = 0.0
     for q in qs:

@@ -1,0 +1,141 @@
+"""Expert dataset generation into a folder of recordings: resumable, parallel, identified by (env, seed).
+
+Each worker writes its own shard (`shard-<stamp>-w<k>.mcap/.rrd`). Before working, and between
+rounds, the folder is scanned: every problem with a `/dataset/expert` or `/dataset/failure`
+bundle in any readable chunk (unfinished `.part` shards of a killed run included) is done and never
+redone, so killing the run at any moment and running the same command again completes the
+dataset with no problem lost, duplicated or half-written. Shards from several machines can be
+merged by copying them into one folder.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+import uuid
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from fmlog.pipeline.expert_problem import EXPERT_TOPIC, FAILURE_TOPIC, generate_one
+from fmlog.pipeline.presets import GeneratePreset
+
+DATASET_FILE = "dataset.json"
+
+
+@dataclass
+class GenerateReport:
+    kept: dict[int, int] = field(default_factory=dict)
+    failed: dict[int, int] = field(default_factory=dict)
+    new_problems: int = 0
+    time_s: float = 0.0
+    exhausted: list[int] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        out = {"new_problems": self.new_problems, "time_s": self.time_s,
+               "kept": sum(self.kept.values()), "failed": sum(self.failed.values())}
+        for env in sorted(set(self.kept) | set(self.failed)):
+            out[f"kept_env{env}"] = self.kept.get(env, 0)
+            out[f"failed_env{env}"] = self.failed.get(env, 0)
+        return out
+
+
+def scan(out_dir) -> dict[tuple[int, int], bool]:
+    """{(env, seed): kept} of every finished problem in the folder's recordings."""
+    from fmlog.record.read import iter_bundles, mcap_paths
+
+    paths = [p for p in mcap_paths(out_dir)] if Path(out_dir).exists() else []
+    done: dict[tuple[int, int], bool] = {}
+    if not paths:
+        return done
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # unfinished shards of a killed run are expected here
+        for topic, kept in ((EXPERT_TOPIC, True), (FAILURE_TOPIC, False)):
+            for b in iter_bundles(paths, topic):
+                key = (int(b.attrs["env"]), int(b.attrs["seed"]))
+                done.setdefault(key, kept)
+    return done
+
+
+def plan_round(done: dict, envs, preset: GeneratePreset, base_seed: int) -> tuple[list[tuple[int, int]], list[int]]:
+    """The next (env, seed) items: per env, the smallest unattempted seeds covering the deficit."""
+    items, exhausted = [], []
+    for env in envs:
+        kept = sum(1 for (e, _), k in done.items() if e == env and k)
+        need = preset.wanted(env) - kept
+        if need <= 0:
+            continue
+        limit = base_seed + int(math.ceil(preset.wanted(env) * preset.max_attempts_factor))
+        free = [s for s in range(base_seed, limit) if (env, s) not in done]
+        if not free:
+            exhausted.append(env)
+        items += [(env, s) for s in free[:need]]
+    return items, exhausted
+
+
+def _worker(items, preset: GeneratePreset, out_dir: str, shard: str, metadata: dict, queue) -> None:
+    import torch
+
+    from fmlog.record import Recorder
+
+    torch.set_num_threads(1)
+    parent = os.getppid()
+    try:
+        with Recorder(out_dir, name=shard, metadata=metadata) as rec:
+            for env, seed in items:
+                if os.getppid() != parent:  # the driver died: stop, leaving a salvageable shard
+                    break
+                queue.put(generate_one(env, seed, preset, rec))
+    finally:
+        queue.put(None)
+
+
+def generate(envs, preset: GeneratePreset, out_dir, base_seed: int = 0, workers: int = 1, progress: bool = True,
+             metadata: dict | None = None) -> GenerateReport:
+    """Complete the dataset in `out_dir` for `envs` to the preset's sizes."""
+    import multiprocessing as mp
+
+    from tqdm import tqdm
+
+    t0 = time.perf_counter()
+    report = GenerateReport()
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    ctx = mp.get_context("spawn")
+    while True:
+        done = scan(out_dir)
+        items, exhausted = plan_round(done, envs, preset, base_seed)
+        report.exhausted = exhausted
+        if not items:
+            break
+        stamp = time.strftime("%Y%m%dT%H%M%S") + "-" + uuid.uuid4().hex[:6]
+        n = max(1, min(workers, len(items)))
+        queue = ctx.Queue()
+        procs = []
+        for k in range(n):
+            args = (items[k::n], preset, str(out_dir), f"shard-{stamp}-w{k}", dict(metadata or {}), queue)
+            procs.append(ctx.Process(target=_worker, args=args, daemon=True))
+        for p in procs:
+            p.start()
+        finished = 0
+        with tqdm(total=len(items), desc=f"generate ({preset.name})", disable=not progress, unit="problem") as bar:
+            while finished < n:
+                msg = queue.get()
+                if msg is None:
+                    finished += 1
+                    continue
+                report.new_problems += 1
+                bar.set_postfix(env=msg["env"], kept=msg["kept"])
+                bar.update(1)
+        for p in procs:
+            p.join()
+            if p.exitcode not in (0, None):
+                from fmlog.errors import FmlogError
+
+                raise FmlogError(f"generate: worker exited with code {p.exitcode}; run the same command again to resume")
+    done = scan(out_dir)
+    for (env, _), kept in done.items():
+        if env in envs:
+            (report.kept if kept else report.failed)[env] = (report.kept if kept else report.failed).get(env, 0) + 1
+    report.time_s = time.perf_counter() - t0
+    return report

@@ -1,0 +1,72 @@
+"""`fmlog generate --env 1..7 --problems N --seed S --out recordings/<dataset>/ --workers W --preset paper|cpu|smoke`."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from pathlib import Path
+
+from fmlog.errors import ConfigError
+
+
+def parse_envs(text: str) -> list[int]:
+    """"3", "1..7", "1-6", "1,2,7" -> sorted env ids; each must be in 1..7."""
+    envs: set[int] = set()
+    for part in text.split(","):
+        part = part.strip()
+        for sep in ("..", "-"):
+            if sep in part:
+                a, b = part.split(sep, 1)
+                break
+        else:
+            a = b = part
+        try:
+            lo, hi = int(a), int(b)
+        except ValueError:
+            raise ConfigError(f"--env {text!r}: expected a family 1..7, a range like 1..7 or a list like 1,2,7") from None
+        envs.update(range(lo, hi + 1))
+    if not envs or min(envs) < 1 or max(envs) > 7:
+        raise ConfigError(f"--env {text!r}: families are 1..7")
+    return sorted(envs)
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--env", default="1..7", help="family, range or list (default 1..7)")
+    p.add_argument("--preset", default="cpu", help="smoke, cpu or paper (default cpu)")
+    p.add_argument("--problems", type=int, default=None,
+                   help="kept problems per env (overrides the preset's per-env count, env 7 included)")
+    p.add_argument("--seed", type=int, default=0, help="first problem seed of every env (default 0)")
+    p.add_argument("--out", required=True, help="dataset folder, e.g. recordings/<dataset>/")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--no-progress", action="store_true")
+
+
+def run(args) -> int:
+    from fmlog.pipeline.generate import DATASET_FILE, generate
+    from fmlog.pipeline.presets import generate_preset
+    from fmlog.pipeline.run_dir import write_json
+
+    envs = parse_envs(args.env)
+    preset = generate_preset(args.preset)
+    if args.problems is not None:
+        if args.problems < 1:
+            raise ConfigError(f"--problems {args.problems}: need >= 1")
+        preset = dataclasses.replace(preset, seen_per_env=args.problems, unseen=args.problems)
+    if args.workers < 1:
+        raise ConfigError(f"--workers {args.workers}: need >= 1")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    meta = {"command": "generate", "preset": dataclasses.asdict(preset), "envs": envs, "base_seed": args.seed}
+    info = out / DATASET_FILE
+    if info.exists():
+        old = json.loads(info.read_text())
+        if old.get("preset", {}).get("name") != preset.name:
+            raise ConfigError(f"{info}: this folder holds preset {old.get('preset', {}).get('name')!r}, "
+                              f"not {preset.name!r}; use another --out or the same preset")
+    write_json(info, meta)
+    report = generate(envs, preset, out, base_seed=args.seed, workers=args.workers,
+                      progress=not args.no_progress, metadata=meta)
+    json.dump(report.summary(), sys.stdout, indent=2)
+    print()
+    return 0

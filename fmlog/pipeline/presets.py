@@ -1,0 +1,61 @@
+"""Named sizes of the pipelines: `smoke` (tests), `cpu` (this 2-core machine), `paper` (the paper's).
+
+Dataset sizes count *kept* problems (expert solution feasible on the ground truth). Envs 1-6 are
+split 80/20 into train/val by seed order per env; env 7 is held out entirely ("unseen").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from fmlog.errors import ConfigError
+from fmlog.expert import ExpertConfig
+from fmlog.render import RenderConfig
+
+
+@dataclass(frozen=True)
+class GeneratePreset:
+    name: str
+    seen_per_env: int  # kept problems per env 1..6 (train + val)
+    unseen: int  # kept problems of env 7
+    render: RenderConfig
+    expert: ExpertConfig
+    refine_iterations: int = 50
+    refine_seeds: int = 4
+    val_fraction: float = 0.2
+    record_images: bool = True
+    max_attempts_factor: float = 4.0
+    # The expert's sphere validity uses radius = capsule + 2 cm + this (spheres fitted with a 2 cm
+    # overshoot; -0.015 leaves 5 mm). The ground-truth checker judges the result anyway.
+    validity_margin_m: float = -0.015  # stop an env after this many attempts per wanted problem
+
+    def wanted(self, env: int) -> int:
+        return self.unseen if env == 7 else self.seen_per_env
+
+
+GENERATE_PRESETS: dict[str, GeneratePreset] = {
+    "smoke": GeneratePreset("smoke", seen_per_env=2, unseen=2,
+                            render=RenderConfig(width=64, height=48, num_cameras=6, max_tries=100),
+                            expert=ExpertConfig(time_limit_s=2.0, simplify_time_s=0.1),
+                            refine_iterations=10, refine_seeds=2, val_fraction=0.5),
+    "cpu": GeneratePreset("cpu", seen_per_env=110, unseen=60,
+                          render=RenderConfig(width=160, height=120),
+                          expert=ExpertConfig(time_limit_s=3.0, simplify_time_s=0.2)),
+    "paper": GeneratePreset("paper", seen_per_env=630, unseen=634,
+                            render=RenderConfig(width=320, height=240),
+                            expert=ExpertConfig(time_limit_s=5.0, simplify_time_s=0.3)),
+}
+
+
+def generate_preset(name: str) -> GeneratePreset:
+    if name not in GENERATE_PRESETS:
+        raise ConfigError(f"--preset {name!r}: allowed {sorted(GENERATE_PRESETS)}")
+    return GENERATE_PRESETS[name]
+
+
+def split_of(env: int, rank: int, count: int, val_fraction: float) -> str:
+    """Split of the problem ranked `rank` (by seed) among `count` kept problems of `env`."""
+    if env == 7:
+        return "unseen"
+    n_val = int(round(count * val_fraction))
+    return "val" if rank >= count - n_val else "train"
