@@ -18,8 +18,11 @@ class ExpertConfig:
     planner: str = "RRTConnect"
     time_limit_s: float = 2.0
     simplify_time_s: float = 0.3
-    validity_resolution: float = 0.002  # fraction of the state-space extent (~0.05 rad here)
-    range_rad: float = 0.0  # 0 = OMPL's default
+    validity_resolution: float = 0.002  # fraction of the state-space extent (when no edge validator)
+    range_rad: float = 1.0  # longest tree edge [rad]; 0 = OMPL's default (20 % of the extent)
+    # Planning bounds: the box spanned by start and goal, widened by this much per joint [rad] and
+    # clipped to the joint limits (the full +-2 pi box is mostly wasted exploration).
+    bounds_margin_rad: float = 1.5
 
     def __post_init__(self):
         if self.planner not in ("RRTConnect", "RRT", "RRTstar"):
@@ -51,6 +54,17 @@ class ExpertResult:
 _OMPL_SEEDED = False
 
 
+def _motion_validator(ob, si, d: int, motion_valid, calls):
+    class _EdgeValidator(ob.MotionValidator):
+        def checkMotion(self, s1, s2, *rest):  # noqa: N802 - OMPL's name
+            calls[0] += 1
+            q0 = np.array([s1[i] for i in range(d)])
+            q1 = np.array([s2[i] for i in range(d)])
+            return bool(motion_valid(q0, q1))
+
+    return _EdgeValidator(si)
+
+
 def _seed_ompl_once(ou, seed: int) -> None:
     global _OMPL_SEEDED
     if not _OMPL_SEEDED:
@@ -65,10 +79,13 @@ def plan_expert(
     is_valid: Callable[[np.ndarray], bool],
     config: ExpertConfig = ExpertConfig(),
     seed: int = 0,
+    motion_valid: Callable[[np.ndarray, np.ndarray], bool] | None = None,
 ) -> ExpertResult:
     """Plan a collision-free joint path from start to goal.
 
     start_rad, goal_rad: (D,) [rad]; joint_limits_rad: (D, 2); is_valid(q (D,)) -> bool.
+    motion_valid(q0, q1) -> bool, when given, checks a whole edge in one call (batched), replacing
+    OMPL's state-by-state discrete motion validator.
     `seed` seeds OMPL's process-global RNG the first time a process plans (OMPL allows setting it
     only once), so expert paths are reproducible per fresh worker process, not per call.
     """
@@ -81,9 +98,11 @@ def plan_expert(
     d = len(start_rad)
     space = ob.RealVectorStateSpace(d)
     bounds = ob.RealVectorBounds(d)
+    lo = np.maximum(joint_limits_rad[:, 0], np.minimum(start_rad, goal_rad) - config.bounds_margin_rad)
+    hi = np.minimum(joint_limits_rad[:, 1], np.maximum(start_rad, goal_rad) + config.bounds_margin_rad)
     for i in range(d):
-        bounds.setLow(i, float(joint_limits_rad[i, 0]))
-        bounds.setHigh(i, float(joint_limits_rad[i, 1]))
+        bounds.setLow(i, float(lo[i]))
+        bounds.setHigh(i, float(hi[i]))
     space.setBounds(bounds)
     ss = og.SimpleSetup(space)
     calls = [0]
@@ -99,6 +118,9 @@ def plan_expert(
     ss.setStartAndGoalStates(start, goal)
     si = ss.getSpaceInformation()
     si.setStateValidityCheckingResolution(config.validity_resolution)
+    if motion_valid is not None:
+        validator = _motion_validator(ob, si, d, motion_valid, calls)
+        si.setMotionValidator(validator)
     planner = getattr(og, config.planner)(si)
     if config.range_rad > 0:
         planner.setRange(config.range_rad)

@@ -48,11 +48,12 @@ def solve_expert(problem, preset: GeneratePreset, rec):
     times = {}
     with rec.stage("expert"):
         validity = SphereValidity(problem.obstacles, margin_m=preset.validity_margin_m)
+        motion = lambda a, b: validity.motion_valid(a, b, preset.motion_step_rad)  # noqa: E731
         if not (validity(problem.start_rad) and validity(problem.goal_rad)):
             # start or goal within the sphere model's margin of an obstacle: use fcl itself.
-            validity = _FclValidity(problem.obstacles)
+            validity, motion = _FclValidity(problem.obstacles), None
         res = plan_expert(problem.start_rad, problem.goal_rad, robot.joint_limits, validity, preset.expert,
-                          seed=problem_seed(problem.env, problem.seed))
+                          seed=problem_seed(problem.env, problem.seed), motion_valid=motion)
         rec.metrics("expert", res.summary())
         times["expert_s"] = res.plan_time_s + res.simplify_time_s
     if not res.solved:

@@ -27,7 +27,8 @@ class GeneratePreset:
     max_attempts_factor: float = 4.0
     # The expert's sphere validity uses radius = capsule + 2 cm + this (spheres fitted with a 2 cm
     # overshoot; -0.015 leaves 5 mm). The ground-truth checker judges the result anyway.
-    validity_margin_m: float = -0.015  # stop an env after this many attempts per wanted problem
+    validity_margin_m: float = -0.015
+    motion_step_rad: float = 0.05  # edge check resolution of the expert (the checker then uses 0.01)  # stop an env after this many attempts per wanted problem
 
     def wanted(self, env: int) -> int:
         return self.unseen if env == 7 else self.seen_per_env
@@ -38,7 +39,7 @@ GENERATE_PRESETS: dict[str, GeneratePreset] = {
                             render=RenderConfig(width=64, height=48, num_cameras=6, max_tries=100),
                             expert=ExpertConfig(time_limit_s=2.0, simplify_time_s=0.1),
                             refine_iterations=10, refine_seeds=2, val_fraction=0.5),
-    "cpu": GeneratePreset("cpu", seen_per_env=110, unseen=60,
+    "cpu": GeneratePreset("cpu", seen_per_env=90, unseen=45,
                           render=RenderConfig(width=160, height=120),
                           expert=ExpertConfig(time_limit_s=3.0, simplify_time_s=0.2)),
     "paper": GeneratePreset("paper", seen_per_env=630, unseen=634,
