@@ -99,16 +99,23 @@ def optimize(seeds_rad: torch.Tensor, start_rad, goal_rad, field, config: Optimi
     _sync(device)
     t_start = time.perf_counter()
 
+    bookkeeping = [0.0]
+
     def keep(it: int, phase: str, q: torch.Tensor, c=None, terms=None):
         rec, snap = it % cfg.record_stride == 0, it in cfg.snapshot_iterations
         if not (rec or snap):
             return
+        _sync(device)
+        t_keep = time.perf_counter()
+        elapsed_s = t_keep - t_start - bookkeeping[0]
         if c is None or snap:
             c, terms = prob.evaluate(q)
         if rec:
             history.append(IterRecord(it, phase, c, terms, q.clone() if cfg.record_trajectories else None))
         if snap:
-            snapshots[it] = Snapshot(it, q.clone(), c, terms, cost.feasibility(q)["feasible"])
+            snapshots[it] = Snapshot(it, q.clone(), c, terms, cost.feasibility(q)["feasible"], elapsed_s)
+        _sync(device)
+        bookkeeping[0] += time.perf_counter() - t_keep
 
     keep(0, "seed", seeds)
     x = prob.from_q(seeds)  # (S, C-1, D)

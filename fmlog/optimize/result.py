@@ -27,6 +27,7 @@ class Snapshot:
     cost: torch.Tensor  # (S,)
     terms: dict[str, torch.Tensor]
     feasible: torch.Tensor  # (S,) bool
+    elapsed_s: float = 0.0  # optimizer wall time from its start to this iteration (bookkeeping excluded)
 
 
 @dataclass

@@ -55,6 +55,21 @@ class Perception:
 
 
 @dataclass
+class BudgetOutcome:
+    """Ground truth of every seed after `budget` optimizer iterations (0 = the seeds themselves)."""
+
+    budget: int
+    feasible: np.ndarray  # (S,) bool
+    best_seed: int
+    optimize_time_s: float
+    verdicts: list
+
+    @property
+    def success(self) -> bool:
+        return bool(self.feasible.any())
+
+
+@dataclass
 class PlanOutcome:
     init: str
     success: bool
@@ -65,6 +80,7 @@ class PlanOutcome:
     verdicts: list
     times_s: dict[str, float]
     optimize_result: object = None
+    by_budget: dict[int, BudgetOutcome] = field(default_factory=dict)
 
     def summary(self) -> dict:
         return {"init": self.init, "success": self.success, "best_seed": self.best_seed,
@@ -112,8 +128,12 @@ def perceive(problem: Problem, config: PlanConfig, rec, seeds: StageSeeds, camer
 
 
 def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConfig, rec, seeds: StageSeeds,
-                      initializer=None, check_snapshots: bool = False) -> PlanOutcome:
-    """Seed with `config.init`, optimize on the perceived field, check every seed on the true scene."""
+                      initializer=None, budgets=None) -> PlanOutcome:
+    """Seed with `config.init`, optimize on the perceived field, check every seed on the true scene.
+
+    budgets: iteration counts (each <= config.iterations) at which the state is also checked, read off
+    the one run (the optimizer's schedule does not depend on its budget, so this equals separate runs).
+    """
     init = initializer or make_initializer(config.init, checkpoint_dir=config.checkpoint_dir, device=config.device)
     times = dict(perception.times_s)
     cond = SeedCondition(np.asarray(problem.start_rad), np.asarray(problem.goal_rad), perception.points)
@@ -126,7 +146,11 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
                    start_rad=np.asarray(problem.start_rad), goal_rad=np.asarray(problem.goal_rad),
                    points=perception.points, seeds_rad=q0)
         rec.metrics("seed", sr.summary())
-    opt_cfg = _with(config.optimize, iterations=config.iterations, record_stride=1)
+    budgets = sorted(set(budgets or ()) | {config.iterations})
+    if budgets[0] < 0 or budgets[-1] != config.iterations:
+        raise ValueError(f"budgets {budgets} must lie in 0..{config.iterations}")
+    snaps = tuple(b for b in budgets if 0 < b < config.iterations)
+    opt_cfg = _with(config.optimize, iterations=config.iterations, record_stride=1, snapshot_iterations=snaps)
     with rec.stage("optimize"):
         res = optimize(sr.trajectories_rad.float(), torch.as_tensor(np.asarray(problem.start_rad), dtype=torch.float32),
                        torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32), perception.sdf, opt_cfg,
@@ -141,17 +165,31 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
         q1 = res.trajectories_rad.detach().cpu().float().numpy()
         rec.trajectories("/optimize/result", q1, ee_paths(q1), init=config.init, best_seed=int(res.best_index))
         rec.metrics("optimize", res.summary())
+    by_budget = {}
     with rec.stage("check"):
         t0 = time.perf_counter()
-        verdicts = [check(problem, q.astype(np.float64), config.check) for q in q1]
+        for b in budgets:
+            if b == config.iterations:
+                q, cost, t_opt = q1, res.cost, res.time_s
+            elif b == 0:
+                q, cost, t_opt = q0, None, 0.0
+            else:
+                snap = res.snapshots[b]
+                q, cost, t_opt = snap.trajectories_rad.detach().cpu().float().numpy(), snap.cost, snap.elapsed_s
+            verdicts = [check(problem, traj.astype(np.float64), config.check) for traj in q]
+            feasible = np.array([v.feasible for v in verdicts], dtype=bool)
+            cost = np.zeros(len(q)) if cost is None else cost.detach().cpu().numpy()
+            best = int(np.flatnonzero(feasible)[np.argmin(cost[feasible])]) if feasible.any() else int(np.argmin(cost))
+            by_budget[b] = BudgetOutcome(b, feasible, best, t_opt, verdicts)
+            rec.arrays("/check/verdict", {"init": config.init, "budget": b, "best_seed": best,
+                                          "verdicts": [v.summary() for v in verdicts]}, feasible=feasible)
+            rec.metrics("check", {"init": config.init, "budget": b, "success": bool(feasible.any()),
+                                  "num_feasible": int(feasible.sum()), "seed_s": times["seed"], "optimize_s": t_opt,
+                                  "planning_s": times["seed"] + t_opt})
         times["check"] = time.perf_counter() - t0
-        feasible = np.array([v.feasible for v in verdicts], dtype=bool)
-        rec.arrays("/check/verdict", {"verdicts": [v.summary() for v in verdicts]}, feasible=feasible)
-        for v in verdicts:
-            rec.metrics("check", v.summary())
-    cost = res.cost.detach().cpu().numpy()
-    best = int(np.flatnonzero(feasible)[np.argmin(cost[feasible])]) if feasible.any() else int(res.best_index)
-    outcome = PlanOutcome(config.init, bool(feasible.any()), best, q0, q1, feasible, verdicts, times, res)
+    final = by_budget[config.iterations]
+    outcome = PlanOutcome(config.init, final.success, final.best_seed, q0, q1, final.feasible, final.verdicts, times,
+                          res, by_budget)
     rec.metrics("plan", outcome.summary())
     return outcome
 

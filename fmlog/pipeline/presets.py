@@ -39,7 +39,7 @@ GENERATE_PRESETS: dict[str, GeneratePreset] = {
                             render=RenderConfig(width=64, height=48, num_cameras=6, max_tries=100),
                             expert=ExpertConfig(time_limit_s=2.0, simplify_time_s=0.1),
                             refine_iterations=10, refine_seeds=2, val_fraction=0.5),
-    "cpu": GeneratePreset("cpu", seen_per_env=90, unseen=45,
+    "cpu": GeneratePreset("cpu", seen_per_env=70, unseen=35,
                           render=RenderConfig(width=160, height=120),
                           expert=ExpertConfig(time_limit_s=3.0, simplify_time_s=0.2)),
     "paper": GeneratePreset("paper", seen_per_env=630, unseen=634,

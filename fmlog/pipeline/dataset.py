@@ -1,0 +1,115 @@
+"""A dataset folder of recordings -> training tensors and a per-problem table.
+
+Reads every `/dataset/expert` bundle (through `fmlog.record.read`, salvaging unfinished shards),
+de-duplicates by problem id (first occurrence wins), assigns splits (env 7: unseen; envs 1-6:
+80/20 train/val by seed order per env) and stacks the arrays.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fmlog.errors import RecordingError
+from fmlog.pipeline.expert_problem import EXPERT_TOPIC
+from fmlog.pipeline.presets import split_of
+
+SPLITS = ("train", "val", "unseen")
+
+
+@dataclass
+class ExpertDataset:
+    """M problems. trajectories (M,T,D) float32 [rad]; start/goal (M,D); clouds (M,C,N,4) float32."""
+
+    problem_id: np.ndarray  # (M,) str
+    env: np.ndarray  # (M,) int
+    seed: np.ndarray  # (M,) int
+    split: np.ndarray  # (M,) str
+    trajectories_rad: np.ndarray
+    start_rad: np.ndarray
+    goal_rad: np.ndarray
+    clouds: np.ndarray
+    problems: list  # (M,) problem dicts (the JSON format), for re-planning in evaluation
+    read_time_s: float = 0.0
+
+    def __len__(self) -> int:
+        return len(self.problem_id)
+
+    def select(self, mask: np.ndarray) -> "ExpertDataset":
+        idx = np.flatnonzero(mask)
+        return ExpertDataset(self.problem_id[idx], self.env[idx], self.seed[idx], self.split[idx],
+                             self.trajectories_rad[idx], self.start_rad[idx], self.goal_rad[idx], self.clouds[idx],
+                             [self.problems[i] for i in idx], self.read_time_s)
+
+    def training_set(self, split: str):
+        """The `fmlog.seed.train.TrainingSet` of one split."""
+        import torch
+
+        from fmlog.seed.train import TrainingSet
+
+        d = self.select(self.split == split)
+        if len(d) == 0:
+            raise RecordingError(f"dataset has no problems in split {split!r}; splits present: {sorted(set(self.split))}")
+        return TrainingSet(torch.from_numpy(d.trajectories_rad), torch.from_numpy(d.start_rad.astype(np.float32)),
+                           torch.from_numpy(d.goal_rad.astype(np.float32)), torch.from_numpy(d.clouds),
+                           torch.from_numpy(d.env.astype(np.int64)))
+
+
+def load_dataset(folder, val_fraction: float = 0.2) -> ExpertDataset:
+    """Read a dataset folder written by `fmlog generate`."""
+    from fmlog.record.read import iter_bundles, mcap_paths
+
+    folder = Path(folder)
+    if not folder.exists():
+        raise RecordingError(f"{folder}: no such dataset folder; create one with `fmlog generate --out {folder}`")
+    t0 = time.perf_counter()
+    seen, rows = set(), []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for b in iter_bundles(mcap_paths(folder), EXPERT_TOPIC):
+            pid = b.attrs["problem_id"]
+            if pid in seen:
+                continue
+            seen.add(pid)
+            rows.append(b)
+    for w in caught:
+        if "unfinished" not in str(w.message) and ".part" not in str(w.message):
+            warnings.warn(w.message, stacklevel=2)
+    if not rows:
+        raise RecordingError(f"{folder}: no {EXPERT_TOPIC} problems in its recordings; run `fmlog generate --out {folder}`")
+    env = np.array([int(b.attrs["env"]) for b in rows])
+    seed = np.array([int(b.attrs["seed"]) for b in rows])
+    split = np.empty(len(rows), dtype=object)
+    for e in np.unique(env):
+        idx = np.flatnonzero(env == e)
+        order = idx[np.argsort(seed[idx], kind="stable")]
+        for rank, i in enumerate(order):
+            split[i] = split_of(int(e), rank, len(order), val_fraction)
+    return ExpertDataset(
+        problem_id=np.array([b.attrs["problem_id"] for b in rows]), env=env, seed=seed, split=split.astype(str),
+        trajectories_rad=np.stack([b.arrays["trajectory_rad"] for b in rows]).astype(np.float32),
+        start_rad=np.stack([b.arrays["start_rad"] for b in rows]), goal_rad=np.stack([b.arrays["goal_rad"] for b in rows]),
+        clouds=np.stack([b.arrays["clouds"] for b in rows]).astype(np.float32),
+        problems=[b.attrs["problem"] for b in rows], read_time_s=time.perf_counter() - t0)
+
+
+def to_frame(ds: ExpertDataset):
+    """One row per problem and camera: problem_id, env, seed, split, camera, trajectory, start, goal, cloud."""
+    import polars as pl
+
+    m, c = ds.clouds.shape[:2]
+    rep = lambda a: np.repeat(a, c, axis=0)  # noqa: E731
+    t, d = ds.trajectories_rad.shape[1:]
+    n = ds.clouds.shape[2]
+    return pl.DataFrame({
+        "problem_id": rep(ds.problem_id), "env": rep(ds.env), "seed": rep(ds.seed), "split": rep(ds.split),
+        "camera": np.tile(np.arange(c), m),
+        "trajectory_rad": pl.Series(rep(ds.trajectories_rad), dtype=pl.Array(pl.Float32, (t, d))),
+        "start_rad": pl.Series(rep(ds.start_rad), dtype=pl.Array(pl.Float64, d)),
+        "goal_rad": pl.Series(rep(ds.goal_rad), dtype=pl.Array(pl.Float64, d)),
+        "cloud": pl.Series(ds.clouds.reshape(m * c, n, 4), dtype=pl.Array(pl.Float32, (n, 4))),
+    })

@@ -1,0 +1,32 @@
+"""`fmlog dataset DIR --out FILE.parquet`: one row per problem and camera."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+
+def add_arguments(p) -> None:
+    p.add_argument("folder", help="dataset folder written by `fmlog generate`")
+    p.add_argument("--out", required=True, help="Parquet file to write")
+
+
+def run(args) -> int:
+    from fmlog.pipeline.dataset import load_dataset, to_frame
+
+    ds = load_dataset(args.folder)
+    t0 = time.perf_counter()
+    frame = to_frame(ds)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.part")
+    frame.write_parquet(tmp)
+    tmp.replace(out)
+    counts = {s: int((ds.split == s).sum()) for s in sorted(set(ds.split))}
+    json.dump({"problems": len(ds), "rows": frame.height, "splits": counts, "read_s": round(ds.read_time_s, 3),
+               "problems_per_s": round(len(ds) / max(ds.read_time_s, 1e-9), 1),
+               "write_s": round(time.perf_counter() - t0, 3), "out": str(out)}, sys.stdout, indent=2)
+    print()
+    return 0
