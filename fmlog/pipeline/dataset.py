@@ -7,6 +7,7 @@ de-duplicates by problem id (first occurrence wins), assigns splits (env 7: unse
 
 from __future__ import annotations
 
+import json
 import time
 import warnings
 from dataclasses import dataclass
@@ -59,13 +60,21 @@ class ExpertDataset:
                            torch.from_numpy(d.env.astype(np.int64)))
 
 
-def load_dataset(folder, val_fraction: float = 0.2) -> ExpertDataset:
-    """Read a dataset folder written by `fmlog generate`."""
+def dataset_info(folder) -> dict:
+    """The folder's dataset.json (the generate command, preset, envs), or {} for a bare folder."""
+    path = Path(folder) / "dataset.json"
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def load_dataset(folder, val_fraction: float | None = None) -> ExpertDataset:
+    """Read a dataset folder written by `fmlog generate` (val_fraction: the preset's by default)."""
     from fmlog.record.read import iter_bundles, mcap_paths
 
     folder = Path(folder)
     if not folder.exists():
         raise RecordingError(f"{folder}: no such dataset folder; create one with `fmlog generate --out {folder}`")
+    if val_fraction is None:
+        val_fraction = float(dataset_info(folder).get("preset", {}).get("val_fraction", 0.2))
     t0 = time.perf_counter()
     seen, rows = set(), []
     with warnings.catch_warnings(record=True) as caught:

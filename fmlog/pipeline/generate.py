@@ -11,15 +11,14 @@ merged by copying them into one folder.
 from __future__ import annotations
 
 import math
-import os
 import time
-import uuid
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from fmlog.pipeline.expert_problem import EXPERT_TOPIC, FAILURE_TOPIC, generate_one
 from fmlog.pipeline.presets import GeneratePreset
+from fmlog.pipeline.shards import run_sharded
 
 DATASET_FILE = "dataset.json"
 
@@ -74,65 +73,29 @@ def plan_round(done: dict, envs, preset: GeneratePreset, base_seed: int) -> tupl
     return items, exhausted
 
 
-def _worker(items, preset: GeneratePreset, out_dir: str, shard: str, metadata: dict, queue) -> None:
-    import torch
-
-    from fmlog.record import Recorder
-
-    torch.set_num_threads(1)
-    parent = os.getppid()
-    try:
-        with Recorder(out_dir, name=shard, metadata=metadata) as rec:
-            for env, seed in items:
-                if os.getppid() != parent:  # the driver died: stop, leaving a salvageable shard
-                    break
-                queue.put(generate_one(env, seed, preset, rec))
-    finally:
-        queue.put(None)
+def _work(item, rec, state, preset: GeneratePreset) -> dict:
+    env, seed = item
+    return generate_one(env, seed, preset, rec)
 
 
 def generate(envs, preset: GeneratePreset, out_dir, base_seed: int = 0, workers: int = 1, progress: bool = True,
              metadata: dict | None = None) -> GenerateReport:
     """Complete the dataset in `out_dir` for `envs` to the preset's sizes."""
-    import multiprocessing as mp
-
-    from tqdm import tqdm
+    import functools
 
     t0 = time.perf_counter()
     report = GenerateReport()
     Path(out_dir).mkdir(parents=True, exist_ok=True)
-    ctx = mp.get_context("spawn")
     while True:
         done = scan(out_dir)
         items, exhausted = plan_round(done, envs, preset, base_seed)
         report.exhausted = exhausted
         if not items:
             break
-        stamp = time.strftime("%Y%m%dT%H%M%S") + "-" + uuid.uuid4().hex[:6]
-        n = max(1, min(workers, len(items)))
-        queue = ctx.Queue()
-        procs = []
-        for k in range(n):
-            args = (items[k::n], preset, str(out_dir), f"shard-{stamp}-w{k}", dict(metadata or {}), queue)
-            procs.append(ctx.Process(target=_worker, args=args, daemon=True))
-        for p in procs:
-            p.start()
-        finished = 0
-        with tqdm(total=len(items), desc=f"generate ({preset.name})", disable=not progress, unit="problem") as bar:
-            while finished < n:
-                msg = queue.get()
-                if msg is None:
-                    finished += 1
-                    continue
-                report.new_problems += 1
-                bar.set_postfix(env=msg["env"], kept=msg["kept"])
-                bar.update(1)
-        for p in procs:
-            p.join()
-            if p.exitcode not in (0, None):
-                from fmlog.errors import FmlogError
-
-                raise FmlogError(f"generate: worker exited with code {p.exitcode}; run the same command again to resume")
+        work = functools.partial(_work, preset=preset)
+        summaries = run_sharded(items, work, out_dir, "shard", dict(metadata or {}), workers=workers,
+                                progress=progress, desc=f"generate ({preset.name})")
+        report.new_problems += len(summaries)
     done = scan(out_dir)
     for (env, _), kept in done.items():
         if env in envs:

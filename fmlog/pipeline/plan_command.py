@@ -26,34 +26,46 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
-    from fmlog.pipeline.rng import StageSeeds
-    from fmlog.record import NullRecorder, Recorder
-    from fmlog.scene import load_problem, save_problem
+    from fmlog.pipeline.plan import PlanConfig
+    from fmlog.scene import load_problem
 
     problem = load_problem(args.problem)
     config = PlanConfig(init=args.init, num_seeds=args.seeds, iterations=args.iters, camera=args.camera,
                         run_seed=args.seed, checkpoint_dir=args.checkpoints, device=args.device)
+    result = plan_to_dir(problem, config, Path(args.out), record=not args.no_record)
+    json.dump(result, sys.stdout, indent=2)
+    print()
+    return 0
+
+
+def plan_to_dir(problem, config, out: Path, record: bool = True) -> dict:
+    """Plan `problem` into run folder `out` (problem.json, config.json, run.mcap, run.rrd); the JSON result."""
+    from fmlog.pipeline.plan import perceive, seed_and_optimize
+    from fmlog.pipeline.rng import StageSeeds
+    from fmlog.record import NullRecorder, Recorder
+    from fmlog.scene import save_problem
+
     _validate(config)
     seeds = StageSeeds.derive(config.run_seed)
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     save_problem(problem, out / PROBLEM_FILE)
     write_json(out / CONFIG_FILE, to_dict(config))
     meta = {"command": "plan", "config": to_dict(config), "seeds": seeds.as_dict(), "problem_id": problem.problem_id}
-    rec = NullRecorder() if args.no_record else Recorder(out, name=RECORDING_NAME, metadata=meta)
+    if record:
+        for old in (out / f"{RECORDING_NAME}.mcap", out / f"{RECORDING_NAME}.rrd"):
+            old.unlink(missing_ok=True)  # a re-plan into the same folder replaces its recording
+    rec = Recorder(out, name=RECORDING_NAME, metadata=meta) if record else NullRecorder()
     with rec:
         with rec.set_problem(problem.problem_id):
             rec.scene(problem)
             perception = perceive(problem, config, rec, seeds)
             outcome = seed_and_optimize(problem, perception, config, rec, seeds)
-    result = {"problem_id": problem.problem_id, "init": config.init, "success": outcome.success,
-              "best_seed": outcome.best_seed, "num_feasible": int(outcome.feasible.sum()),
-              "num_seeds": int(len(outcome.feasible)), "times_s": {k: round(v, 6) for k, v in outcome.times_s.items()},
-              "recordings": [str(p) for p in getattr(rec, "paths", [])]}
-    json.dump(result, sys.stdout, indent=2)
-    print()
-    return 0
+    best = outcome.verdicts[outcome.best_seed]
+    return {"problem_id": problem.problem_id, "init": config.init, "success": outcome.success,
+            "best_seed": outcome.best_seed, "num_feasible": int(outcome.feasible.sum()),
+            "num_seeds": int(len(outcome.feasible)), "best_verdict": best.reason,
+            "times_s": {k: round(v, 6) for k, v in outcome.times_s.items()},
+            "recordings": [str(out / f"{RECORDING_NAME}{s}") for s in (".mcap", ".rrd")] if record else []}
 
 
 def _validate(config) -> None:

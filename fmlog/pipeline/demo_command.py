@@ -1,0 +1,50 @@
+"""`fmlog demo` (the README's `make demo`): plan a built-in scene with `fm-2` and `linear-batch` on the
+shipped checkpoints, write `recordings/demo/<init>/run.mcap|.rrd`, print verdicts and times."""
+
+from __future__ import annotations
+
+import json
+import sys
+from importlib import resources
+from pathlib import Path
+
+DEMO_PROBLEM = "demo_problem.json"
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--out", default="recordings/demo", help="output folder (default recordings/demo)")
+    p.add_argument("--inits", default="fm-2,linear-batch", help="initializers to compare (default fm-2,linear-batch)")
+    p.add_argument("--problem", default=None, help="a problem JSON instead of the built-in scene")
+    p.add_argument("--iters", type=int, default=25)
+    p.add_argument("--seeds", type=int, default=10)
+
+
+def builtin_problem_path() -> Path:
+    return Path(str(resources.files("fmlog.scene") / "builtin" / DEMO_PROBLEM))
+
+
+def run(args) -> int:
+    from fmlog.pipeline.plan import PlanConfig
+    from fmlog.pipeline.plan_command import plan_to_dir
+    from fmlog.scene import load_problem
+
+    problem = load_problem(args.problem or builtin_problem_path())
+    out = Path(args.out)
+    results = []
+    for init in [x.strip() for x in args.inits.split(",") if x.strip()]:
+        config = PlanConfig(init=init, num_seeds=args.seeds, iterations=args.iters)
+        res = plan_to_dir(problem, config, out / init)
+        results.append(res)
+        t = res["times_s"]
+        print(f"{init:>18}: success={res['success']}  feasible seeds {res['num_feasible']}/{res['num_seeds']}  "
+              f"best seed {res['best_seed']} ({res['best_verdict']})  seed {t['seed'] * 1e3:.1f} ms  "
+              f"optimize {t['optimize'] * 1e3:.0f} ms  check {t['check'] * 1e3:.0f} ms", file=sys.stderr)
+    json.dump({"problem_id": problem.problem_id, "results": results}, sys.stdout, indent=2)
+    print()
+    first = out / results[0]["init"]
+    print(f"""
+Open the recordings:
+  Rerun:    .venv/bin/rerun {first}/run.rrd        (or: fmlog replay {first} --view)
+  Foxglove: open {first}/run.mcap in Foxglove (File > Open local file)
+  Replay:   .venv/bin/fmlog replay {first}""", file=sys.stderr)
+    return 0

@@ -1,0 +1,141 @@
+"""Evaluation: plan every validation problem with every initializer at every budget, recorded.
+
+Per problem: perceive once (one rendered camera -> cloud -> reconstructed collision field), then for
+each initializer seed -> optimize up to the largest budget -> ground-truth check of every seed at
+each budget, read off the one run (the optimizer's schedule does not depend on the budget, so
+this equals separate runs; tested in tests/optimize). A problem counts as solved at a budget when
+at least one of its seeds is feasible. Results are `/metrics` rows of stage "eval" (one per
+problem x initializer x budget); `/eval/problem` marks a problem finished, so a crashed run resumes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fmlog.errors import ConfigError
+from fmlog.pipeline.expert_problem import problem_seed
+from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
+from fmlog.pipeline.rng import StageSeeds
+from fmlog.pipeline.shards import run_sharded
+from fmlog.render import RenderConfig
+
+INITS = ("linear", "linear-batch", "transformer", "transformer-batch", "fm-1", "fm-2")
+DONE_TOPIC = "/eval/problem"
+SPLIT_OF = {"seen": "val", "unseen": "unseen"}  # evaluation split -> dataset split
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    inits: tuple[str, ...] = INITS
+    budgets: tuple[int, ...] = (0, 5, 25, 100)
+    splits: tuple[str, ...] = ("seen", "unseen")
+    num_seeds: int = 10
+    limit_per_env: int = 0  # 0 = every validation problem
+    checkpoint_dir: str | None = None
+    render: RenderConfig = RenderConfig(width=160, height=120, num_cameras=1)
+    record_stride: int = 25
+    device: str = "cpu"
+
+    def __post_init__(self):
+        bad = [s for s in self.splits if s not in SPLIT_OF]
+        if bad:
+            raise ConfigError(f"--splits {','.join(self.splits)}: unknown {bad}; allowed {sorted(SPLIT_OF)}")
+        if not self.budgets or min(self.budgets) < 0:
+            raise ConfigError(f"--iters {self.budgets}: need non-negative iteration counts")
+        if not self.inits:
+            raise ConfigError("--inits: name at least one initializer")
+
+    def plan_config(self, init: str) -> PlanConfig:
+        return PlanConfig(init=init, num_seeds=self.num_seeds, iterations=max(self.budgets), camera=0,
+                          checkpoint_dir=self.checkpoint_dir, device=self.device, record_stride=self.record_stride,
+                          render=self.render)
+
+
+def select_problems(ds, config: EvalConfig) -> list[dict]:
+    """The evaluation items: {problem, env, seed, split, problem_id} of the requested splits."""
+    items = []
+    for split in config.splits:
+        sub = ds.select(ds.split == SPLIT_OF[split])
+        for env in sorted(set(sub.env.tolist())):
+            idx = np.flatnonzero(sub.env == env)
+            idx = idx[np.argsort(sub.seed[idx], kind="stable")]
+            if config.limit_per_env:
+                idx = idx[: config.limit_per_env]
+            items += [{"problem": sub.problems[i], "env": int(sub.env[i]), "seed": int(sub.seed[i]), "split": split,
+                       "problem_id": str(sub.problem_id[i])} for i in idx]
+    return items
+
+
+def finished(out_dir) -> set[str]:
+    """Problem ids with a `/eval/problem` record in the folder's recordings."""
+    from fmlog.record.read import iter_bundles, mcap_paths
+
+    if not Path(out_dir).exists():
+        return set()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return {b.attrs["problem_id"] for b in iter_bundles(mcap_paths(out_dir), DONE_TOPIC)}
+
+
+def _setup(config: EvalConfig):
+    from fmlog.seed import make_initializer
+
+    return {name: make_initializer(name, checkpoint_dir=config.checkpoint_dir, device=config.device)
+            for name in config.inits}
+
+
+def evaluate_problem(item: dict, rec, initializers: dict, config: EvalConfig) -> dict:
+    """Perceive once, then every initializer at every budget; returns a summary for the progress bar."""
+    from fmlog.scene import problem_from_dict
+
+    problem = problem_from_dict(item["problem"], where=item["problem_id"])
+    seeds = StageSeeds.derive(problem_seed(problem.env, problem.seed))
+    base = {"env": item["env"], "seed": item["seed"], "split": item["split"], "problem_id": item["problem_id"]}
+    solved = {}
+    with rec.set_problem(problem.problem_id):
+        rec.scene(problem)
+        perception = perceive(problem, config.plan_config(config.inits[0]), rec, seeds)
+        perceive_s = sum(perception.times_s.values())
+        for name in config.inits:
+            out = seed_and_optimize(problem, perception, config.plan_config(name), rec, seeds,
+                                    initializer=initializers[name], budgets=config.budgets)
+            for b, bo in sorted(out.by_budget.items()):
+                rec.metrics("eval", {**base, "init": name, "budget": b, "success": bo.success,
+                                     "num_feasible": int(bo.feasible.sum()), "num_seeds": int(len(bo.feasible)),
+                                     "seed_s": out.times_s["seed"], "optimize_s": bo.optimize_time_s,
+                                     "planning_s": out.times_s["seed"] + bo.optimize_time_s,
+                                     "perception_s": perceive_s})
+            solved[name] = out.by_budget[max(config.budgets)].success
+        rec.arrays(DONE_TOPIC, {**base, "solved": solved}, done=np.ones(1, dtype=bool))
+        rec.flush()
+    return {**base, **{f"solved_{k}": v for k, v in solved.items()}}
+
+
+def _work(item, rec, state, config: EvalConfig) -> dict:
+    return evaluate_problem(item, rec, state, config)
+
+
+def _setup_for(config: EvalConfig):
+    return _setup(config)
+
+
+def evaluate(ds, config: EvalConfig, out_dir, workers: int = 1, progress: bool = True,
+             metadata: dict | None = None) -> dict:
+    """Evaluate the unfinished problems of `ds` into `out_dir`; returns counts and time."""
+    import functools
+
+    t0 = time.perf_counter()
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    items = select_problems(ds, config)
+    done = finished(out_dir)
+    todo = [it for it in items if it["problem_id"] not in done]
+    run_sharded(todo, functools.partial(_work, config=config), out_dir, "eval", dict(metadata or {}),
+                workers=workers, setup=functools.partial(_setup_for, config), progress=progress, desc="eval")
+    return {"problems": len(items), "already_done": len(items) - len(todo), "evaluated": len(todo),
+            "time_s": time.perf_counter() - t0, "config": dataclasses.asdict(config)}

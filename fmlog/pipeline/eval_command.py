@@ -1,0 +1,56 @@
+"""`fmlog eval --data recordings/<dataset>/ --splits seen,unseen --inits ... --iters 0,5,25,100 --out recordings/eval/<run>/`."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+
+def add_arguments(p) -> None:
+    from fmlog.pipeline.eval import INITS
+
+    p.add_argument("--data", required=True, help="dataset folder written by `fmlog generate`")
+    p.add_argument("--splits", default="seen,unseen", help="seen (val of envs 1-6) and/or unseen (env 7)")
+    p.add_argument("--inits", default=",".join(INITS), help=f"comma list (default {','.join(INITS)})")
+    p.add_argument("--iters", default="0,5,25,100", help="iteration budgets, read off one run (default 0,5,25,100)")
+    p.add_argument("--seeds", type=int, default=10, help="seeds per batched initializer (default 10)")
+    p.add_argument("--limit", type=int, default=0, help="at most this many problems per env and split (0 = all)")
+    p.add_argument("--checkpoints", default=None, help="folder with fm/ and transformer/ (default: shipped)")
+    p.add_argument("--out", required=True, help="evaluation folder, e.g. recordings/eval/<run>/")
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--no-progress", action="store_true")
+
+
+def _ints(text: str, flag: str) -> tuple[int, ...]:
+    from fmlog.errors import ConfigError
+
+    try:
+        return tuple(sorted({int(x) for x in text.split(",") if x.strip()}))
+    except ValueError:
+        raise ConfigError(f"{flag} {text!r}: expected comma-separated integers like 0,5,25,100") from None
+
+
+def run(args) -> int:
+    from fmlog.errors import ConfigError
+    from fmlog.pipeline.dataset import dataset_info, load_dataset
+    from fmlog.pipeline.eval import EvalConfig, evaluate
+    from fmlog.render import RenderConfig
+
+    info = dataset_info(args.data)
+    r = info.get("preset", {}).get("render", {})
+    render = RenderConfig(width=int(r.get("width", 160)), height=int(r.get("height", 120)), num_cameras=1)
+    if args.workers < 1:
+        raise ConfigError(f"--workers {args.workers}: need >= 1")
+    config = EvalConfig(inits=tuple(x.strip() for x in args.inits.split(",") if x.strip()),
+                        budgets=_ints(args.iters, "--iters"), splits=tuple(x.strip() for x in args.splits.split(",")),
+                        num_seeds=args.seeds, limit_per_env=args.limit, checkpoint_dir=args.checkpoints, render=render)
+    from fmlog.pipeline.eval import _setup
+
+    _setup(config)  # fail fast (unknown initializer, missing checkpoint) before any worker starts
+    ds = load_dataset(args.data)
+    meta = {"command": "eval", "data": str(args.data), "dataset": info}
+    report = evaluate(ds, config, args.out, workers=args.workers, progress=not args.no_progress, metadata=meta)
+    json.dump({k: v for k, v in report.items() if k != "config"}, sys.stdout, indent=2)
+    print()
+    print(f"tables: fmlog tables {args.out}", file=sys.stderr)
+    return 0

@@ -1,0 +1,86 @@
+"""`fmlog train --data recordings/<dataset>/ --model fm|transformer --preset cpu --out DIR [--ship]`.
+
+Trains through the dataset loader; every epoch's losses (train, val seen, val unseen) are recorded
+to `DIR/train-<stamp>.mcap/.rrd`; the checkpoint in DIR resumes an interrupted run. `--ship` also
+writes a float16 copy (no optimizer state) into the package's checkpoint folder with a
+`PROVENANCE.json` naming the command, dataset, seed and git revision.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--data", required=True, help="dataset folder written by `fmlog generate`")
+    p.add_argument("--model", required=True, choices=("fm", "transformer"))
+    p.add_argument("--preset", default="cpu", help="tiny, cpu or paper (default cpu)")
+    p.add_argument("--epochs", type=int, default=None, help="override the preset's epochs")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--device", default=None, help="cpu, cuda or auto (default: the preset's)")
+    p.add_argument("--out", required=True, help="checkpoint + recording folder")
+    p.add_argument("--ship", action="store_true", help="also install a float16 copy as the shipped checkpoint")
+    p.add_argument("--no-progress", action="store_true")
+
+
+def run(args) -> int:
+    from fmlog.errors import ConfigError
+    from fmlog.pipeline.dataset import dataset_info, load_dataset
+    from fmlog.record import Recorder
+    from fmlog.record.recorder import git_revision
+    from fmlog.seed.train import TRAIN_PRESETS, train
+
+    if args.preset not in TRAIN_PRESETS:
+        raise ConfigError(f"--preset {args.preset!r}: allowed {sorted(TRAIN_PRESETS)}")
+    changes = {"seed": args.seed, "progress": not args.no_progress}
+    if args.epochs is not None:
+        changes["epochs"] = args.epochs
+    if args.device is not None:
+        changes["device"] = args.device
+    config = dataclasses.replace(TRAIN_PRESETS[args.preset], **changes)
+    ds = load_dataset(args.data)
+    train_set = ds.training_set("train")
+    val_sets = {s: ds.training_set(k) for s, k in (("seen", "val"), ("unseen", "unseen")) if (ds.split == k).any()}
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    provenance = {"command": "fmlog " + " ".join(sys.argv[1:]) if sys.argv and "fmlog" in sys.argv[0] else
+                  f"fmlog train --data {args.data} --model {args.model} --preset {args.preset} --seed {args.seed} "
+                  f"--out {args.out}", "dataset": str(args.data), "dataset_info": dataset_info(args.data),
+                  "dataset_problems": {k: int((ds.split == k).sum()) for k in sorted(set(ds.split))},
+                  "model": args.model, "train_config": config.to_dict(), "seed": args.seed, "git_revision": git_revision()}
+    meta = {"command": "train", **provenance}
+    t0 = time.perf_counter()
+    with Recorder(out, name=f"train-{args.model}-{time.strftime('%Y%m%dT%H%M%S')}", metadata=meta) as rec:
+        def on_epoch(epoch: int, metrics: dict) -> None:
+            with rec.stage("epoch"):
+                rec.metrics("train", {"model": args.model, **metrics})
+
+        result = train(args.model, train_set, val_sets, config, out, on_epoch=on_epoch)
+    provenance["train_time_s"] = time.perf_counter() - t0
+    provenance["final"] = result.history[-1] if result.history else {}
+    (out / "PROVENANCE.json").write_text(json.dumps(provenance, indent=2) + "\n")
+    if args.ship:
+        _ship(out, args.model, provenance)
+    json.dump({"model": args.model, "epochs": len(result.history), "time_s": round(result.time_s, 1),
+               "final": provenance["final"], "out": str(out)}, sys.stdout, indent=2)
+    print()
+    return 0
+
+
+def _ship(out: Path, kind: str, provenance: dict) -> None:
+    """Float16 weights + metadata (no optimizer state) into fmlog/seed/checkpoints/<kind>/."""
+    from fmlog.seed.checkpoint import load_checkpoint, save_checkpoint
+    from fmlog.seed.interface import CHECKPOINT_ROOT
+
+    ck = load_checkpoint(out, expect_kind=kind)
+    dest = CHECKPOINT_ROOT / kind
+    if dest.exists():
+        shutil.rmtree(dest)
+    save_checkpoint(dest, ck.model, ck.normalizer, train_config=ck.meta["train_config"], epoch=int(ck.meta["epoch"]),
+                    history=ck.meta["history"], optimizer=None, weights_dtype="float16")
+    (dest / "PROVENANCE.json").write_text(json.dumps(provenance, indent=2) + "\n")
