@@ -1,0 +1,116 @@
+"""Evaluation recordings -> one tidy Polars frame (the entry of `analyze`).
+
+`fmlog eval` writes one `/metrics` row of stage "eval" per problem x initializer x budget. This
+module reads those rows (through `fmlog.record.read.read_metrics`, which salvages truncated files),
+checks and casts the columns the tables need, and keeps the last row of a (problem, init, budget)
+that a resumed run wrote twice.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+
+import polars as pl
+
+from fmlog.errors import RecordingError
+
+# column -> dtype of an eval row (see fmlog.pipeline.eval.evaluate_problem)
+EVAL_SCHEMA: dict[str, pl.DataType] = {
+    "run": pl.String, "stage": pl.String, "problem_id": pl.String, "log_time_ns": pl.Int64,
+    "env": pl.Int64, "seed": pl.Int64, "split": pl.String, "init": pl.String, "budget": pl.Int64,
+    "success": pl.Boolean, "num_feasible": pl.Int64, "num_seeds": pl.Int64,
+    "seed_s": pl.Float64, "optimize_s": pl.Float64, "planning_s": pl.Float64, "perception_s": pl.Float64,
+}
+KEY = ("problem_id", "init", "budget")
+SPLITS = ("seen", "unseen")
+
+# our initializer name -> the paper's method label
+PAPER_METHOD = {
+    "linear": "Linear Interpolation", "linear-batch": "Linear Interpolation-batch",
+    "transformer": "Transformer", "transformer-batch": "Transformer-batch",
+    "fm-1": "FM 1-step", "fm-2": "FM 2-step",
+}
+INITS = tuple(PAPER_METHOD)
+SEEN_GROUP, UNSEEN_GROUP = "Seen (Env 1-6)", "Unseen (Env 7)"
+GROUPS = tuple(f"Env {e}" for e in range(1, 7)) + (SEEN_GROUP, UNSEEN_GROUP)
+
+
+def load_eval(paths_or_dir, quiet_salvage: bool = False) -> pl.DataFrame:
+    """Eval rows of recordings (files or folders) -> pl.DataFrame with `EVAL_SCHEMA`, one row per
+    (problem_id, init, budget) (the latest by log time). Raises RecordingError when there are none.
+
+    quiet_salvage: silence read_metrics' warnings about truncated files (their complete chunks still load).
+    """
+    from fmlog.record.read import read_metrics
+
+    with warnings.catch_warnings():
+        if quiet_salvage:
+            warnings.simplefilter("ignore")
+        df = read_metrics(paths_or_dir)
+    df = df.filter(pl.col("stage") == "eval")
+    where = _where(paths_or_dir)
+    if df.height == 0:
+        raise RecordingError(f"{where}: no evaluation rows (stage 'eval' in /metrics); "
+                             f"run `fmlog eval ... --out DIR` first and point at DIR")
+    missing = [c for c in EVAL_SCHEMA if c not in df.columns]
+    if missing:
+        raise RecordingError(f"{where}: eval rows lack columns {missing}; expected {list(EVAL_SCHEMA)} "
+                             f"(recorded by an older fmlog eval?)")
+    df = df.select([pl.col(c).cast(t) for c, t in EVAL_SCHEMA.items()])
+    bad = sorted(set(df["split"].unique().to_list()) - set(SPLITS), key=str)
+    if bad:
+        raise RecordingError(f"{where}: eval rows have split {bad}; allowed {list(SPLITS)}")
+    return dedup(df)
+
+
+def _where(paths) -> str:
+    return str(paths) if isinstance(paths, (str, os.PathLike)) else ", ".join(map(str, paths))
+
+
+def dedup(df: pl.DataFrame) -> pl.DataFrame:
+    """One row per (problem_id, init, budget): the one logged last (a resumed run may repeat a problem)."""
+    return (df.sort("log_time_ns", maintain_order=True)
+              .unique(subset=list(KEY), keep="last", maintain_order=True)
+              .sort(["split", "env", "problem_id", "init", "budget"]))
+
+
+def with_groups(df: pl.DataFrame) -> pl.DataFrame:
+    """Each eval row once per table group it belongs to: "Env k" (seen split only), and
+    "Seen (Env 1-6)" or "Unseen (Env 7)"; adds a `group` column."""
+    per_env = df.filter(pl.col("split") == "seen").with_columns(
+        group=pl.format("Env {}", pl.col("env")))
+    per_split = df.with_columns(
+        group=pl.when(pl.col("split") == "seen").then(pl.lit(SEEN_GROUP)).otherwise(pl.lit(UNSEEN_GROUP)))
+    return pl.concat([per_env, per_split])
+
+
+def group_order(groups) -> list[str]:
+    """Paper order (Env 1..6, Seen, Unseen); other labels (e.g. Env 8) after the env rows."""
+    extra = sorted(g for g in set(groups) if g not in GROUPS)
+    known = [g for g in GROUPS if g in set(groups)]
+    envs = [g for g in known if g.startswith("Env ")]
+    return envs + extra + [g for g in known if not g.startswith("Env ")]
+
+
+def init_order(inits) -> list[str]:
+    """Paper order of initializers, then any unknown names alphabetically."""
+    s = set(inits)
+    return [i for i in INITS if i in s] + sorted(s - set(INITS))
+
+
+def paper_sorted(df: pl.DataFrame) -> pl.DataFrame:
+    """Sort by the paper's group and initializer order, then budget."""
+    cols = df.columns
+    keys, exprs = [], []
+    if "group" in cols:
+        g = group_order(df["group"].unique().to_list())
+        exprs.append(pl.col("group").replace_strict(g, list(range(len(g))), return_dtype=pl.Int32).alias("_g"))
+        keys.append("_g")
+    if "init" in cols:
+        i = init_order(df["init"].unique().to_list())
+        exprs.append(pl.col("init").replace_strict(i, list(range(len(i))), return_dtype=pl.Int32).alias("_i"))
+        keys.append("_i")
+    if "budget" in cols:
+        keys.append("budget")
+    return df.with_columns(exprs).sort(keys).drop([k for k in keys if k.startswith("_")])
