@@ -1,0 +1,31 @@
+"""`fmlog tables EVAL_DIR [--out DIR]`: the paper's tables from `fmlog eval` recordings.
+
+Prints the Markdown tables (ours beside the paper's) and writes tables.md, success.parquet/.csv,
+times.parquet/.csv, success_vs_iterations.png and planning_time.png (default EVAL_DIR/tables).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+
+def add_arguments(p) -> None:
+    p.add_argument("eval_dir", metavar="EVAL_DIR", help="folder written by `fmlog eval --out EVAL_DIR`")
+    p.add_argument("--out", default=None, help="output folder (default EVAL_DIR/tables)")
+    p.add_argument("--budget", type=int, default=25, help="iterations at which to check the target ordering")
+
+
+def run(args) -> int:
+    from fmlog.analyze.load import load_eval
+    from fmlog.analyze.report import build_report, write_report
+    from fmlog.errors import RecordingError
+
+    eval_dir = Path(args.eval_dir)
+    if not eval_dir.exists():
+        raise RecordingError(f"{eval_dir}: no such folder; run `fmlog eval ... --out {eval_dir}` first")
+    out = Path(args.out) if args.out else eval_dir / "tables"
+    report = write_report(build_report(load_eval(eval_dir), source=str(eval_dir), ordering_budget=args.budget), out)
+    print(report.markdown)
+    print(f"wrote {', '.join(sorted(report.paths))} to {out}", file=sys.stderr)
+    return 0
