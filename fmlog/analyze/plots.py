@@ -42,7 +42,7 @@ def success_plot(joined: pl.DataFrame, path) -> Path:
     budgets = sorted(set(joined["budget"].to_list()))
     x_of = {b: k for k, b in enumerate(budgets)}
     inits = init_order(joined["init"].unique().to_list())
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.8), sharey=True, constrained_layout=True)
+    fig, axes = plt.subplots(1, 2, figsize=(13, 4.8), sharey=True, constrained_layout=True)
     for ax, group in zip(axes, (SEEN_GROUP, UNSEEN_GROUP)):
         g = joined.filter(pl.col("group") == group).sort("budget")
         for k, init in enumerate(inits):
@@ -54,16 +54,17 @@ def success_plot(joined: pl.DataFrame, path) -> Path:
                             color=_color(init, k), lw=2 if style == "-" else 1.3, ms=6,
                             alpha=1.0 if style == "-" else 0.75)
         n = g["n"].drop_nulls()
-        ax.set_title(f"{group} — {int(n.max()) if n.len() else 0} problems (ours)")
+        count = int(n.max()) if n.len() else 0
+        ax.set_title(f"{group}: {count} problem{'' if count == 1 else 's'} (ours)")
         ax.set_xticks(range(len(budgets)), [_label(b) for b in budgets])
         ax.set_xlabel("optimization iterations")
-        ax.set_ylim(0, 100)
+        ax.set_ylim(-3, 103)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("success rate [%]")
     handles = [Line2D([], [], color=_color(i, k), lw=2, label=PAPER_METHOD.get(i, i)) for k, i in enumerate(inits)]
     handles += [Line2D([], [], color="k", ls="-", marker="o", label="ours"),
                 Line2D([], [], color="k", ls="--", marker="x", label="paper")]
-    axes[1].legend(handles=handles, loc="lower right", fontsize=8.5, framealpha=0.9)
+    fig.legend(handles=handles, loc="outside right center", fontsize=9, frameon=False)
     fig.suptitle("Success rate vs optimization iterations (ours solid, paper dashed)")
     return _save(fig, path)
 
@@ -76,7 +77,7 @@ def time_plot(joined: pl.DataFrame, path) -> Path:
     plt = _pyplot()
     budgets = sorted(set(joined["budget"].to_list()))
     inits = init_order(joined["init"].unique().to_list())
-    fig, axes = plt.subplots(1, len(budgets), figsize=(3.4 * len(budgets) + 1, 4.6), constrained_layout=True,
+    fig, axes = plt.subplots(1, len(budgets), figsize=(3.4 * len(budgets) + 1, 5.0), constrained_layout=True,
                              squeeze=False)
     by = {(r["init"], r["budget"]): r for r in joined.iter_rows(named=True)}
     for ax, b in zip(axes[0], budgets):
@@ -92,12 +93,13 @@ def time_plot(joined: pl.DataFrame, path) -> Path:
         ax.set_title(f"{_label(b)}" + ("" if b == 0 else " iterations"))
         ax.set_xticks(range(len(inits)), [PAPER_METHOD.get(i, i).replace("Linear Interpolation", "Linear")
                                           for i in inits], rotation=40, ha="right", fontsize=8.5)
+        ax.set_ylim(bottom=0)
         ax.grid(axis="y", alpha=0.3)
     axes[0][0].set_ylabel("planning time [s]")
     handles = [Patch(color="0.35", label="seeding (mean)"),
                Patch(facecolor="0.35", alpha=0.45, hatch="//", edgecolor="white", label="optimization (mean)"),
                Line2D([], [], ls="", marker="D", color="k", label="paper (mean planning)")]
-    axes[0][-1].legend(handles=handles, loc="upper left", fontsize=8)
+    fig.legend(handles=handles, loc="outside lower center", ncol=3, fontsize=9, frameon=False)
     fig.suptitle("Planning time per initializer: seeding + optimization (each panel its own scale)")
     return _save(fig, path)
 

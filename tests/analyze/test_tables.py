@@ -1,0 +1,142 @@
+"""load_eval schema and dedup; success/time tables against answers computed independently; paper join;
+ordering check."""
+
+import statistics
+
+import polars as pl
+import pytest
+
+from fmlog.analyze import (load_eval, ordering_check, paper_success, paper_times, success_table, time_table,
+                           with_paper)
+from fmlog.analyze.load import EVAL_SCHEMA
+from fmlog.errors import RecordingError
+from fmlog.record import Recorder
+
+
+@pytest.fixture(scope="module")
+def df(eval_dir):
+    return load_eval(eval_dir)
+
+
+def test_load_eval_schema_and_rows(df, spec):
+    assert dict(df.schema) == EVAL_SCHEMA
+    assert df.height == len(spec.problems()) * len(spec.INITS) * len(spec.BUDGETS)  # stale row dropped
+    assert set(df["stage"].unique()) == {"eval"}
+    assert df.select(["problem_id", "init", "budget"]).is_unique().all()
+
+
+def test_dedup_keeps_the_resumed_row(df, eval_dir):
+    from fmlog.record.read import read_metrics
+
+    raw = read_metrics(eval_dir).filter(pl.col("stage") == "eval")
+    key = (pl.col("problem_id") == "env1-seed0") & (pl.col("init") == "linear") & (pl.col("budget") == 0)
+    assert raw.filter(key)["success"].to_list() == [False, True]  # stale, then resumed
+    assert df.filter(key)["success"].to_list() == [True]
+
+
+def _cell(table, group, init, budget):
+    r = table.filter((pl.col("group") == group) & (pl.col("init") == init) & (pl.col("budget") == budget))
+    assert r.height == 1, (group, init, budget)
+    return r.row(0, named=True)
+
+
+def test_success_rates_known_answers(df):
+    long = success_table(df).long
+    # hand-computed from the fixture rule (quota = BASE + BUMP; unseen quota // 3)
+    assert _cell(long, "Seen (Env 1-6)", "linear", 0)["success_rate"] == pytest.approx(100 * 2 / 12)
+    assert _cell(long, "Seen (Env 1-6)", "fm-2", 25)["success_rate"] == pytest.approx(100 * 11 / 12)
+    assert _cell(long, "Env 1", "linear", 0)["success_rate"] == 100.0
+    assert _cell(long, "Env 2", "linear", 0)["success_rate"] == 0.0
+    assert _cell(long, "Env 6", "fm-2", 25)["success_rate"] == 50.0
+    c = _cell(long, "Unseen (Env 7)", "fm-2", 25)
+    assert (c["n"], c["successes"], c["success_rate"]) == (4, 3, 75.0)
+    assert _cell(long, "Unseen (Env 7)", "linear", 0)["success_rate"] == 0.0
+
+
+def test_success_rates_match_a_plain_python_count(df, spec):
+    long = success_table(df).long
+    groups = {}
+    for item in spec.problems():
+        names = [f"Env {item['env']}", "Seen (Env 1-6)"] if item["split"] == "seen" else ["Unseen (Env 7)"]
+        for g in names:
+            groups.setdefault(g, []).append(item)
+    assert long.height == len(groups) * len(spec.INITS) * len(spec.BUDGETS)
+    for g, items in groups.items():
+        for init in spec.INITS:
+            for b in spec.BUDGETS:
+                wins = sum(spec.solved(it, init, b) for it in items)
+                c = _cell(long, g, init, b)
+                assert (c["n"], c["successes"]) == (len(items), wins)
+                assert c["success_rate"] == pytest.approx(100 * wins / len(items))
+
+
+def test_wide_table_layout(df):
+    wide = success_table(df).wide
+    assert wide["group"].to_list() == [f"Env {e}" for e in range(1, 7)] + ["Seen (Env 1-6)", "Unseen (Env 7)"]
+    assert wide["n"].to_list() == [2] * 6 + [12, 4]
+    assert wide.filter(pl.col("group") == "Seen (Env 1-6)")["fm-2@25"].item() == pytest.approx(100 * 11 / 12)
+
+
+def test_time_table_mean_median_split(df, spec):
+    t = time_table(df)
+    assert t.height == len(spec.INITS) * len(spec.BUDGETS)
+    rows = [spec.row(it, "fm-1", 25) for it in spec.problems()]
+    r = t.filter((pl.col("init") == "fm-1") & (pl.col("budget") == 25)).row(0, named=True)
+    assert r["n"] == len(rows)
+    for key, col in (("planning", "planning_s"), ("seed", "seed_s"), ("optimize", "optimize_s")):
+        assert r[f"{key}_mean_s"] == pytest.approx(statistics.mean(x[col] for x in rows))
+        assert r[f"{key}_median_s"] == pytest.approx(statistics.median(x[col] for x in rows))
+    assert r["planning_mean_s"] == pytest.approx(r["seed_mean_s"] + r["optimize_mean_s"])
+
+
+def test_paper_reference_in_our_keys():
+    ps, pt = paper_success(), paper_times()
+    assert ps.height == 6 * 8 * 4 and pt.height == 6 * 4
+    assert set(ps["init"]) == {"linear", "linear-batch", "transformer", "transformer-batch", "fm-1", "fm-2"}
+    assert sorted(set(ps["budget"])) == [0, 5, 25, 100]
+
+
+def test_with_paper_joins_known_values(df):
+    j = with_paper(success_table(df).long)
+    c = _cell(j, "Env 1", "transformer", 0)  # the paper's "init" column is budget 0
+    assert (c["paper_success_rate"], c["paper_test_cases"], c["paper_method"]) == (50.4, 113, "Transformer")
+    c = _cell(j, "Unseen (Env 7)", "fm-2", 25)
+    assert (c["success_rate"], c["paper_success_rate"], c["paper_test_cases"]) == (75.0, 89.1, 634)
+    assert _cell(j, "Seen (Env 1-6)", "linear-batch", 100)["paper_success_rate"] == 67.5
+    t = with_paper(time_table(df))
+    r = t.filter((pl.col("init") == "fm-2") & (pl.col("budget") == 100)).row(0, named=True)
+    assert r["paper_planning_s"] == pytest.approx(0.2963) and r["n"] == 16
+
+
+def test_with_paper_keeps_paper_cells_we_did_not_run(df):
+    ours = success_table(df.filter(pl.col("budget") < 100)).long
+    j = with_paper(ours)
+    c = _cell(j, "Env 3", "fm-1", 100)
+    assert c["success_rate"] is None and c["paper_success_rate"] == 91.1
+    assert with_paper(ours, how="left")["budget"].max() == 25
+
+
+def test_ordering_check(df):
+    seen, unseen = ordering_check(df, budget=25)
+    assert seen.group == "Seen (Env 1-6)" and seen.holds is True
+    # unseen quotas // 3: fm-2 3, fm-1 3, transformer-batch 3 -> FM-1 > Transformer-batch fails
+    assert unseen.holds is False
+    failed = [(c.left, c.right) for c in unseen.comparisons if c.holds is False]
+    assert failed == [("fm-1", "transformer-batch")]
+    paper = paper_success().rename({"paper_success_rate": "success_rate"})
+    assert [r.holds for r in ordering_check(paper, 25)] == [True, True]
+
+
+def test_ordering_unknown_when_an_init_is_missing(df):
+    seen, _ = ordering_check(df.filter(pl.col("init") != "fm-1"), budget=25)
+    assert seen.holds is None
+    assert [c.holds for c in seen.comparisons] == [None, None, True, True]
+
+
+def test_load_eval_errors(tmp_path):
+    with Recorder(tmp_path, name="other", rerun=False) as rec:
+        rec.metrics("render", {"render_time_s": 0.1})
+    with pytest.raises(RecordingError, match="fmlog eval"):
+        load_eval(tmp_path)
+    with pytest.raises(RecordingError, match="no such recording"):
+        load_eval(tmp_path / "missing")
