@@ -17,6 +17,7 @@ def add_arguments(p) -> None:
     p.add_argument("--problem", default=None, help="a problem JSON instead of the built-in scene")
     p.add_argument("--iters", type=int, default=25)
     p.add_argument("--seeds", type=int, default=10)
+    p.add_argument("--checkpoints", default=None, help="folder with fm/ and transformer/ (default: shipped)")
 
 
 def builtin_problem_path() -> Path:
@@ -32,7 +33,7 @@ def run(args) -> int:
     out = Path(args.out)
     results = []
     for init in [x.strip() for x in args.inits.split(",") if x.strip()]:
-        config = PlanConfig(init=init, num_seeds=args.seeds, iterations=args.iters)
+        config = PlanConfig(init=init, num_seeds=args.seeds, iterations=args.iters, checkpoint_dir=args.checkpoints)
         res = plan_to_dir(problem, config, out / init)
         results.append(res)
         t = res["times_s"]

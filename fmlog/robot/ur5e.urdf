@@ -82,7 +82,7 @@
     <visual><origin xyz="0.000000 0.000000 0.099600" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0400"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
     <collision><origin xyz="0.000000 0.000000 0.099600" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0400"/></geometry></collision>
   </link>
-  <link name="tool0"/>
+  <link name="tool0"><inertial><mass value="0.001"/><inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial></link>
   <joint name="shoulder_pan_joint" type="revolute"><parent link="base_link"/><child link="shoulder_link"/><origin xyz="0.000000 0.000000 0.000000" rpy="0.000000 -0.000000 0.000000"/><axis xyz="0 0 1"/><limit lower="-6.283185" upper="6.283185" effort="150" velocity="3.141593"/></joint>
   <joint name="shoulder_lift_joint" type="revolute"><parent link="shoulder_link"/><child link="upper_arm_link"/><origin xyz="0.000000 0.000000 0.162500" rpy="1.570796 -0.000000 0.000000"/><axis xyz="0 0 1"/><limit lower="-6.283185" upper="6.283185" effort="150" velocity="3.141593"/></joint>
   <joint name="elbow_joint" type="revolute"><parent link="upper_arm_link"/><child link="forearm_link"/><origin xyz="-0.425000 0.000000 0.000000" rpy="0.000000 -0.000000 0.000000"/><axis xyz="0 0 1"/><limit lower="-3.141593" upper="3.141593" effort="150" velocity="3.141593"/></joint>

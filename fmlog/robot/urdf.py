@@ -89,7 +89,8 @@ def urdf_text() -> str:
             if cap.link == li:
                 out += _capsule_elements(T_urdf_dh, cap.p0_m, cap.p1_m, cap.radius_m, _COLOURS[li % 2])
         out.append("  </link>")
-    out.append(f'  <link name="{TOOL_FRAME}"/>')
+    out.append(f'  <link name="{TOOL_FRAME}"><inertial><mass value="0.001"/>'
+               '<inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial></link>')
     for j, jname in enumerate(JOINT_NAMES):
         T = np.eye(4) if j == 0 else _fixed_dh(j - 1)
         lo, hi = JOINT_LIMITS_RAD[j]

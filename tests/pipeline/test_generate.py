@@ -1,0 +1,59 @@
+"""`fmlog generate` (smoke preset) end to end, its resumability after SIGKILL, and `fmlog dataset`."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import polars as pl
+
+from fmlog.pipeline.dataset import load_dataset
+from fmlog.pipeline.generate import scan
+
+from pipeline_cli import ROOT, fmlog
+
+
+def test_smoke_dataset_has_kept_problems_with_six_clouds(smoke_dataset):
+    ds = load_dataset(smoke_dataset)
+    assert len(ds) == 4  # 2 kept per env, envs 1 and 7
+    assert ds.trajectories_rad.shape == (4, 128, 6)
+    assert ds.clouds.shape == (4, 6, 1024, 4)
+    assert set(np.unique(ds.clouds[..., 3])) <= {0.0, 1.0}
+    assert sorted(set(ds.split)) == ["train", "unseen", "val"]
+    np.testing.assert_allclose(ds.trajectories_rad[:, 0], ds.start_rad, atol=1e-5)
+    np.testing.assert_allclose(ds.trajectories_rad[:, -1], ds.goal_rad, atol=1e-2)
+
+
+def test_dataset_command_writes_one_row_per_problem_and_camera(smoke_dataset, tmp_path):
+    out = tmp_path / "ds.parquet"
+    proc = fmlog("dataset", smoke_dataset, "--out", out)
+    assert json.loads(proc.stdout)["rows"] == 24
+    df = pl.read_parquet(out)
+    assert {"problem_id", "env", "seed", "split", "camera", "trajectory_rad", "cloud"} <= set(df.columns)
+    assert df.schema["cloud"] == pl.Array(pl.Float32, (1024, 4))
+
+
+def test_generate_killed_midway_resumes_without_loss_or_duplicates(tmp_path):
+    out = tmp_path / "ds"
+    args = [sys.executable, "-m", "fmlog.cli", "generate", "--env", "7", "--preset", "smoke", "--problems", "3",
+            "--out", str(out), "--no-progress"]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen(args, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)
+    deadline = time.time() + 300
+    while time.time() < deadline and not scan(out):
+        time.sleep(0.5)
+    os.killpg(proc.pid, signal.SIGKILL)  # the driver and its workers, mid-run
+    proc.wait()
+    before = scan(out)
+    assert before, "no problem finished before the kill"
+    fmlog("generate", "--env", "7", "--preset", "smoke", "--problems", "3", "--out", out, "--no-progress")
+    after = scan(out)
+    assert all(after[k] == v for k, v in before.items())  # nothing finished was lost or redone differently
+    ds = load_dataset(out)
+    assert len(ds) == 3 and len(set(ds.problem_id)) == 3

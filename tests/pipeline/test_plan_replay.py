@@ -1,0 +1,46 @@
+"""`fmlog plan` through the whole chain, `fmlog replay` bit-identical, bad input refused, demo."""
+
+from __future__ import annotations
+
+import json
+
+from fmlog.record.read import read_arrays, read_metrics
+
+from pipeline_cli import fmlog
+
+TINY = ["--seeds", "3", "--iters", "4"]
+
+
+def test_plan_records_every_stage_and_replays_identically(tmp_path, smoke_checkpoints):
+    problem = tmp_path / "p.json"
+    fmlog("scene", "--env", "2", "--seed", "5", "--out", problem)
+    run = tmp_path / "run"
+    proc = fmlog("plan", "--problem", problem, "--init", "fm-2", *TINY, "--out", run, "--checkpoints", smoke_checkpoints)
+    result = json.loads(proc.stdout)
+    assert isinstance(result["success"], bool) and 0 <= result["best_seed"] < 3
+    assert set(result["times_s"]) >= {"render", "segment", "reconstruct", "seed", "optimize", "check"}
+    stages = set(read_metrics(run / "run.mcap")["stage"].to_list())
+    assert {"render", "segment", "reconstruct", "seed", "optimize", "check", "plan"} <= stages
+    assert len(read_arrays(run / "run.mcap", "/optimize/iterate")) == 5  # iterations 0..4
+    replay = json.loads(fmlog("replay", run).stdout)
+    assert replay["identical"] is True and replay["seeds_identical"] is True
+
+
+def test_plan_refuses_invalid_problem_with_one_line(tmp_path):
+    bad = tmp_path / "bad.json"
+    fmlog("scene", "--env", "1", "--seed", "0", "--out", bad)
+    data = json.loads(bad.read_text())
+    data["goal_rad"][2] = 3.5  # elbow limit is +-pi
+    bad.write_text(json.dumps(data))
+    proc = fmlog("plan", "--problem", bad, "--out", tmp_path / "r", check=False)
+    assert proc.returncode == 2
+    lines = [ln for ln in proc.stderr.strip().splitlines() if ln.startswith("fmlog")]
+    assert len(lines) == 1 and "goal_rad" in lines[0]
+
+
+def test_demo_runs_on_given_checkpoints(tmp_path, smoke_checkpoints):
+    proc = fmlog("demo", "--out", tmp_path / "demo", "--checkpoints", smoke_checkpoints, *TINY)
+    out = json.loads(proc.stdout)
+    assert [r["init"] for r in out["results"]] == ["fm-2", "linear-batch"]
+    assert (tmp_path / "demo" / "fm-2" / "run.rrd").stat().st_size > 0
+    assert "rerun" in proc.stderr and "Foxglove" in proc.stderr
