@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -77,4 +76,3 @@ def _validate(config) -> None:
         raise ConfigError(f"--iters {config.iterations}: need >= 0")
     if not 0 <= config.camera < config.render.num_cameras:
         raise ConfigError(f"--camera {config.camera}: allowed 0..{config.render.num_cameras - 1}")
-    dataclasses.replace(config)  # re-run validation of nested configs
