@@ -1,7 +1,7 @@
 """Time parametrisation of the optimized trajectories: clamped cubic B-spline control points.
 
 q (T, D) = B (T, C) @ c (C, D). The spline is clamped, so q_0 = c_0 (held at the start) and
-q_{T-1} = c_{C-1}. C = T gives the identity (every waypoint is a variable).
+q_{T-1} = c_{C-1} (held at the goal by the optimizer). C = T gives the identity (every waypoint is a variable).
 """
 
 from __future__ import annotations
@@ -25,5 +25,5 @@ def bspline_basis(num_waypoints: int, num_control_points: int) -> np.ndarray:
 
 
 def fit_free_points(B: np.ndarray) -> np.ndarray:
-    """(C-1, T) least-squares map from (q - B[:, :1] start) to the free control points c_1..c_{C-1}."""
-    return np.linalg.pinv(B[:, 1:])
+    """(C-2, T) least-squares map from (q - B[:, 0] start - B[:, -1] goal) to the free points c_1..c_{C-2}."""
+    return np.linalg.pinv(B[:, 1:-1])

@@ -35,20 +35,25 @@ def _check_inputs(seeds_rad, start_rad, goal_rad):
 
 
 class _Problem:
-    """The optimization variables (free control points) and how they map to trajectories."""
+    """The optimization variables (free control points c_1..c_{C-2}) and how they map to trajectories.
+
+    Both ends are held: c_0 = start and c_{C-1} = goal (the clamped spline passes through both), so
+    every optimized trajectory starts at the start and ends exactly at the goal.
+    """
 
     def __init__(self, cost: TrajectoryCost, cfg: OptimizeConfig, T: int):
         B = bspline_basis(T, cfg.num_control_points)
         dev, dt = cost.device, cost.dtype
-        self.B_free = torch.as_tensor(B[:, 1:], dtype=dt, device=dev)  # (T, C-1)
-        self.fixed = torch.as_tensor(B[:, :1], dtype=dt, device=dev) * cost.start  # (T, D)
-        self.fit = torch.as_tensor(fit_free_points(B), dtype=dt, device=dev)  # (C-1, T)
-        self.noise_W = torch.as_tensor(noise_map(B.shape[1] - 1, cfg.particle_noise_knots), dtype=dt, device=dev)
+        self.B_free = torch.as_tensor(B[:, 1:-1], dtype=dt, device=dev)  # (T, C-2)
+        ends = torch.as_tensor(B[:, [0, -1]], dtype=dt, device=dev)  # (T, 2)
+        self.fixed = ends @ torch.stack([cost.start, cost.goal])  # (T, D)
+        self.fit = torch.as_tensor(fit_free_points(B), dtype=dt, device=dev)  # (C-2, T)
+        self.noise_W = torch.as_tensor(noise_map(B.shape[1] - 2, cfg.particle_noise_knots), dtype=dt, device=dev)
         self.cost, self.cfg = cost, cfg
-        self.shape = (B.shape[1] - 1, 6)
+        self.shape = (B.shape[1] - 2, 6)
 
     def to_q(self, x: torch.Tensor) -> torch.Tensor:
-        """(s, C-1, D) -> (s, T, D) [rad]."""
+        """(s, C-2, D) -> (s, T, D) [rad]."""
         return self.fixed + self.B_free @ x
 
     def from_q(self, q: torch.Tensor) -> torch.Tensor:

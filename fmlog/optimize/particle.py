@@ -19,7 +19,7 @@ from fmlog.optimize.config import OptimizeConfig
 
 def noise_map(num_free: int, knots: int) -> np.ndarray:
     """(num_free, knots) interpolation of knot noise onto the free control points, tapered by sin(pi tau)."""
-    tau = np.arange(1, num_free + 1) / num_free  # control point 1..C-1 -> (0, 1]
+    tau = np.arange(1, num_free + 1) / (num_free + 1)  # free control points 1..C-2 -> (0, 1)
     k = max(1, min(knots, num_free))
     kt = np.linspace(0.0, 1.0, k + 2)[1:-1] if k > 1 else np.array([0.5])
     W = np.stack([np.interp(tau, kt, np.eye(k)[j]) for j in range(k)], axis=1)
