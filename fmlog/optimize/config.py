@@ -24,7 +24,7 @@ class OptimizeConfig:
     iterations: int = 25
     dt_s: float = TRAJECTORY_DT_S
     # Time parametrisation: number of cubic B-spline control points (start included); 0 = every waypoint.
-    num_control_points: int = 32
+    num_control_points: int = 16
     # Cost weights (terms are dimensionless; derivatives are divided by their limits).
     goal_weight: float = 1000.0  # per rad^2 of terminal error
     velocity_weight: float = 0.5
@@ -35,6 +35,11 @@ class OptimizeConfig:
     limit_weight: float = 1000.0
     activation_distance_m: float = 0.03  # cost starts this far from obstacle surfaces
     self_activation_distance_m: float = 0.01
+    # Collision is evaluated on every n-th waypoint (and the last), and over the motion between them
+    # (swept: the ball around each segment's midpoint covering both ends), as the checker tests it.
+    collision_time_stride: int = 2
+    swept_collision: bool = True
+    feasibility_tolerance_m: float = 0.01  # slack of the own feasibility estimate (sphere overshoot <= 2 cm)
     limit_margin: float = 0.05  # derivative limits are enforced at (1 - margin) * limit
     position_margin_rad: float = 0.01
     # Particle (MPPI) phase.
@@ -61,13 +66,14 @@ class OptimizeConfig:
 
     def __post_init__(self):
         ints = ("iterations", "particle_iterations", "lbfgs_history", "line_search_steps", "record_stride",
-                "particles", "particle_noise_knots", "particle_time_stride", "num_control_points")
+                "particles", "particle_noise_knots", "particle_time_stride", "num_control_points",
+                "collision_time_stride")
         for name in ints:
             v = getattr(self, name)
             if not isinstance(v, int) or v < 0:
                 raise ConfigError(f"OptimizeConfig.{name} must be a non-negative int, got {v!r}")
         for name in ("lbfgs_history", "line_search_steps", "record_stride", "particles", "particle_time_stride",
-                     "particle_noise_knots"):
+                     "particle_noise_knots", "collision_time_stride"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"OptimizeConfig.{name} must be >= 1, got {getattr(self, name)}")
         if self.num_control_points and self.num_control_points < 4:
@@ -79,6 +85,8 @@ class OptimizeConfig:
                 raise ConfigError(f"OptimizeConfig.{name} must be a positive number, got {v!r}")
         if not 0.0 < self.line_search_shrink < 1.0:
             raise ConfigError(f"OptimizeConfig.line_search_shrink must be in (0, 1), got {self.line_search_shrink}")
+        if not (math.isfinite(self.feasibility_tolerance_m) and self.feasibility_tolerance_m >= 0):
+            raise ConfigError(f"OptimizeConfig.feasibility_tolerance_m must be >= 0, got {self.feasibility_tolerance_m}")
         if not 0.0 <= self.limit_margin < 1.0:
             raise ConfigError(f"OptimizeConfig.limit_margin must be in [0, 1), got {self.limit_margin}")
         if self.dtype not in ("float32", "float64"):

@@ -63,9 +63,7 @@ class TrajectoryCost:
                  if (int(link[a]), int(link[b])) in set(robot.self_collision_pairs)]
         pair_a = torch.as_tensor([p[0] for p in pairs], device=device)
         pair_b = torch.as_tensor([p[1] for p in pairs], device=device)
-        # (K, P) difference operator: centres (..., 3, K) @ pair_diff = c_a - c_b (..., 3, P).
-        eye = torch.eye(len(link), dtype=dtype, device=device)
-        self.pair_diff = (eye[:, pair_a] - eye[:, pair_b]).contiguous()
+        self.pair_a, self.pair_b = pair_a, pair_b
         r = self.kin.radii(device, dtype)
         # Self pairs use the capsule radii: the spheres' overshoot would make neighbouring links touch.
         r_caps = r - SPHERE_MAX_OVERSHOOT_M
@@ -77,6 +75,7 @@ class TrajectoryCost:
         contiguous = np.array_equal(keep, np.arange(keep[0], keep[-1] + 1))
         self.obstacle_sphere = slice(int(keep[0]), int(keep[-1]) + 1) if contiguous else torch.as_tensor(keep, device=device)
         self.radius = r[self.obstacle_sphere]
+        self._index_cache: dict[tuple[int, int], torch.Tensor] = {}
 
     # -- pieces ---------------------------------------------------------------------------------
     def derivatives(self, q: torch.Tensor) -> torch.Tensor:
@@ -91,13 +90,50 @@ class TrajectoryCost:
             d_obs = self.field.query_xyz(co[..., 0, :], co[..., 1, :], co[..., 2, :])
         else:
             d_obs = self.field.query(co.transpose(-1, -2))
-        gap = c @ self.pair_diff  # (S, T', 3, P)
-        d_self = (gap * gap).sum(-2).clamp_min(1e-12).sqrt() - self.pair_radius
-        return d_obs - self.radius, d_self
+        return d_obs - self.radius, self._self_distances(c)
+
+    def _self_distances(self, c: torch.Tensor) -> torch.Tensor:
+        """Centres (S, T', 3, K) -> self-collision distances (S, T', P) [m] (capsule radii)."""
+        gap = c[..., self.pair_a] - c[..., self.pair_b]  # (S, T', 3, P)
+        return (gap * gap).sum(-2).clamp_min(1e-12).sqrt() - self.pair_radius
+
+    def _time_index(self, T: int, stride: int) -> torch.Tensor:
+        key = (T, stride)
+        if key not in self._index_cache:
+            idx = list(range(0, T, stride))
+            if idx[-1] != T - 1:
+                idx.append(T - 1)
+            self._index_cache[key] = torch.as_tensor(idx, device=self.device)
+        return self._index_cache[key]
+
+    def swept_distances(self, q: torch.Tensor, time_stride: int = 1):
+        """q: (S, T, D) -> obstacle distances of the motion (S, T'-1, K') and self distances (S, T', P) [m].
+
+        The configurations are taken every `time_stride` waypoints (the last one always). Between two
+        of them a sphere sweeps (to first order) the segment between its centres; the ball around the
+        segment's midpoint with radius r + half its length covers it, so the obstacle distance of the
+        motion is sdf(midpoint) - r - |c_{i+1} - c_i| / 2 (with `swept_collision` off: sdf(c_i) - r
+        at the configurations themselves, (S, T', K')).
+        """
+        qs = q if time_stride == 1 else q.index_select(1, self._time_index(q.shape[1], time_stride))
+        c = self.kin.centres_xyz(qs)  # (S, T', 3, K)
+        co = c[..., self.obstacle_sphere]  # (S, T', 3, K')
+        reach = self.radius
+        if self.config.swept_collision and co.shape[1] > 1:
+            step = co[:, 1:] - co[:, :-1]  # (S, T'-1, 3, K')
+            co = co[:, :-1] + 0.5 * step
+            reach = reach + 0.5 * (step * step).sum(-2).clamp_min(1e-12).sqrt()
+        d_obs = self.field.query_xyz(co[..., 0, :], co[..., 1, :], co[..., 2, :]) if hasattr(self.field, "query_xyz") \
+            else self.field.query(co.transpose(-1, -2))
+        return d_obs - reach, self._self_distances(c)
 
     # -- the cost -------------------------------------------------------------------------------
-    def terms(self, q: torch.Tensor, time_stride: int = 1) -> dict[str, torch.Tensor]:
-        """q: (S, T, D) [rad] -> dict of per-seed cost terms (S,). Collision on every time_stride-th waypoint."""
+    def terms(self, q: torch.Tensor, time_stride: int | None = None) -> dict[str, torch.Tensor]:
+        """q: (S, T, D) [rad] -> dict of per-seed cost terms (S,).
+
+        Collision on every time_stride-th waypoint (default `config.collision_time_stride`), swept between them.
+        """
+        time_stride = self.config.collision_time_stride if time_stride is None else time_stride
         cfg = self.config
         der = self.derivatives(q)  # (S, 3T-6, D)
         smooth = ((der * der).sum(-1) * self.row_weight).sum(-1)
@@ -105,26 +141,29 @@ class TrajectoryCost:
         hinge_q = (q - self.q_hi).clamp_min(0.0) + (self.q_lo - q).clamp_min(0.0)
         limits = cfg.limit_weight * ((hinge_der * hinge_der).sum((-1, -2)) + (hinge_q * hinge_q).sum((-1, -2)))
         goal = cfg.goal_weight * ((q[:, -1] - self.goal) ** 2).sum(-1)
-        qs = q[:, ::time_stride] if time_stride > 1 else q
-        d_obs, d_self = self.sphere_distances(qs)
-        Tn = qs.shape[1]
-        coll = cfg.collision_weight / Tn * activation(d_obs, cfg.activation_distance_m).sum((-1, -2))
-        self_coll = cfg.self_collision_weight / Tn * activation(d_self, cfg.self_activation_distance_m).sum((-1, -2))
+        d_obs, d_self = self.swept_distances(q, time_stride)
+        coll = cfg.collision_weight / d_obs.shape[1] * activation(d_obs, cfg.activation_distance_m).sum((-1, -2))
+        self_coll = cfg.self_collision_weight / d_self.shape[1] * activation(
+            d_self, cfg.self_activation_distance_m).sum((-1, -2))
         return {"goal": goal, "smoothness": smooth, "collision": coll, "self_collision": self_coll, "limits": limits}
 
-    def total(self, q: torch.Tensor, time_stride: int = 1) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    def total(self, q: torch.Tensor, time_stride: int | None = None) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         """q: (S, T, D) -> total cost (S,) and its terms."""
         t = self.terms(q, time_stride)
         return sum(t.values()), t
 
     @torch.no_grad()
     def feasibility(self, q: torch.Tensor) -> dict[str, torch.Tensor]:
-        """The optimizer's own estimate on the sphere model, per seed (S,) bool, plus margins [m]."""
-        d_obs, d_self = self.sphere_distances(q)
+        """The optimizer's own estimate on the sphere model, per seed (S,) bool, plus margins [m].
+
+        Collision is judged on the motion between every pair of waypoints (`swept_distances`), with
+        `feasibility_tolerance_m` of slack for the spheres' overshoot of the capsules.
+        """
+        d_obs, d_self = self.swept_distances(q, 1)
         der = self.derivatives(q)
         lo, hi = self.q_lo - self.config.position_margin_rad, self.q_hi + self.config.position_margin_rad
         out = {
-            "collision_free": d_obs.amin((-1, -2)) >= 0.0,
+            "collision_free": d_obs.amin((-1, -2)) >= -self.config.feasibility_tolerance_m,
             "self_collision_free": d_self.amin((-1, -2)) >= 0.0,
             "within_limits": ((q >= lo) & (q <= hi)).all(-1).all(-1) & (der.abs() <= 1.0).all(-1).all(-1),
             "goal_reached": (q[:, -1] - self.goal).abs().amax(-1) <= self.config.goal_tolerance_rad,
