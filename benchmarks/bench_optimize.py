@@ -1,6 +1,9 @@
 """Benchmark of fmlog.optimize on 2 CPU threads (prints figures; not a test).
 
-    OMP_NUM_THREADS=2 .venv/bin/python benchmarks/bench_optimize.py
+    OMP_NUM_THREADS=2 .venv/bin/python benchmarks/bench_optimize.py [THREADS]
+
+"legacy" rows use the settings before issue #5 (32 control points, collision at every waypoint,
+no swept term); THREADS (default 2) sets torch's threads (1 is much faster on a loaded machine).
 
 1. one cost + gradient evaluation, 10 seeds x 128 x 6, PrimitiveSdf and VoxelSdf 64^3;
 2. optimize() wall time at 5 / 25 / 100 iterations (10 identical linear seeds, box on the line);
@@ -9,6 +12,8 @@
 
 from __future__ import annotations
 
+import itertools
+import sys
 import time
 
 import torch
@@ -38,12 +43,25 @@ def timeit(fn, n=20):
     return (time.perf_counter() - t) / n
 
 
+LEGACY = dict(num_control_points=32, collision_time_stride=1, swept_collision=False)  # the settings before issue #5
+
+
+def config(**kw):
+    """OptimizeConfig(**kw), the legacy fields dropped when this tree's config lacks them (old-code runs)."""
+    import dataclasses
+
+    names = {f.name for f in dataclasses.fields(OptimizeConfig)}
+    return OptimizeConfig(**{k: v for k, v in kw.items() if k in names})
+
+
 def bench_cost():
     prim = PrimitiveSdf(OBSTACLES)
     vox = from_primitives_grid(OBSTACLES, (-1.0, -1.0, -0.2), 2.0 / 64, (64, 64, 64))
     q0 = seeds() + 0.01 * torch.randn(10, 128, 6, generator=torch.Generator().manual_seed(0))
-    for name, field in (("PrimitiveSdf", prim), ("VoxelSdf 64^3", vox)):
-        cost = TrajectoryCost(load_ur5e(), field, START, GOAL, OptimizeConfig(), 128, torch.device("cpu"), torch.float32)
+    for (name, field), (label, kw) in itertools.product((("PrimitiveSdf", prim), ("VoxelSdf 64^3", vox)),
+                                                        (("legacy", LEGACY), ("default", {}))):
+        name = f"{name} {label}"
+        cost = TrajectoryCost(load_ur5e(), field, START, GOAL, config(**kw), 128, torch.device("cpu"), torch.float32)
 
         def fg():
             q = q0.clone().requires_grad_(True)
@@ -53,15 +71,15 @@ def bench_cost():
             with torch.no_grad():
                 cost.total(q0)
 
-        print(f"cost+grad {name:14s}: {timeit(fg) * 1e3:7.2f} ms   cost only: {timeit(f) * 1e3:7.2f} ms")
+        print(f"cost+grad {name:22s}: {timeit(fg) * 1e3:7.2f} ms   cost only: {timeit(f) * 1e3:7.2f} ms")
 
 
 def bench_iterations():
     field = PrimitiveSdf(OBSTACLES)
-    for it in (0, 5, 25, 100):
-        res = optimize(seeds(), START, GOAL, field, OptimizeConfig(iterations=it), torch.Generator().manual_seed(0))
+    for (label, kw), it in itertools.product((("legacy", LEGACY), ("default", {})), (0, 5, 25, 100)):
+        res = optimize(seeds(), START, GOAL, field, config(iterations=it, **kw), torch.Generator().manual_seed(0))
         s = res.summary()
-        print(f"optimize {it:3d} it: {s['time_s'] * 1e3:8.1f} ms  evals {s['evaluations']:4d}  "
+        print(f"optimize {label:7s} {it:3d} it: {s['time_s'] * 1e3:8.1f} ms  evals {s['evaluations']:4d}  "
               f"feasible {s['num_feasible']:2d}/10  best cost {s['best_cost']:.4f}")
 
 
@@ -99,7 +117,7 @@ def bench_torch_lbfgs(iterations=25):
 
 
 if __name__ == "__main__":
-    torch.set_num_threads(2)
+    torch.set_num_threads(int(sys.argv[1]) if len(sys.argv) > 1 else 2)
     bench_cost()
     bench_iterations()
     bench_torch_lbfgs()

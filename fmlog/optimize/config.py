@@ -39,7 +39,7 @@ class OptimizeConfig:
     # (swept: the ball around each segment's midpoint covering both ends), as the checker tests it.
     collision_time_stride: int = 2
     swept_collision: bool = True
-    feasibility_tolerance_m: float = 0.01  # slack of the own feasibility estimate (sphere overshoot <= 2 cm)
+    feasibility_tolerance_m: float = 0.02  # slack of the own feasibility estimate: the spheres overshoot capsules by <= 2 cm
     limit_margin: float = 0.05  # derivative limits are enforced at (1 - margin) * limit
     position_margin_rad: float = 0.01
     # Particle (MPPI) phase.
