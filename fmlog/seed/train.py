@@ -62,9 +62,10 @@ class TrainConfig:
 
 TRAIN_PRESETS: dict[str, TrainConfig] = {
     "tiny": TrainConfig(preset="tiny", epochs=5, batch_size=16, lr=2e-3, warmup_epochs=1, progress=False),
-    # cpu: ~19 GFLOP per fwd+bwd step of 64 (FM), 32 steps per epoch on 2,000 problems -> ~20-30 s per
-    # epoch on 2 free cores, so 40 epochs fit the ~25 minute budget (estimate, see the seed report).
-    "cpu": TrainConfig(preset="cpu", epochs=40, batch_size=64, lr=1e-3, warmup_epochs=2),
+    # cpu: sized for the `cpu` dataset (~340 training problems x 6 cameras, 6 steps of 64 per epoch):
+    # ~10-15 s per epoch on one core, so 80 epochs train in <= 25 minutes with FM and Transformer
+    # side by side on the 2 cores (measured figures in the shipped checkpoints' PROVENANCE.json).
+    "cpu": TrainConfig(preset="cpu", epochs=80, batch_size=64, lr=1e-3, warmup_epochs=4),
     "paper": TrainConfig(preset="paper", epochs=1000, batch_size=64, lr=3e-4, warmup_epochs=100, device="auto"),
 }
 
