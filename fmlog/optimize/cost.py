@@ -3,7 +3,8 @@
 Terms (all per seed, shape (S,)):
   goal            goal_weight * |q_{T-1} - goal|^2                                  [rad^2]
   smoothness      mean over time of |v / v_lim|^2, |a / a_lim|^2, |j / j_lim|^2 (finite differences at dt)
-  collision       mean over waypoints, sum over spheres of phi(distance - radius, activation)
+  collision       mean over motion segments (every collision_time_stride-th waypoint), sum over spheres of
+                  phi(sdf(midpoint) - radius - half the segment, activation) (`swept_distances`)
   self_collision  mean over waypoints, sum over sphere pairs of phi(|c_a - c_b| - r_a - r_b, activation)
   limits          squared hinge beyond (limits - margin) for positions and (1 - margin) * derivative limits
 phi is cuRobo's smooth activation: 0 beyond eta, (eta - d)^2 / (2 eta) on [0, eta), eta/2 - d inside.
