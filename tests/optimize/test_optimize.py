@@ -123,3 +123,33 @@ def test_runs_on_cuda():
     res = optimize(linear(2).cuda(), START, GOAL, FIELD, OptimizeConfig(iterations=30, device="cuda"),
                    torch.Generator().manual_seed(0))
     assert res.trajectories_rad.device.type == "cuda" and bool(res.feasible.any())
+
+
+def test_optimized_trajectories_end_exactly_at_the_goal_and_start_at_the_start():
+    seeds = linear(3) + 0.2  # a seed that ends away from the goal is projected onto it
+    res = optimize(seeds, START, GOAL, FIELD, OptimizeConfig(iterations=4), torch.Generator().manual_seed(0))
+    assert torch.equal(res.trajectories_rad[:, 0], START.expand(3, 6))
+    torch.testing.assert_close(res.trajectories_rad[:, -1], GOAL.expand(3, 6), rtol=0, atol=1e-6)
+
+
+def test_swept_collision_sees_a_thin_plate_between_two_waypoints():
+    robot = load_ur5e()
+    q0 = torch.tensor([0.0, -1.0, 1.0, -1.57, -1.57, 0.0])
+    q1 = q0.clone()
+    q1[0] = 1.0  # a pan of 1 rad: the tool sweeps an arc
+    mid = q0.clone()
+    mid[0] = 0.5
+    tool = robot.spheres(mid)[-1, :3].numpy()  # the tool sphere half-way along the arc
+    plate = Obstacle("box", (0.02, 0.08, 0.08), tuple(float(v) for v in tool), name="plate")
+    q = torch.stack([q0, q0, q1, q1])[None]  # (1, T=4, 6): the plate lies between waypoints 1 and 2
+    for swept, expect_hit in ((False, False), (True, True)):
+        cfg = OptimizeConfig(swept_collision=swept, collision_time_stride=1)
+        cost = TrajectoryCost(robot, PrimitiveSdf([plate]), q0, q1, cfg, 4, torch.device("cpu"), torch.float32)
+        d_obs, _ = cost.swept_distances(q, 1)
+        assert bool((d_obs < 0).any()) == expect_hit, f"swept={swept}: min distance {d_obs.min():.3f} m"
+
+
+@pytest.mark.parametrize("field,value", [("collision_time_stride", 0), ("feasibility_tolerance_m", -0.01)])
+def test_new_config_fields_are_validated(field, value):
+    with pytest.raises(ConfigError, match=field):
+        OptimizeConfig(**{field: value})
