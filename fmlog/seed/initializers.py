@@ -40,6 +40,41 @@ class LinearInitializer:
         return SeedResult(q, time.perf_counter() - t0, self.name)
 
 
+SMOOTHING_SIGMA_WAYPOINTS = 3.0  # of learned seeds; 0 disables (see smooth_in_time)
+
+
+def smooth_in_time(q: torch.Tensor, sigma_waypoints: float) -> torch.Tensor:
+    """Gaussian low-pass along T of the deviation from the straight line (endpoints kept).
+
+    q: (S, T, D) [rad]. The networks predict every waypoint independently, so their output carries
+    waypoint-to-waypoint noise that finite differences at dt = 0.05 s amplify into velocity,
+    acceleration and jerk violations; a robot cannot execute that, so learned seeds are low-passed.
+    """
+    if sigma_waypoints <= 0:
+        return q
+    radius = int(3 * sigma_waypoints + 0.5)
+    k = torch.arange(-radius, radius + 1, dtype=q.dtype, device=q.device)
+    kernel = torch.exp(-0.5 * (k / sigma_waypoints) ** 2)
+    kernel = (kernel / kernel.sum()).view(1, 1, -1)
+    t = torch.linspace(0.0, 1.0, q.shape[1], dtype=q.dtype, device=q.device)[None, :, None]
+    line = q[:, :1] + t * (q[:, -1:] - q[:, :1])
+    dev = (q - line).transpose(1, 2).reshape(-1, 1, q.shape[1])  # (S*D, 1, T)
+    dev = torch.nn.functional.conv1d(torch.nn.functional.pad(dev, (radius, radius), mode="reflect"), kernel)
+    return line + dev.reshape(q.shape[0], q.shape[2], q.shape[1]).transpose(1, 2)
+
+
+def anchor_endpoints(q: torch.Tensor, start_rad: torch.Tensor, goal_rad: torch.Tensor) -> torch.Tensor:
+    """Spread the network's endpoint errors smoothly over the trajectory.
+
+    q: (S, T, D) [rad]; start_rad, goal_rad: (D,). Adds (1 - w) (start - q_0) + w (goal - q_{T-1}) with
+    the minimum-jerk weight w(t) = 10 t^3 - 15 t^4 + 6 t^5, so waypoint 0 is the start, the last is
+    the goal, and the correction adds no velocity or acceleration at either end.
+    """
+    t = torch.linspace(0.0, 1.0, q.shape[1], dtype=q.dtype, device=q.device)
+    w = (10 * t**3 - 15 * t**4 + 6 * t**5)[None, :, None]  # (1, T, 1)
+    return q + (1 - w) * (start_rad - q[:, :1]) + w * (goal_rad - q[:, -1:])
+
+
 class LearnedInitializer:
     """`fm-K` (num_steps=K, S diverse seeds) or `transformer[-batch]` (num_steps=None, deterministic)."""
 
@@ -65,7 +100,8 @@ class LearnedInitializer:
             else:
                 x0 = torch.randn((s, cfg.horizon, cfg.dof), generator=generator, device=generator.device).to(dev)
                 z = euler_sample(self.model, x0, self.num_steps, enc.repeat(s))
-            q = self.normalizer.denormalize(z)
+            q = smooth_in_time(self.normalizer.denormalize(z), SMOOTHING_SIGMA_WAYPOINTS)
+            q = anchor_endpoints(q, cond.start_rad.to(dev), cond.goal_rad.to(dev))
             q = torch.maximum(torch.minimum(q, self.limits[:, 1]), self.limits[:, 0]).clone()
             q[:, 0] = cond.start_rad.to(dev)
             if dev.type == "cuda":
