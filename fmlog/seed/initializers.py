@@ -59,7 +59,9 @@ def smooth_in_time(q: torch.Tensor, sigma_waypoints: float) -> torch.Tensor:
     t = torch.linspace(0.0, 1.0, q.shape[1], dtype=q.dtype, device=q.device)[None, :, None]
     line = q[:, :1] + t * (q[:, -1:] - q[:, :1])
     dev = (q - line).transpose(1, 2).reshape(-1, 1, q.shape[1])  # (S*D, 1, T)
-    dev = torch.nn.functional.conv1d(torch.nn.functional.pad(dev, (radius, radius), mode="reflect"), kernel)
+    # odd reflection about both ends keeps the deviation (and so the endpoints) exactly in place
+    left, right = -dev[..., 1:radius + 1].flip(-1), -dev[..., -radius - 1:-1].flip(-1)
+    dev = torch.nn.functional.conv1d(torch.cat([left, dev, right], dim=-1), kernel)
     return line + dev.reshape(q.shape[0], q.shape[2], q.shape[1]).transpose(1, 2)
 
 
