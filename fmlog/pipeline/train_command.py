@@ -61,7 +61,9 @@ def run(args) -> int:
                 rec.metrics("train", {"model": args.model, **metrics})
 
         result = train(args.model, train_set, val_sets, config, out, on_epoch=on_epoch)
-    provenance["train_time_s"] = time.perf_counter() - t0
+    provenance["this_run_wall_s"] = time.perf_counter() - t0
+    provenance["train_time_s"] = sum(h.get("epoch_time_s", 0.0) for h in result.history)  # all epochs, resumed ones too
+    provenance["epochs_trained"] = len(result.history)
     provenance["final"] = result.history[-1] if result.history else {}
     (out / "PROVENANCE.json").write_text(json.dumps(provenance, indent=2) + "\n")
     if args.ship:

@@ -62,10 +62,10 @@ class TrainConfig:
 
 TRAIN_PRESETS: dict[str, TrainConfig] = {
     "tiny": TrainConfig(preset="tiny", epochs=5, batch_size=16, lr=2e-3, warmup_epochs=1, progress=False),
-    # cpu: sized for the `cpu` dataset (~340 training problems x 6 cameras, 6 steps of 64 per epoch):
-    # ~10-15 s per epoch on one core, so 80 epochs train in <= 25 minutes with FM and Transformer
-    # side by side on the 2 cores (measured figures in the shipped checkpoints' PROVENANCE.json).
-    "cpu": TrainConfig(preset="cpu", epochs=80, batch_size=64, lr=1e-3, warmup_epochs=4),
+    # cpu: sized for the `cpu` dataset (336 training problems x 6 cameras, 6 steps of 64 per epoch):
+    # measured ~3 s (FM) and ~2.5 s (Transformer) per epoch on one core, so 250 epochs train in
+    # ~13 and ~10 minutes side by side on the 2 cores (figures in the checkpoints' PROVENANCE.json).
+    "cpu": TrainConfig(preset="cpu", epochs=250, batch_size=64, lr=1e-3, warmup_epochs=4),
     "paper": TrainConfig(preset="paper", epochs=1000, batch_size=64, lr=3e-4, warmup_epochs=100, device="auto"),
 }
 
