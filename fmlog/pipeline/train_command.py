@@ -79,7 +79,12 @@ def _ship(out: Path, kind: str, provenance: dict) -> None:
     from fmlog.seed.checkpoint import load_checkpoint, save_checkpoint
     from fmlog.seed.interface import CHECKPOINT_ROOT
 
-    ck = load_checkpoint(out, expect_kind=kind)
+    from fmlog.seed.train import BEST_DIR
+
+    best = out / BEST_DIR
+    ck = load_checkpoint(best if (best / "checkpoint.json").exists() else out, expect_kind=kind)
+    provenance = {**provenance, "shipped_epoch": int(ck.meta["epoch"]),
+                  "selection": "lowest val_seen_loss" if (best / "checkpoint.json").exists() else "last epoch"}
     dest = CHECKPOINT_ROOT / kind
     if dest.exists():
         shutil.rmtree(dest)

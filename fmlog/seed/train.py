@@ -160,6 +160,19 @@ def evaluate(model, data: TrainingSet, norm: JointNormalizer, batch_size: int, s
     return total / count
 
 
+BEST_DIR = "best"  # the checkpoint with the lowest validation loss so far lives in out_dir/best
+BEST_SPLIT = "seen"
+
+
+def _is_best(history: list[dict], split: str) -> bool:
+    """Whether the last epoch has the lowest `val_<split>_loss` (the first val split if absent)."""
+    keys = [k for k in history[-1] if k.startswith("val_") and k.endswith("_loss")]
+    if not keys:
+        return False
+    key = f"val_{split}_loss" if f"val_{split}_loss" in keys else sorted(keys)[0]
+    return history[-1][key] <= min(h.get(key, float("inf")) for h in history)
+
+
 def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingSet], config: TrainConfig,
           out_dir: str | Path, on_epoch: Callable[[int, dict], None] | None = None) -> TrainResult:
     """Train `model_kind` ('fm' or 'transformer'); resumes from out_dir's checkpoint if there is one."""
@@ -208,6 +221,8 @@ def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingS
             metrics[f"val_{name}_loss"] = evaluate(model, vs, norm, config.batch_size, config.seed + 7919)
         history.append(metrics)
         save_checkpoint(out, model, norm, train_config=config.to_dict(), epoch=epoch + 1, history=history, optimizer=opt)
+        if _is_best(history, BEST_SPLIT):  # model selection on the seen validation split
+            save_checkpoint(out / BEST_DIR, model, norm, train_config=config.to_dict(), epoch=epoch + 1, history=history)
         bar.set_postfix(loss=f"{metrics['train_loss']:.4f}")
         if on_epoch is not None:
             on_epoch(epoch, metrics)
