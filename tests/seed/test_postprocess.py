@@ -25,3 +25,13 @@ def test_smoothing_keeps_straight_lines_and_endpoints_and_removes_waypoint_noise
     torch.testing.assert_close(out[:, [0, -1]], noisy[:, [0, -1]])
     acc = lambda x: (x[:, 2:] - 2 * x[:, 1:-1] + x[:, :-2]).abs().max()  # noqa: E731
     assert acc(out) < 0.1 * acc(noisy)
+
+
+def test_best_checkpoint_rule_uses_the_seen_validation_loss():
+    from fmlog.seed.train import _is_best
+
+    h = [{"val_seen_loss": 1.0, "val_unseen_loss": 0.5}, {"val_seen_loss": 0.8, "val_unseen_loss": 0.9}]
+    assert _is_best(h, "seen")
+    h.append({"val_seen_loss": 0.9, "val_unseen_loss": 0.1})
+    assert not _is_best(h, "seen")
+    assert not _is_best([{"train_loss": 1.0}], "seen")  # no validation split: never "best"
