@@ -27,8 +27,9 @@ def main() -> None:
     ap.add_argument("--init", default="linear-batch")
     ap.add_argument("--iters", type=int, default=25)
     ap.add_argument("--checkpoints", default=None)
+    ap.add_argument("--device", default="cpu", help="cpu or cuda: the same code times the planner on a GPU")
     args = ap.parse_args()
-    config = PlanConfig(init=args.init, iterations=args.iters, checkpoint_dir=args.checkpoints,
+    config = PlanConfig(init=args.init, iterations=args.iters, checkpoint_dir=args.checkpoints, device=args.device,
                         render=RenderConfig(width=160, height=120))
     walls = {True: [], False: []}
     with tempfile.TemporaryDirectory() as tmp:
@@ -40,7 +41,8 @@ def main() -> None:
                     plan_to_dir(problem, config, Path(tmp) / f"p{i}-{r}-{record}", record=record)
                     walls[record].append(time.perf_counter() - t0)
     rec, bare = statistics.median(walls[True]), statistics.median(walls[False])
-    print(f"planning run ({args.init}, {args.iters} iterations, 6 cameras at 160x120), {len(walls[True])} runs each")
+    print(f"planning run ({args.init}, {args.iters} iterations, 6 cameras at 160x120, device {args.device}), "
+          f"{len(walls[True])} runs each")
     print(f"  unrecorded median {bare:.3f} s   recorded (MCAP + Rerun) median {rec:.3f} s")
     print(f"  recording overhead: {100 * (rec / bare - 1):+.1f} %  (target <= +10 %)")
 

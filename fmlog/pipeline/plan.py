@@ -150,7 +150,8 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
     if budgets[0] < 0 or budgets[-1] != config.iterations:
         raise ValueError(f"budgets {budgets} must lie in 0..{config.iterations}")
     snaps = tuple(b for b in budgets if 0 < b < config.iterations)
-    opt_cfg = _with(config.optimize, iterations=config.iterations, record_stride=1, snapshot_iterations=snaps)
+    opt_cfg = _with(config.optimize, iterations=config.iterations, record_stride=1, snapshot_iterations=snaps,
+                    device=config.device)
     with rec.stage("optimize"):
         res = optimize(sr.trajectories_rad.float(), torch.as_tensor(np.asarray(problem.start_rad), dtype=torch.float32),
                        torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32), perception.sdf, opt_cfg,

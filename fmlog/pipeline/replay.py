@@ -72,12 +72,13 @@ def replay(run_dir) -> ReplayResult:
     field = VoxelSdf(np.asarray(sdf_b.arrays["origin_m"]), float(sdf_b.attrs["voxel_m"]), sdf_b.arrays["sdf_m"])
     import dataclasses
 
-    opt_cfg = dataclasses.replace(config.optimize, iterations=config.iterations, record_stride=1)
+    opt_cfg = dataclasses.replace(config.optimize, iterations=config.iterations, record_stride=1, snapshot_iterations=(),
+                                  device=config.device)
     res = optimize(torch.as_tensor(inputs.arrays["seeds_rad"]).float(),
                    torch.as_tensor(inputs.arrays["start_rad"], dtype=torch.float32),
                    torch.as_tensor(inputs.arrays["goal_rad"], dtype=torch.float32), field, opt_cfg,
                    torch.Generator().manual_seed(int(seeds["optimize"])))
-    q = res.trajectories_rad.detach().cpu().float().numpy()
+    q = res.trajectories_rad.detach().cpu().float().numpy()  # bit-identical is the CPU target
     recorded = result.arrays["q_rad"]
     same = bool(q.shape == recorded.shape and np.array_equal(q, recorded))
     diff = float(np.max(np.abs(q - recorded))) if q.shape == recorded.shape else float("inf")
