@@ -83,7 +83,8 @@ def finished(out_dir) -> set[str]:
         return {b.attrs["problem_id"] for b in iter_bundles(mcap_paths(out_dir), DONE_TOPIC)}
 
 
-def _setup(config: EvalConfig):
+def load_initializers(config: EvalConfig) -> dict:
+    """{name: initializer} for every configured initializer (checkpoints loaded once per worker)."""
     from fmlog.seed import make_initializer
 
     return {name: make_initializer(name, checkpoint_dir=config.checkpoint_dir, device=config.device)
@@ -121,10 +122,6 @@ def _work(item, rec, state, config: EvalConfig) -> dict:
     return evaluate_problem(item, rec, state, config)
 
 
-def _setup_for(config: EvalConfig):
-    return _setup(config)
-
-
 def evaluate(ds, config: EvalConfig, out_dir, workers: int = 1, progress: bool = True,
              metadata: dict | None = None) -> dict:
     """Evaluate the unfinished problems of `ds` into `out_dir`; returns counts and time."""
@@ -136,6 +133,6 @@ def evaluate(ds, config: EvalConfig, out_dir, workers: int = 1, progress: bool =
     done = finished(out_dir)
     todo = [it for it in items if it["problem_id"] not in done]
     run_sharded(todo, functools.partial(_work, config=config), out_dir, "eval", dict(metadata or {}),
-                workers=workers, setup=functools.partial(_setup_for, config), progress=progress, desc="eval")
+                workers=workers, setup=functools.partial(load_initializers, config), progress=progress, desc="eval")
     return {"problems": len(items), "already_done": len(items) - len(todo), "evaluated": len(todo),
             "time_s": time.perf_counter() - t0, "config": dataclasses.asdict(config)}

@@ -44,9 +44,9 @@ def run(args) -> int:
     config = EvalConfig(inits=tuple(x.strip() for x in args.inits.split(",") if x.strip()),
                         budgets=_ints(args.iters, "--iters"), splits=tuple(x.strip() for x in args.splits.split(",")),
                         num_seeds=args.seeds, limit_per_env=args.limit, checkpoint_dir=args.checkpoints, render=render)
-    from fmlog.pipeline.eval import _setup
+    from fmlog.pipeline.eval import load_initializers
 
-    _setup(config)  # fail fast (unknown initializer, missing checkpoint) before any worker starts
+    load_initializers(config)  # fail fast (unknown initializer, missing checkpoint) before any worker starts
     ds = load_dataset(args.data)
     meta = {"command": "eval", "data": str(args.data), "dataset": info}
     report = evaluate(ds, config, args.out, workers=args.workers, progress=not args.no_progress, metadata=meta)
