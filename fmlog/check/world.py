@@ -23,11 +23,6 @@ from fmlog.scene.types import Obstacle
 _COVER_OVERSHOOT_M = 0.01  # sphere cover used only for culling (tighter than the optimizer's)
 _EPS_M = 1e-6
 _KIND_CODE = {"box": 0, "cylinder": 1, "sphere": 2}
-# The shoulder link only turns about the base axis; its shoulder-column capsule reaches 1.4 cm
-# below the table top (z = 0) by construction, at every q. Contacts of link 1 with the obstacle
-# named "table" are therefore not collisions.
-TABLE_NAME = "table"
-_TABLE_EXEMPT_LINKS = (1,)
 
 
 @dataclass(frozen=True)
@@ -152,9 +147,6 @@ class CollisionWorld:
             self.fcl_objects.append(fcl.CollisionObject(_fcl_shape(o), fcl.Transform(T[:3, :3], T[:3, 3])))
         self.num_fcl_calls = 0
         geo = self.geo
-        # (cover sphere, obstacle) pairs never tested: exempt table contacts, see TABLE_NAME.
-        is_table = np.array([o.name == TABLE_NAME for o in self.obstacles], dtype=bool)
-        self.exempt_sphere = np.isin(geo.sphere_link, _TABLE_EXEMPT_LINKS)[:, None] & is_table[None, :]  # (K, O)
         self.kind_index = {c: np.flatnonzero(self.kind == c) for c in range(3) if np.any(self.kind == c)}
         self.Rt_t = np.einsum("oji,oj->oi", self.R, self.t)  # (O, 3): R_o^T t_o
 
@@ -205,7 +197,7 @@ class CollisionWorld:
         p = centres[m[:, None], ks]  # (N, kmax, 3)
         loc = np.matmul(p - self.t[o][:, None], self.R[o])  # rows: (R_o^T (p - t_o))^T
         d = self._distance_rows(loc, o)
-        hit = valid & (d <= geo.sphere_radius[ks] + _EPS_M) & ~self.exempt_sphere[ks, o[:, None]]
+        hit = valid & (d <= geo.sphere_radius[ks] + _EPS_M)
         n, k = np.nonzero(hit)
         if n.size == 0:
             return np.zeros((0, 3), dtype=int)
