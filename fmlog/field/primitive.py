@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from fmlog.errors import ConfigError
+from fmlog.field.analytic_grad import FieldDistance
 from fmlog.scene.types import OBSTACLE_KINDS, Obstacle
 
 _TINY = 1e-30  # keeps sqrt differentiable at 0 without moving any distance measurably
@@ -55,7 +56,7 @@ class PrimitiveSdf:
 
     def query_xyz(self, x_m: torch.Tensor, y_m: torch.Tensor, z_m: torch.Tensor) -> torch.Tensor:
         """Same as `query` with the coordinates as three tensors of one shape (...) [m] (faster layout)."""
-        return _PrimitiveDistance.apply(x_m, y_m, z_m, self)
+        return FieldDistance.apply(x_m, y_m, z_m, self)
 
     def value_and_gradient(self, x_m, y_m, z_m):
         """Coordinates (...) [m] -> distance (...) [m] and its gradient (3, ...), analytic, no autograd."""
@@ -76,20 +77,6 @@ class PrimitiveSdf:
         value, arg = d.min(dim=0, keepdim=True)
         grad = g.gather(1, arg.unsqueeze(0).expand(3, *arg.shape)).squeeze(1)
         return value.squeeze(0), grad
-
-
-class _PrimitiveDistance(torch.autograd.Function):
-    @staticmethod
-    def forward(ctx, x_m, y_m, z_m, field: PrimitiveSdf):
-        value, grad = field.value_and_gradient(x_m, y_m, z_m)
-        ctx.save_for_backward(grad)
-        return value
-
-    @staticmethod
-    def backward(ctx, grad_out):
-        (grad,) = ctx.saved_tensors
-        g = grad * grad_out
-        return g[0], g[1], g[2], None
 
 
 def _norm(*parts: torch.Tensor) -> torch.Tensor:

@@ -14,6 +14,7 @@ import numpy as np
 import torch
 
 from fmlog.errors import ConfigError
+from fmlog.field.analytic_grad import FieldDistance
 
 FREE_DISTANCE_M = 1.0  # distance reported outside a VoxelSdf's grid [m]
 
@@ -69,7 +70,7 @@ class VoxelSdf:
 
     def query_xyz(self, x_m: torch.Tensor, y_m: torch.Tensor, z_m: torch.Tensor) -> torch.Tensor:
         """Same as `query` with the coordinates as three tensors of one shape (...) [m] (faster layout)."""
-        return _TrilinearSdf.apply(x_m, y_m, z_m, self)
+        return FieldDistance.apply(x_m, y_m, z_m, self)
 
     def value_and_gradient(self, x_m, y_m, z_m):
         """Coordinates (...) [m] -> distance (...) [m] and its gradient (3, ...) [m/m], no autograd."""
@@ -103,17 +104,3 @@ class VoxelSdf:
         grad = torch.stack([gx * interior[0], gy * interior[1], gz * interior[2]]) * (inv * ~outside)
         value = torch.where(outside, self.free_distance_m, value)
         return value, grad
-
-
-class _TrilinearSdf(torch.autograd.Function):
-    @staticmethod
-    def forward(ctx, x_m, y_m, z_m, field: VoxelSdf):
-        value, grad = field.value_and_gradient(x_m, y_m, z_m)
-        ctx.save_for_backward(grad)
-        return value
-
-    @staticmethod
-    def backward(ctx, grad_out):
-        (grad,) = ctx.saved_tensors
-        g = grad * grad_out
-        return g[0], g[1], g[2], None
