@@ -14,13 +14,13 @@ import numpy as np
 import torch
 
 from fmlog.errors import ConfigError
-from fmlog.field.analytic_grad import FieldDistance
+from fmlog.field.analytic_grad import AnalyticField
 from fmlog.scene.types import OBSTACLE_KINDS, Obstacle
 
 _TINY = 1e-30  # keeps sqrt differentiable at 0 without moving any distance measurably
 
 
-class PrimitiveSdf:
+class PrimitiveSdf(AnalyticField):
     """Signed distance [m] to the union of obstacles (min over them); negative inside."""
 
     def __init__(self, obstacles: Sequence[Obstacle]):
@@ -49,14 +49,6 @@ class PrimitiveSdf:
                 k: tuple(torch.as_tensor(a, dtype=dtype, device=device) for a in arrs) for k, arrs in self._arrays.items()
             }
         return self._cache[key]
-
-    def query(self, points_m: torch.Tensor) -> torch.Tensor:
-        """points_m: (..., 3) [m] -> signed distance (...) [m] (1e3 everywhere when there are no obstacles)."""
-        return self.query_xyz(points_m[..., 0], points_m[..., 1], points_m[..., 2])
-
-    def query_xyz(self, x_m: torch.Tensor, y_m: torch.Tensor, z_m: torch.Tensor) -> torch.Tensor:
-        """Same as `query` with the coordinates as three tensors of one shape (...) [m] (faster layout)."""
-        return FieldDistance.apply(x_m, y_m, z_m, self)
 
     def value_and_gradient(self, x_m, y_m, z_m):
         """Coordinates (...) [m] -> distance (...) [m] and its gradient (3, ...), analytic, no autograd."""

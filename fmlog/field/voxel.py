@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from fmlog.errors import ConfigError
-from fmlog.field.analytic_grad import FieldDistance
+from fmlog.field.analytic_grad import AnalyticField
 
 FREE_DISTANCE_M = 1.0  # distance reported outside a VoxelSdf's grid [m]
 
@@ -28,7 +28,7 @@ class SignedDistanceField(Protocol):
     def query(self, points_m: torch.Tensor) -> torch.Tensor: ...
 
 
-class VoxelSdf:
+class VoxelSdf(AnalyticField):
     """Signed distance [m] on a regular grid.
 
     origin_m: (3,) [m] grid corner; voxel_m: edge length [m]; sdf_m: (X, Y, Z) float32 [m].
@@ -63,14 +63,6 @@ class VoxelSdf:
             offsets = torch.as_tensor(_CORNERS @ np.array([Y * Z, Z, 1]), device=device)  # (8,)
             self._cache[key] = (flat, offsets)
         return self._cache[key]
-
-    def query(self, points_m: torch.Tensor) -> torch.Tensor:
-        """Trilinear signed distance. points_m: (..., 3) [m] -> (...) [m], differentiable in points_m."""
-        return self.query_xyz(points_m[..., 0], points_m[..., 1], points_m[..., 2])
-
-    def query_xyz(self, x_m: torch.Tensor, y_m: torch.Tensor, z_m: torch.Tensor) -> torch.Tensor:
-        """Same as `query` with the coordinates as three tensors of one shape (...) [m] (faster layout)."""
-        return FieldDistance.apply(x_m, y_m, z_m, self)
 
     def value_and_gradient(self, x_m, y_m, z_m):
         """Coordinates (...) [m] -> distance (...) [m] and its gradient (3, ...) [m/m], no autograd."""
