@@ -50,8 +50,9 @@ class PrimitiveSdf(AnalyticField):
             }
         return self._cache[key]
 
-    def value_and_gradient(self, x_m, y_m, z_m):
-        """Coordinates (...) [m] -> distance (...) [m] and its gradient (3, ...), analytic, no autograd."""
+    def value_and_gradient(self, points_3_m: torch.Tensor):
+        """Coordinate-major points (3, ...) [m] -> distance (...) [m] and its gradient (3, ...), analytic, no autograd."""
+        x_m, y_m, z_m = points_3_m.detach().unbind(0)
         t = self._tensors(x_m.device, x_m.dtype)
         if not t:
             return torch.full(x_m.shape, 1e3, dtype=x_m.dtype, device=x_m.device), x_m.new_zeros((3, *x_m.shape))
@@ -59,7 +60,7 @@ class PrimitiveSdf(AnalyticField):
         for kind, (R, pos, size) in t.items():
             # Local coordinates R^T (p - pos) of every point in every obstacle, each (M, ...).
             view = (R.shape[0],) + (1,) * x_m.dim()
-            rel = [c.detach().unsqueeze(0) - pos[:, i].view(view) for i, c in enumerate((x_m, y_m, z_m))]
+            rel = [c.unsqueeze(0) - pos[:, i].view(view) for i, c in enumerate((x_m, y_m, z_m))]
             local = [sum(R[:, j, i].view(view) * rel[j] for j in range(3)) for i in range(3)]
             d, g_local = _KIND_SDF[kind](local, [size[:, i].view(view) for i in range(3)])
             dists.append(d)

@@ -61,38 +61,35 @@ class VoxelSdf(AnalyticField):
             X, Y, Z = self.shape
             flat = torch.as_tensor(self.sdf_m.reshape(-1), device=device).to(dtype)
             offsets = torch.as_tensor(_CORNERS @ np.array([Y * Z, Z, 1]), device=device)  # (8,)
-            self._cache[key] = (flat, offsets)
+            col = lambda v, t=dtype: torch.as_tensor(np.asarray(v), dtype=t, device=device).view(3, 1)  # noqa: E731
+            n = np.array(self.shape, dtype=np.float64)
+            self._cache[key] = (flat, offsets, col(self.origin_m), col(n - 0.5), col(n - 1), col(n - 2),
+                                col([Y * Z, Z, 1], torch.long))
         return self._cache[key]
 
-    def value_and_gradient(self, x_m, y_m, z_m):
-        """Coordinates (...) [m] -> distance (...) [m] and its gradient (3, ...) [m/m], no autograd."""
-        flat, offsets = self._tensors(x_m.device, x_m.dtype)
-        shape = x_m.shape
-        base = torch.zeros(shape, dtype=torch.long, device=x_m.device)
-        outside = torch.zeros(shape, dtype=torch.bool, device=x_m.device)
-        frac, interior = [], []
-        for coord, o, n, stride in zip((x_m, y_m, z_m), self.origin_m, self.shape, (self.shape[1] * self.shape[2], self.shape[2], 1)):
-            u = (coord.detach() - o) * (1.0 / self.voxel_m) - 0.5  # continuous centre index
-            outside |= (u < -0.5) | (u > n - 0.5)
-            interior.append((u >= 0.0) & (u <= n - 1))  # clamped coordinates carry no gradient
-            uc = u.clamp(0.0, n - 1)
-            i0 = uc.floor().clamp_max(n - 2)
-            frac.append(uc - i0)
-            base += i0.long() * stride
-        fx, fy, fz = frac
-        v = flat[base.unsqueeze(0) + offsets.view(8, *([1] * len(shape)))]  # (8, ...), x slowest
-        v = v.view(4, 2, *shape)
-        dz = v[:, 1] - v[:, 0]  # (4, ...)
+    def value_and_gradient(self, points_3_m: torch.Tensor):
+        """Coordinate-major points (3, ...) [m] -> distance (...) [m] and its gradient (3, ...) [m/m], no autograd."""
+        flat, offsets, origin, upper, last, below_last, stride = self._tensors(points_3_m.device, points_3_m.dtype)
+        shape = points_3_m.shape[1:]
+        p = points_3_m.detach().reshape(3, -1)  # (3, N)
+        u = (p - origin) * (1.0 / self.voxel_m) - 0.5  # continuous centre index
+        outside = ((u < -0.5) | (u > upper)).any(0)  # (N,)
+        interior = (u >= 0.0) & (u <= last)  # clamped coordinates carry no gradient
+        uc = torch.minimum(u.clamp_min(0.0), last)
+        i0 = torch.minimum(uc.floor(), below_last)
+        fx, fy, fz = (uc - i0).unbind(0)
+        base = (i0.long() * stride).sum(0)  # (N,)
+        v = torch.take(flat, base + offsets.view(8, 1)).view(4, 2, -1)  # (8, N) corners, x slowest
+        dz = v[:, 1] - v[:, 0]  # (4, N)
         cz = v[:, 0] + fz * dz
-        cz, dz = cz.view(2, 2, *shape), dz.view(2, 2, *shape)
-        dy = cz[:, 1] - cz[:, 0]  # (2, ...)
+        cz, dz = cz.view(2, 2, -1), dz.view(2, 2, -1)
+        dy = cz[:, 1] - cz[:, 0]  # (2, N)
         cy = cz[:, 0] + fy * dy
-        dzy = dz[:, 0] + fy * (dz[:, 1] - dz[:, 0])  # (2, ...)
+        dzy = dz[:, 0] + fy * (dz[:, 1] - dz[:, 0])  # (2, N)
         gx = cy[1] - cy[0]
         value = cy[0] + fx * gx
         gy = dy[0] + fx * (dy[1] - dy[0])
         gz = dzy[0] + fx * (dzy[1] - dzy[0])
-        inv = 1.0 / self.voxel_m
-        grad = torch.stack([gx * interior[0], gy * interior[1], gz * interior[2]]) * (inv * ~outside)
+        grad = torch.stack([gx, gy, gz]) * interior * (~outside * (1.0 / self.voxel_m))
         value = torch.where(outside, self.free_distance_m, value)
-        return value, grad
+        return value.view(shape), grad.view(3, *shape)

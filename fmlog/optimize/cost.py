@@ -1,4 +1,4 @@
-"""The trajectory cost the optimizer minimizes, per seed, with its terms and a feasibility estimate.
+"""The trajectory cost the optimizer minimizes, per seed, with its terms, its gradient and a feasibility estimate.
 
 Terms (all per seed, shape (S,)):
   goal            goal_weight * |q_{T-1} - goal|^2                                  [rad^2]
@@ -8,9 +8,15 @@ Terms (all per seed, shape (S,)):
   self_collision  mean over waypoints, sum over sphere pairs of phi(|c_a - c_b| - r_a - r_b, activation)
   limits          squared hinge beyond (limits - margin) for positions and (1 - margin) * derivative limits
 phi is cuRobo's smooth activation: 0 beyond eta, (eta - d)^2 / (2 eta) on [0, eta), eta/2 - d inside.
+
+`evaluate(q, with_grad=True)` computes the cost and its gradient in q in one pass with hand-derived
+backward formulas (no autograd graph: on CPU the graph's bookkeeping cost more than the arithmetic).
+`total(q)` is the same cost as a differentiable torch function, for autograd users and gradcheck.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 import torch
@@ -19,11 +25,18 @@ from fmlog.optimize.config import OptimizeConfig
 from fmlog.optimize.sphere_fk import SphereKinematics
 from fmlog.robot.geometry import SPHERE_MAX_OVERSHOOT_M
 
+TERM_NAMES = ("goal", "smoothness", "collision", "self_collision", "limits")
+
 
 def activation(d: torch.Tensor, eta: float) -> torch.Tensor:
     """cuRobo-style smooth hinge on a signed distance d [m]; C^1, linear inside obstacles."""
     quad = (eta - d).clamp_min(0.0) ** 2 / (2.0 * eta)
     return torch.where(d < 0.0, 0.5 * eta - d, quad)
+
+
+def activation_slope(d: torch.Tensor, eta: float) -> torch.Tensor:
+    """d activation / d d: -1 inside, -(eta - d) / eta on [0, eta), 0 beyond."""
+    return torch.where(d < 0.0, -1.0, (d - eta).clamp_max(0.0) * (1.0 / eta))
 
 
 def difference_matrix(T: int, dt_s: float) -> np.ndarray:
@@ -40,6 +53,28 @@ def difference_matrix(T: int, dt_s: float) -> np.ndarray:
     return np.concatenate(rows)
 
 
+@dataclass
+class CostEval:
+    """One evaluation: total (S,), terms name -> (S,), gradient of total in q (S, T, D) or None."""
+
+    total: torch.Tensor
+    terms: dict[str, torch.Tensor]
+    grad_q: torch.Tensor | None = None
+
+
+def _field_value_and_gradient(field, points_3_m, with_grad: bool):
+    """A field's distance (...) [m] at points (3, ...) and, if asked, its gradient (3, ...); autograd for fields without their own."""
+    if hasattr(field, "value_and_gradient"):
+        return field.value_and_gradient(points_3_m)
+    pts = points_3_m.movedim(0, -1).detach().requires_grad_(with_grad)
+    with torch.enable_grad() if with_grad else torch.no_grad():
+        d = field.query(pts)
+        if not with_grad:
+            return d.detach(), None
+        (g,) = torch.autograd.grad(d.sum(), pts)
+    return d.detach(), g.movedim(-1, 0)
+
+
 class TrajectoryCost:
     """Cost of trajectories q: (S, T, D) [rad] for one problem (start, goal, field) on one device/dtype."""
 
@@ -52,6 +87,7 @@ class TrajectoryCost:
         self.start, self.goal = start_rad.to(device, dtype), goal_rad.to(device, dtype)
         T = num_waypoints
         self.diff = as_t(difference_matrix(T, config.dt_s))  # (3T-6, T)
+        self.diff_t = self.diff.t().contiguous()  # (T, 3T-6)
         self.splits = (T - 1, T - 2, T - 3)
         lims = [robot.velocity_limit, robot.acceleration_limit, robot.jerk_limit]
         self.inv_limit = torch.cat([as_t(l).expand(n, -1) for l, n in zip(lims, self.splits)]).reciprocal()  # (3T-6, D)
@@ -62,15 +98,18 @@ class TrajectoryCost:
         link = robot.sphere_link_index
         pairs = [(a, b) for a in range(len(link)) for b in range(len(link))
                  if (int(link[a]), int(link[b])) in set(robot.self_collision_pairs)]
-        pair_a = torch.as_tensor([p[0] for p in pairs], device=device)
-        pair_b = torch.as_tensor([p[1] for p in pairs], device=device)
-        self.pair_a, self.pair_b = pair_a, pair_b
+        # Centre differences c_a - c_b of every pair as one matmul with a (K, P) +1/-1 matrix.
+        pair_matrix = np.zeros((len(link), len(pairs)))
+        for j, (a, b) in enumerate(pairs):
+            pair_matrix[a, j], pair_matrix[b, j] = 1.0, -1.0
+        self.pair_matrix = as_t(pair_matrix)  # (K, P)
+        self.pair_matrix_t = self.pair_matrix.t().contiguous()  # (P, K)
         r = self.kin.radii(device, dtype)
         # Self pairs use the capsule radii: the spheres' overshoot would make neighbouring links touch.
-        r_caps = r - SPHERE_MAX_OVERSHOOT_M
-        self.pair_radius = r_caps[pair_a] + r_caps[pair_b]
-        # Shoulder (link 1) spheres that reach the table plane at every q (link 1 only turns about z)
-        # are left out of obstacle collision, as the checker exempts link 1 against the table.
+        r_caps = (r - SPHERE_MAX_OVERSHOOT_M).cpu().numpy()
+        self.pair_radius = as_t([r_caps[a] + r_caps[b] for a, b in pairs])  # (P,)
+        # Shoulder (link 1) spheres whose lowest point is within the activation distance of the table
+        # plane at every q (link 1 only turns about z) would add a constant; they are left out.
         z_low = robot.spheres(np.zeros(6))[:, 2] - robot.sphere_radius_m
         keep = np.flatnonzero(np.isin(link, robot.obstacle_links) & ~((link == 1) & (z_low < config.activation_distance_m)))
         contiguous = np.array_equal(keep, np.arange(keep[0], keep[-1] + 1))
@@ -83,21 +122,6 @@ class TrajectoryCost:
         """q: (S, T, D) -> velocity, acceleration, jerk rows divided by their limits, (S, 3T-6, D)."""
         return (self.diff @ q) * self.inv_limit
 
-    def sphere_distances(self, q: torch.Tensor):
-        """q: (S, T', D) -> obstacle distances (S, T', K') and self-collision distances (S, T', P) [m]."""
-        c = self.kin.centres_xyz(q)  # (S, T', 3, K)
-        co = c[..., self.obstacle_sphere]  # (S, T', 3, K')
-        if hasattr(self.field, "query_xyz"):
-            d_obs = self.field.query_xyz(co[..., 0, :], co[..., 1, :], co[..., 2, :])
-        else:
-            d_obs = self.field.query(co.transpose(-1, -2))
-        return d_obs - self.radius, self._self_distances(c)
-
-    def _self_distances(self, c: torch.Tensor) -> torch.Tensor:
-        """Centres (S, T', 3, K) -> self-collision distances (S, T', P) [m] (capsule radii)."""
-        gap = c[..., self.pair_a] - c[..., self.pair_b]  # (S, T', 3, P)
-        return (gap * gap).sum(-2).clamp_min(1e-12).sqrt() - self.pair_radius
-
     def _time_index(self, T: int, stride: int) -> torch.Tensor:
         key = (T, stride)
         if key not in self._index_cache:
@@ -106,6 +130,32 @@ class TrajectoryCost:
                 idx.append(T - 1)
             self._index_cache[key] = torch.as_tensor(idx, device=self.device)
         return self._index_cache[key]
+
+    def _motion(self, q: torch.Tensor, time_stride: int, with_grad: bool, swept: bool | None = None) -> dict:
+        """Everything collision needs of q (S, T, D) at every time_stride-th waypoint, kept for the backward."""
+        qs = q if time_stride == 1 else q.index_select(1, self._time_index(q.shape[1], time_stride))
+        c, tape = self.kin.forward(qs)  # (S, T', 3, K)
+        co = c[..., self.obstacle_sphere]  # (S, T', 3, K')
+        m = {"c": c, "tape": tape, "stride": time_stride, "swept": (self.config.swept_collision if swept is None else swept) and co.shape[1] > 1}
+        reach = self.radius
+        if m["swept"]:
+            step = co[:, 1:] - co[:, :-1]  # (S, T'-1, 3, K')
+            m["step"] = step
+            m["length"] = (step * step).sum(-2).clamp_min(1e-12).sqrt()  # (S, T'-1, K')
+            co = co[:, :-1] + 0.5 * step
+            reach = reach + 0.5 * m["length"]
+        sdf, m["sdf_grad"] = _field_value_and_gradient(self.field, co.movedim(-2, 0), with_grad)
+        m["d_obs"] = sdf - reach
+        gap = c @ self.pair_matrix  # (S, T', 3, P)
+        m["gap"], m["norm"] = gap, (gap * gap).sum(-2).clamp_min(1e-12).sqrt()  # (S, T', P)
+        m["d_self"] = m["norm"] - self.pair_radius
+        return m
+
+    def sphere_distances(self, q: torch.Tensor):
+        """q: (S, T', D) -> obstacle distances (S, T', K') and self distances (S, T', P) [m] at the configurations."""
+        with torch.no_grad():
+            m = self._motion(q, 1, with_grad=False, swept=False)
+        return m["d_obs"], m["d_self"]
 
     def swept_distances(self, q: torch.Tensor, time_stride: int = 1):
         """q: (S, T, D) -> obstacle distances of the motion (S, T'-1, K') and self distances (S, T', P) [m].
@@ -116,42 +166,76 @@ class TrajectoryCost:
         motion is sdf(midpoint) - r - |c_{i+1} - c_i| / 2 (with `swept_collision` off: sdf(c_i) - r
         at the configurations themselves, (S, T', K')).
         """
-        qs = q if time_stride == 1 else q.index_select(1, self._time_index(q.shape[1], time_stride))
-        c = self.kin.centres_xyz(qs)  # (S, T', 3, K)
-        co = c[..., self.obstacle_sphere]  # (S, T', 3, K')
-        reach = self.radius
-        if self.config.swept_collision and co.shape[1] > 1:
-            step = co[:, 1:] - co[:, :-1]  # (S, T'-1, 3, K')
-            co = co[:, :-1] + 0.5 * step
-            reach = reach + 0.5 * (step * step).sum(-2).clamp_min(1e-12).sqrt()
-        d_obs = self.field.query_xyz(co[..., 0, :], co[..., 1, :], co[..., 2, :]) if hasattr(self.field, "query_xyz") \
-            else self.field.query(co.transpose(-1, -2))
-        return d_obs - reach, self._self_distances(c)
+        with torch.no_grad():
+            m = self._motion(q, time_stride, with_grad=False)
+        return m["d_obs"], m["d_self"]
+
+    def _motion_backward(self, m: dict, g_obs: torch.Tensor, g_self: torch.Tensor) -> torch.Tensor:
+        """Gradients on d_obs and d_self -> gradient on the strided configurations (S, T', D)."""
+        g_co = m["sdf_grad"].movedim(0, -2) * g_obs.unsqueeze(-2)  # (S, n, 3, K'): d/d(query point)
+        if m["swept"]:
+            half = 0.5 * g_co  # the midpoint moves half as fast as either end
+            u = (0.5 * g_obs / m["length"]).unsqueeze(-2) * m["step"]  # -d/d(c_{i+1}) of -|step|/2, times g
+            lead = half + u
+            g_co = torch.cat([lead, half[:, -1:] - u[:, -1:]], 1)
+            g_co[:, 1:-1] += half[:, :-1] - u[:, :-1]
+        g_c = (g_self / m["norm"]).unsqueeze(-2) * m["gap"] @ self.pair_matrix_t  # (S, T', 3, K)
+        if isinstance(self.obstacle_sphere, slice):
+            g_c[..., self.obstacle_sphere] += g_co
+        else:
+            g_c.index_add_(-1, self.obstacle_sphere, g_co)
+        return self.kin.backward(m["tape"], g_c)
 
     # -- the cost -------------------------------------------------------------------------------
-    def terms(self, q: torch.Tensor, time_stride: int | None = None) -> dict[str, torch.Tensor]:
-        """q: (S, T, D) [rad] -> dict of per-seed cost terms (S,).
+    def evaluate(self, q: torch.Tensor, time_stride: int | None = None, with_grad: bool = False) -> CostEval:
+        """q: (S, T, D) [rad] -> total (S,), terms (S,) each, and (with_grad) d total / d q (S, T, D).
 
         Collision on every time_stride-th waypoint (default `config.collision_time_stride`), swept between them.
         """
-        time_stride = self.config.collision_time_stride if time_stride is None else time_stride
         cfg = self.config
+        time_stride = cfg.collision_time_stride if time_stride is None else time_stride
+        q = q.detach()
         der = self.derivatives(q)  # (S, 3T-6, D)
-        smooth = ((der * der).sum(-1) * self.row_weight).sum(-1)
         hinge_der = (der.abs() - (1.0 - cfg.limit_margin)).clamp_min(0.0)
-        hinge_q = (q - self.q_hi).clamp_min(0.0) + (self.q_lo - q).clamp_min(0.0)
-        limits = cfg.limit_weight * ((hinge_der * hinge_der).sum((-1, -2)) + (hinge_q * hinge_q).sum((-1, -2)))
-        goal = cfg.goal_weight * ((q[:, -1] - self.goal) ** 2).sum(-1)
-        d_obs, d_self = self.swept_distances(q, time_stride)
-        coll = cfg.collision_weight / d_obs.shape[1] * activation(d_obs, cfg.activation_distance_m).sum((-1, -2))
-        self_coll = cfg.self_collision_weight / d_self.shape[1] * activation(
-            d_self, cfg.self_activation_distance_m).sum((-1, -2))
-        return {"goal": goal, "smoothness": smooth, "collision": coll, "self_collision": self_coll, "limits": limits}
+        hinge_q = (q - self.q_hi).clamp_min(0.0) - (self.q_lo - q).clamp_min(0.0)  # signed excess
+        goal_err = q[:, -1] - self.goal  # (S, D)
+        m = self._motion(q, time_stride, with_grad)
+        n_obs, n_self = m["d_obs"].shape[1], m["d_self"].shape[1]
+        eta, eta_self = cfg.activation_distance_m, cfg.self_activation_distance_m
+        terms = {
+            "goal": cfg.goal_weight * (goal_err * goal_err).sum(-1),
+            "smoothness": ((der * der).sum(-1) * self.row_weight).sum(-1),
+            "collision": cfg.collision_weight / n_obs * activation(m["d_obs"], eta).sum((-1, -2)),
+            "self_collision": cfg.self_collision_weight / n_self * activation(m["d_self"], eta_self).sum((-1, -2)),
+            "limits": cfg.limit_weight * ((hinge_der * hinge_der).sum((-1, -2)) + (hinge_q * hinge_q).sum((-1, -2))),
+        }
+        total = sum(terms.values())
+        if not with_grad:
+            return CostEval(total, terms)
+        g_der = 2.0 * (der * self.row_weight.unsqueeze(-1) + cfg.limit_weight * hinge_der * der.sign())
+        g_q = self.diff_t @ (g_der * self.inv_limit)  # (S, T, D)
+        g_q += (2.0 * cfg.limit_weight) * hinge_q
+        g_q[:, -1] += (2.0 * cfg.goal_weight) * goal_err
+        g_obs = (cfg.collision_weight / n_obs) * activation_slope(m["d_obs"], eta)
+        g_self = (cfg.self_collision_weight / n_self) * activation_slope(m["d_self"], eta_self)
+        g_qs = self._motion_backward(m, g_obs, g_self)  # (S, T', D)
+        if time_stride == 1:
+            g_q += g_qs
+        else:
+            g_q.index_add_(1, self._time_index(q.shape[1], time_stride), g_qs)
+        return CostEval(total, terms, g_q)
+
+    def terms(self, q: torch.Tensor, time_stride: int | None = None) -> dict[str, torch.Tensor]:
+        """q: (S, T, D) [rad] -> dict of per-seed cost terms (S,) (no gradient)."""
+        return self.evaluate(q, time_stride).terms
 
     def total(self, q: torch.Tensor, time_stride: int | None = None) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
-        """q: (S, T, D) -> total cost (S,) and its terms."""
-        t = self.terms(q, time_stride)
-        return sum(t.values()), t
+        """q: (S, T, D) -> total cost (S,), differentiable in q (hand-derived backward), and its terms (detached)."""
+        if not q.requires_grad:
+            ev = self.evaluate(q, time_stride)
+            return ev.total, ev.terms
+        holder = {}
+        return _CostFunction.apply(q, self, time_stride, holder), holder["terms"]
 
     @torch.no_grad()
     def feasibility(self, q: torch.Tensor) -> dict[str, torch.Tensor]:
@@ -173,3 +257,19 @@ class TrajectoryCost:
         out["min_distance_m"] = d_obs.amin((-1, -2))
         out["min_self_distance_m"] = d_self.amin((-1, -2))
         return out
+
+
+class _CostFunction(torch.autograd.Function):
+    """TrajectoryCost.evaluate as an autograd function: total (S,) with the hand-derived gradient."""
+
+    @staticmethod
+    def forward(ctx, q, cost: TrajectoryCost, time_stride, holder):
+        ev = cost.evaluate(q, time_stride, with_grad=True)
+        holder["terms"] = ev.terms
+        ctx.save_for_backward(ev.grad_q)
+        return ev.total
+
+    @staticmethod
+    def backward(ctx, g_total):
+        (g_q,) = ctx.saved_tensors
+        return g_total.view(-1, 1, 1) * g_q, None, None, None

@@ -64,33 +64,48 @@ def direction(st: LbfgsState, cfg: OptimizeConfig) -> torch.Tensor:
 
 
 def step(st: LbfgsState, value_and_grad: ValueAndGrad, cfg: OptimizeConfig) -> LbfgsState:
-    """One L-BFGS iteration for every seed, with per-seed Armijo backtracking."""
+    """One L-BFGS iteration for every seed, with a per-seed Armijo line search in two batched evaluations.
+
+    Every seed first tries the full step; the seeds that fail Armijo then try all the shorter steps
+    shrink, shrink^2, ... (line_search_steps - 1 of them) in one batched evaluation and take the longest
+    that passes (or, if none does, the lowest cost among them when it is below the current one).
+    On CPU an evaluation's cost hardly depends on how many candidates it holds, so this is as cheap
+    as one backtracking step and never needs more than two evaluations per iteration.
+    """
     d = direction(st, cfg)
     slope = (st.g * d).sum(-1)  # (S,) < 0
-    S = st.x.shape[0]
-    alpha = torch.ones(S, dtype=st.x.dtype, device=st.x.device)
     x_new, f_new, g_new = st.x.clone(), st.f.clone(), st.g.clone()
     terms_new = {k: v.clone() for k, v in st.terms.items()}
-    accepted = torch.zeros(S, dtype=torch.bool, device=st.x.device)
+    accepted = torch.zeros(st.x.shape[0], dtype=torch.bool, device=st.x.device)
+
+    def take(seeds: torch.Tensor, xt, ft, gt, tt, rows: torch.Tensor):
+        x_new[seeds], f_new[seeds], g_new[seeds] = xt[rows], ft[rows], gt[rows]
+        for k in terms_new:
+            terms_new[k][seeds] = tt[k][rows]
+        accepted[seeds] = True
+
     pending = torch.nonzero(~st.converged).flatten()
-    for trial in range(cfg.line_search_steps):
-        if pending.numel() == 0:
-            break
-        xt = st.x[pending] + alpha[pending].unsqueeze(-1) * d[pending]
+    if pending.numel():
+        xt = st.x[pending] + d[pending]
         ft, gt, tt = value_and_grad(xt, pending)
         st.evaluations += 1
-        ok = ft <= st.f[pending] + cfg.armijo_c1 * alpha[pending] * slope[pending]
-        last = trial == cfg.line_search_steps - 1
-        take = ok | (last & (ft < st.f[pending]))  # on the last try any decrease is kept
-        idx = pending[take]
-        x_new[idx], f_new[idx], g_new[idx] = xt[take], ft[take], gt[take]
-        for k in terms_new:
-            terms_new[k][idx] = tt[k][take]
-        accepted[idx] = True
+        ok = ft <= st.f[pending] + cfg.armijo_c1 * slope[pending]
+        if cfg.line_search_steps == 1:
+            ok = ok | (ft < st.f[pending])  # a single try keeps any decrease
+        take(pending[ok], xt, ft, gt, tt, torch.nonzero(ok).flatten())
         pending = pending[~ok]
-        if pending.numel() == 0:
-            break
-        alpha[pending] *= cfg.line_search_shrink
+    if pending.numel() and cfg.line_search_steps > 1:
+        n, L = pending.numel(), cfg.line_search_steps - 1
+        alphas = cfg.line_search_shrink ** torch.arange(1, L + 1, dtype=st.x.dtype, device=st.x.device)  # (L,)
+        xt = (st.x[pending].unsqueeze(0) + alphas.view(L, 1, 1) * d[pending].unsqueeze(0)).reshape(L * n, -1)
+        ft, gt, tt = value_and_grad(xt, pending.repeat(L))
+        st.evaluations += 1
+        f_try = ft.view(L, n)
+        ok = f_try <= st.f[pending] + cfg.armijo_c1 * alphas.view(L, 1) * slope[pending]  # (L, n)
+        first_ok = torch.where(ok.any(0), ok.to(torch.int8).argmax(0), f_try.argmin(0))  # longest passing step, else the lowest
+        rows = first_ok * n + torch.arange(n, device=st.x.device)
+        keep = ok.any(0) | (ft[rows] < st.f[pending])
+        take(pending[keep], xt, ft, gt, tt, rows[keep])
     # Curvature pairs: store where accepted and s.y > 0; seeds with no step restart from steepest descent.
     s_vec, y_vec = x_new - st.x, g_new - st.g
     sy = (s_vec * y_vec).sum(-1)

@@ -45,6 +45,7 @@ class _Problem:
         B = bspline_basis(T, cfg.num_control_points)
         dev, dt = cost.device, cost.dtype
         self.B_free = torch.as_tensor(B[:, 1:-1], dtype=dt, device=dev)  # (T, C-2)
+        self.B_free_t = self.B_free.t().contiguous()  # (C-2, T): gradients on q -> on the free points
         ends = torch.as_tensor(B[:, [0, -1]], dtype=dt, device=dev)  # (T, 2)
         self.fixed = ends @ torch.stack([cost.start, cost.goal])  # (T, D)
         self.fit = torch.as_tensor(fit_free_points(B), dtype=dt, device=dev)  # (C-2, T)
@@ -60,19 +61,16 @@ class _Problem:
         return self.fit @ (q - self.fixed)
 
     def value_and_grad(self, x_flat: torch.Tensor, _idx: torch.Tensor):
-        x = x_flat.detach().reshape(-1, *self.shape).requires_grad_(True)
-        with torch.enable_grad():
-            total, terms = self.cost.total(self.to_q(x))
-            (g,) = torch.autograd.grad(total.sum(), x)
-        return total.detach(), g.reshape(x_flat.shape), {k: v.detach() for k, v in terms.items()}
+        """Free points (s, (C-2)*D) -> cost (s,), its gradient (s, (C-2)*D) and the terms (hand-derived, no autograd)."""
+        ev = self.cost.evaluate(self.to_q(x_flat.reshape(-1, *self.shape)), with_grad=True)
+        return ev.total, (self.B_free_t @ ev.grad_q).reshape(x_flat.shape), ev.terms
 
     def particle_cost(self, x: torch.Tensor) -> torch.Tensor:
-        return self.cost.total(self.to_q(x), self.cfg.particle_time_stride)[0]
+        return self.cost.evaluate(self.to_q(x), self.cfg.particle_time_stride).total
 
-    @torch.no_grad()
     def evaluate(self, q: torch.Tensor):
-        total, terms = self.cost.total(q)
-        return total, terms
+        ev = self.cost.evaluate(q)
+        return ev.total, ev.terms
 
 
 def _sync(device: torch.device):
