@@ -1,19 +1,23 @@
-"""Benchmark of fmlog.optimize on 2 CPU threads (prints figures; not a test).
+"""Benchmark of fmlog.optimize on this CPU (prints figures; not a test).
 
-    OMP_NUM_THREADS=2 .venv/bin/python benchmarks/bench_optimize.py [THREADS]
+    OMP_NUM_THREADS=2 .venv/bin/python benchmarks/bench_optimize.py [--threads 2] [--device cpu|cuda]
 
-"legacy" rows use the settings before issue #5 (32 control points, collision at every waypoint,
-no swept term); THREADS (default 2) sets torch's threads (1 is much faster on a loaded machine).
-
-1. one cost + gradient evaluation, 10 seeds x 128 x 6, PrimitiveSdf and VoxelSdf 64^3;
-2. optimize() wall time at 5 / 25 / 100 iterations (10 identical linear seeds, box on the line);
-3. batched L-BFGS (per-seed Armijo) vs torch.optim.LBFGS (one problem, shared strong-Wolfe search).
+10 seeds x 128 waypoints x 6 joints, a box on the straight line between start and goal:
+1. one cost + gradient evaluation (`TrajectoryCost.evaluate(q, with_grad=True)`; also through
+   autograd via `total(q).backward()`, and the optimizer's own call on the free control points),
+   PrimitiveSdf and VoxelSdf 64^3, with the default settings and with "dense" collision sampling
+   (every 2nd waypoint, self-collision at each of them: the defaults before the speed work);
+2. optimize() wall time at 5 / 25 / 100 iterations, median of --repeats runs, with no bookkeeping
+   and with the planner's (history every iteration, snapshots at 5 and 25);
+3. batched L-BFGS (per-seed adaptive line search) vs torch.optim.LBFGS (one strong-Wolfe search for
+   all), from 10 differently bent seeds, no particle phase.
 """
 
 from __future__ import annotations
 
+import argparse
 import itertools
-import sys
+import statistics
 import time
 
 import torch
@@ -28,70 +32,86 @@ START = torch.tensor([0.0, -1.2, 1.4, -1.77, -1.57, 0.0])
 GOAL = torch.tensor([2.0, -1.2, 1.4, -1.77, -1.57, 0.0])
 OBSTACLES = [Obstacle("box", (2.0, 2.0, 0.1), (0.0, 0.0, -0.05), name="table"),
              Obstacle("box", (0.2, 0.2, 0.4), (-0.25, -0.62, 0.2), name="block")]
+DENSE = dict(collision_time_stride=2, self_collision_every=1, particle_time_stride=4)
 
 
-def seeds(S=10, T=128):
-    return (START + (GOAL - START) * torch.linspace(0, 1, T)[:, None]).expand(S, T, 6).clone()
+def seeds(S=10, T=128, device="cpu"):
+    return (START + (GOAL - START) * torch.linspace(0, 1, T)[:, None]).expand(S, T, 6).clone().to(device)
 
 
-def timeit(fn, n=20):
-    for _ in range(3):
+def sync(device):
+    if torch.device(device).type == "cuda":
+        torch.cuda.synchronize()
+
+
+def timeit(fn, device, n=50):
+    for _ in range(5):
         fn()
+    sync(device)
     t = time.perf_counter()
     for _ in range(n):
         fn()
+    sync(device)
     return (time.perf_counter() - t) / n
 
 
-LEGACY = dict(num_control_points=32, collision_time_stride=1, swept_collision=False)  # the settings before issue #5
+def fields():
+    return (("PrimitiveSdf", PrimitiveSdf(OBSTACLES)),
+            ("VoxelSdf 64^3", from_primitives_grid(OBSTACLES, (-1.0, -1.0, -0.2), 2.0 / 64, (64, 64, 64))))
 
 
-def config(**kw):
-    """OptimizeConfig(**kw), the legacy fields dropped when this tree's config lacks them (old-code runs)."""
-    import dataclasses
+def bench_cost(device):
+    dev = torch.device(device)
+    q0 = seeds(device=device) + 0.01 * torch.randn(10, 128, 6, generator=torch.Generator().manual_seed(0)).to(device)
+    for (name, field), (label, kw) in itertools.product(fields(), (("default", {}), ("dense", DENSE))):
+        cfg = OptimizeConfig(device=device, **kw)
+        cost = TrajectoryCost(load_ur5e(), field, START, GOAL, cfg, 128, dev, torch.float32)
+        prob = _Problem(cost, cfg, 128)
+        x0, idx = prob.from_q(q0).reshape(10, -1), torch.arange(10, device=dev)
 
-    names = {f.name for f in dataclasses.fields(OptimizeConfig)}
-    return OptimizeConfig(**{k: v for k, v in kw.items() if k in names})
-
-
-def bench_cost():
-    prim = PrimitiveSdf(OBSTACLES)
-    vox = from_primitives_grid(OBSTACLES, (-1.0, -1.0, -0.2), 2.0 / 64, (64, 64, 64))
-    q0 = seeds() + 0.01 * torch.randn(10, 128, 6, generator=torch.Generator().manual_seed(0))
-    for (name, field), (label, kw) in itertools.product((("PrimitiveSdf", prim), ("VoxelSdf 64^3", vox)),
-                                                        (("legacy", LEGACY), ("default", {}))):
-        name = f"{name} {label}"
-        cost = TrajectoryCost(load_ur5e(), field, START, GOAL, config(**kw), 128, torch.device("cpu"), torch.float32)
-
-        def fg():
+        def autograd():
             q = q0.clone().requires_grad_(True)
             cost.total(q)[0].sum().backward()
 
-        def f():
-            with torch.no_grad():
-                cost.total(q0)
+        t_eval = timeit(lambda: cost.evaluate(q0, with_grad=True), device)
+        t_opt = timeit(lambda: prob.value_and_grad(x0, idx), device)
+        t_auto = timeit(autograd, device)
+        t_cost = timeit(lambda: cost.evaluate(q0), device)
+        print(f"cost+grad {name:13s} {label:7s}: {t_eval * 1e3:6.2f} ms   on control points {t_opt * 1e3:6.2f} ms   "
+              f"via autograd {t_auto * 1e3:6.2f} ms   cost only {t_cost * 1e3:6.2f} ms")
 
-        print(f"cost+grad {name:22s}: {timeit(fg) * 1e3:7.2f} ms   cost only: {timeit(f) * 1e3:7.2f} ms")
+
+def bench_iterations(device, repeats):
+    field = fields()[1][1]
+    for (label, kw), book in itertools.product((("default", {}), ("dense", DENSE)), (False, True)):
+        extra = {} if book else dict(snapshot_iterations=(), record_stride=10**6)
+        for it in (0, 5, 25, 100):
+            cfg = OptimizeConfig(iterations=it, device=device, **kw, **extra)
+            runs = [optimize(seeds(device=device), START, GOAL, field, cfg, torch.Generator().manual_seed(0))
+                    for _ in range(repeats)]
+            s = runs[-1].summary()
+            t = statistics.median(r.time_s for r in runs)
+            print(f"optimize {label:7s} {'bookkept' if book else 'bare':8s} {it:3d} it: {t * 1e3:7.1f} ms  "
+                  f"(particle {s['particle_time_s'] * 1e3:5.1f}, L-BFGS {s['lbfgs_time_s'] * 1e3:6.1f})  evals {s['evaluations']:3d}  "
+                  f"feasible {s['num_feasible']:2d}/10  best cost {s['best_cost']:.4f}")
 
 
-def bench_iterations():
-    field = PrimitiveSdf(OBSTACLES)
-    for (label, kw), it in itertools.product((("legacy", LEGACY), ("default", {})), (0, 5, 25, 100)):
-        res = optimize(seeds(), START, GOAL, field, config(iterations=it, **kw), torch.Generator().manual_seed(0))
-        s = res.summary()
-        print(f"optimize {label:7s} {it:3d} it: {s['time_s'] * 1e3:8.1f} ms  evals {s['evaluations']:4d}  "
-              f"feasible {s['num_feasible']:2d}/10  best cost {s['best_cost']:.4f}")
+def spread_seeds(S=10, T=128):
+    """Linear seeds bent by a different smooth bump each (0.6 rad at most): seeds that need different steps."""
+    bump = torch.sin(torch.linspace(0, torch.pi, T))[:, None]  # (T, 1)
+    offsets = 0.6 * (2 * torch.rand(S, 1, 6, generator=torch.Generator().manual_seed(1)) - 1)
+    return seeds(S, T) + bump * offsets
 
 
 def bench_torch_lbfgs(iterations=25):
-    field = PrimitiveSdf(OBSTACLES)
-    cfg = OptimizeConfig(iterations=iterations, particle_iterations=0)
+    field = fields()[1][1]
+    cfg = OptimizeConfig(iterations=iterations, particle_iterations=0, snapshot_iterations=(), record_stride=10**6)
     t = time.perf_counter()
-    ours = optimize(seeds(), START, GOAL, field, cfg)
+    ours = optimize(spread_seeds(), START, GOAL, field, cfg)
     t_ours = time.perf_counter() - t
     cost = TrajectoryCost(load_ur5e(), field, START, GOAL, cfg, 128, torch.device("cpu"), torch.float32)
     prob = _Problem(cost, cfg, 128)
-    x = prob.from_q(seeds()).clone().requires_grad_(True)
+    x = prob.from_q(spread_seeds()).clone().requires_grad_(True)
     opt = torch.optim.LBFGS([x], lr=1.0, max_iter=iterations, history_size=cfg.lbfgs_history,
                             line_search_fn="strong_wolfe", tolerance_grad=1e-9, tolerance_change=1e-12)
     n_eval = [0]
@@ -108,16 +128,27 @@ def bench_torch_lbfgs(iterations=25):
     t_torch = time.perf_counter() - t
     with torch.no_grad():
         q = prob.to_q(x)
-        c_torch = cost.total(q)[0]
+        c_torch = cost.evaluate(q).total
         feas_torch = cost.feasibility(q)["feasible"]
-    print(f"batched L-BFGS   {iterations} it: {t_ours * 1e3:8.1f} ms evals {ours.evaluations:4d} "
-          f"mean cost {ours.cost.mean():.4f} feasible {int(ours.feasible.sum())}/10")
-    print(f"torch.optim.LBFGS {iterations} it: {t_torch * 1e3:8.1f} ms evals {n_eval[0]:4d} "
-          f"mean cost {c_torch.mean():.4f} feasible {int(feas_torch.sum())}/10")
+    print(f"batched L-BFGS    {iterations} it (no particles): {t_ours * 1e3:7.1f} ms evals {ours.evaluations:4d} "
+          f"mean cost {ours.cost.mean():.4f} worst {ours.cost.max():.4f} feasible {int(ours.feasible.sum())}/10")
+    print(f"torch.optim.LBFGS {iterations} it (no particles): {t_torch * 1e3:7.1f} ms evals {n_eval[0]:4d} "
+          f"mean cost {c_torch.mean():.4f} worst {c_torch.max():.4f} feasible {int(feas_torch.sum())}/10")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--device", default="cpu")
+    ap.add_argument("--repeats", type=int, default=5)
+    args = ap.parse_args()
+    torch.set_num_threads(args.threads)
+    print(f"torch {torch.__version__}, device {args.device}, {torch.get_num_threads()} threads")
+    bench_cost(args.device)
+    bench_iterations(args.device, args.repeats)
+    if args.device == "cpu":
+        bench_torch_lbfgs()
 
 
 if __name__ == "__main__":
-    torch.set_num_threads(int(sys.argv[1]) if len(sys.argv) > 1 else 2)
-    bench_cost()
-    bench_iterations()
-    bench_torch_lbfgs()
+    main()

@@ -35,10 +35,13 @@ class OptimizeConfig:
     limit_weight: float = 1000.0
     activation_distance_m: float = 0.03  # cost starts this far from obstacle surfaces
     self_activation_distance_m: float = 0.01
-    # Collision is evaluated on every n-th waypoint (and the last), and over the motion between them
-    # (swept: the ball around each segment's midpoint covering both ends), as the checker tests it.
-    collision_time_stride: int = 2
+    # Collision is evaluated on every n-th waypoint (and the last: 33 of 128, cuRobo's horizon), and over
+    # the motion between them (swept: the ball around each segment's midpoint covering both ends), as
+    # the checker tests it. The feasibility estimate always checks every waypoint.
+    collision_time_stride: int = 4
     swept_collision: bool = True
+    # Self-collision on every n-th of those configurations.
+    self_collision_every: int = 2
     feasibility_tolerance_m: float = 0.02  # slack of the own feasibility estimate: the spheres overshoot capsules by <= 2 cm
     limit_margin: float = 0.05  # derivative limits are enforced at (1 - margin) * limit
     position_margin_rad: float = 0.01
@@ -48,10 +51,11 @@ class OptimizeConfig:
     particle_noise_rad: float = 0.3
     particle_noise_knots: int = 6
     particle_temperature: float = 0.3  # relative to the spread of the particles' costs
-    particle_time_stride: int = 4  # collision of particles is evaluated on every n-th waypoint
-    # Batched L-BFGS with a per-seed backtracking (Armijo) line search.
+    particle_time_stride: int = 8  # collision of particles is evaluated on every n-th waypoint
+    # Batched L-BFGS, one evaluation per iteration: each seed tries its own step length (Armijo); a
+    # rejected length shrinks for the next iteration, an accepted one grows back towards 1.
     lbfgs_history: int = 8
-    line_search_steps: int = 4  # evaluations at most per iteration: steps 1, shrink, shrink^2, ...
+    line_search_steps: int = 4  # lengths 1, shrink, ..., shrink^(n-1); past the last the memory is reset
     line_search_shrink: float = 0.3
     armijo_c1: float = 1e-4
     initial_step_rad: float = 0.05  # largest joint step of a first (steepest-descent) step
@@ -67,13 +71,13 @@ class OptimizeConfig:
     def __post_init__(self):
         ints = ("iterations", "particle_iterations", "lbfgs_history", "line_search_steps", "record_stride",
                 "particles", "particle_noise_knots", "particle_time_stride", "num_control_points",
-                "collision_time_stride")
+                "collision_time_stride", "self_collision_every")
         for name in ints:
             v = getattr(self, name)
             if not isinstance(v, int) or v < 0:
                 raise ConfigError(f"OptimizeConfig.{name} must be a non-negative int, got {v!r}")
         for name in ("lbfgs_history", "line_search_steps", "record_stride", "particles", "particle_time_stride",
-                     "particle_noise_knots", "collision_time_stride"):
+                     "particle_noise_knots", "collision_time_stride", "self_collision_every"):
             if getattr(self, name) < 1:
                 raise ConfigError(f"OptimizeConfig.{name} must be >= 1, got {getattr(self, name)}")
         if self.num_control_points and self.num_control_points < 4:

@@ -5,7 +5,8 @@ Terms (all per seed, shape (S,)):
   smoothness      mean over time of |v / v_lim|^2, |a / a_lim|^2, |j / j_lim|^2 (finite differences at dt)
   collision       mean over motion segments (every collision_time_stride-th waypoint), sum over spheres of
                   phi(sdf(midpoint) - radius - half the segment, activation) (`swept_distances`)
-  self_collision  mean over waypoints, sum over sphere pairs of phi(|c_a - c_b| - r_a - r_b, activation)
+  self_collision  mean over every self_collision_every-th collision configuration, sum over sphere pairs
+                  of phi(|c_a - c_b| - r_a - r_b, activation)
   limits          squared hinge beyond (limits - margin) for positions and (1 - margin) * derivative limits
 phi is cuRobo's smooth activation: 0 beyond eta, (eta - d)^2 / (2 eta) on [0, eta), eta/2 - d inside.
 
@@ -30,13 +31,15 @@ TERM_NAMES = ("goal", "smoothness", "collision", "self_collision", "limits")
 
 def activation(d: torch.Tensor, eta: float) -> torch.Tensor:
     """cuRobo-style smooth hinge on a signed distance d [m]; C^1, linear inside obstacles."""
-    quad = (eta - d).clamp_min(0.0) ** 2 / (2.0 * eta)
-    return torch.where(d < 0.0, 0.5 * eta - d, quad)
+    return activation_and_slope(d, eta, False)[0]
 
 
-def activation_slope(d: torch.Tensor, eta: float) -> torch.Tensor:
-    """d activation / d d: -1 inside, -(eta - d) / eta on [0, eta), 0 beyond."""
-    return torch.where(d < 0.0, -1.0, (d - eta).clamp_max(0.0) * (1.0 / eta))
+def activation_and_slope(d: torch.Tensor, eta: float, with_slope: bool = True):
+    """`activation(d)` and, if asked, its derivative: -1 inside, -(eta - d) / eta on [0, eta), 0 beyond."""
+    neg_gap = (d - eta).clamp_max(0.0)  # -(eta - d)+
+    inside = d < 0.0
+    value = torch.where(inside, 0.5 * eta - d, neg_gap * neg_gap * (0.5 / eta))
+    return value, (torch.where(inside, -1.0, neg_gap * (1.0 / eta)) if with_slope else None)
 
 
 def difference_matrix(T: int, dt_s: float) -> np.ndarray:
@@ -131,12 +134,17 @@ class TrajectoryCost:
             self._index_cache[key] = torch.as_tensor(idx, device=self.device)
         return self._index_cache[key]
 
-    def _motion(self, q: torch.Tensor, time_stride: int, with_grad: bool, swept: bool | None = None) -> dict:
-        """Everything collision needs of q (S, T, D) at every time_stride-th waypoint, kept for the backward."""
+    def _motion(self, q: torch.Tensor, time_stride: int, with_grad: bool, swept: bool | None = None,
+                self_every: int = 1) -> dict:
+        """Everything collision needs of q (S, T, D) at every time_stride-th waypoint, kept for the backward.
+
+        Self-collision is taken on every self_every-th of those configurations.
+        """
         qs = q if time_stride == 1 else q.index_select(1, self._time_index(q.shape[1], time_stride))
         c, tape = self.kin.forward(qs)  # (S, T', 3, K)
         co = c[..., self.obstacle_sphere]  # (S, T', 3, K')
-        m = {"c": c, "tape": tape, "stride": time_stride, "swept": (self.config.swept_collision if swept is None else swept) and co.shape[1] > 1}
+        m = {"c": c, "tape": tape, "stride": time_stride, "swept": (self.config.swept_collision if swept is None else swept) and co.shape[1] > 1,
+             "self_every": self_every}
         reach = self.radius
         if m["swept"]:
             step = co[:, 1:] - co[:, :-1]  # (S, T'-1, 3, K')
@@ -146,7 +154,7 @@ class TrajectoryCost:
             reach = reach + 0.5 * m["length"]
         sdf, m["sdf_grad"] = _field_value_and_gradient(self.field, co.movedim(-2, 0), with_grad)
         m["d_obs"] = sdf - reach
-        gap = c @ self.pair_matrix  # (S, T', 3, P)
+        gap = c[:, ::self_every] @ self.pair_matrix  # (S, T'', 3, P)
         m["gap"], m["norm"] = gap, (gap * gap).sum(-2).clamp_min(1e-12).sqrt()  # (S, T', P)
         m["d_self"] = m["norm"] - self.pair_radius
         return m
@@ -179,7 +187,8 @@ class TrajectoryCost:
             lead = half + u
             g_co = torch.cat([lead, half[:, -1:] - u[:, -1:]], 1)
             g_co[:, 1:-1] += half[:, :-1] - u[:, :-1]
-        g_c = (g_self / m["norm"]).unsqueeze(-2) * m["gap"] @ self.pair_matrix_t  # (S, T', 3, K)
+        g_c = torch.zeros_like(m["c"])  # (S, T', 3, K)
+        g_c[:, :: m["self_every"]] = (g_self / m["norm"]).unsqueeze(-2) * m["gap"] @ self.pair_matrix_t
         if isinstance(self.obstacle_sphere, slice):
             g_c[..., self.obstacle_sphere] += g_co
         else:
@@ -199,14 +208,16 @@ class TrajectoryCost:
         hinge_der = (der.abs() - (1.0 - cfg.limit_margin)).clamp_min(0.0)
         hinge_q = (q - self.q_hi).clamp_min(0.0) - (self.q_lo - q).clamp_min(0.0)  # signed excess
         goal_err = q[:, -1] - self.goal  # (S, D)
-        m = self._motion(q, time_stride, with_grad)
+        m = self._motion(q, time_stride, with_grad, self_every=cfg.self_collision_every)
         n_obs, n_self = m["d_obs"].shape[1], m["d_self"].shape[1]
         eta, eta_self = cfg.activation_distance_m, cfg.self_activation_distance_m
+        act_obs, slope_obs = activation_and_slope(m["d_obs"], eta, with_grad)
+        act_self, slope_self = activation_and_slope(m["d_self"], eta_self, with_grad)
         terms = {
             "goal": cfg.goal_weight * (goal_err * goal_err).sum(-1),
             "smoothness": ((der * der).sum(-1) * self.row_weight).sum(-1),
-            "collision": cfg.collision_weight / n_obs * activation(m["d_obs"], eta).sum((-1, -2)),
-            "self_collision": cfg.self_collision_weight / n_self * activation(m["d_self"], eta_self).sum((-1, -2)),
+            "collision": cfg.collision_weight / n_obs * act_obs.sum((-1, -2)),
+            "self_collision": cfg.self_collision_weight / n_self * act_self.sum((-1, -2)),
             "limits": cfg.limit_weight * ((hinge_der * hinge_der).sum((-1, -2)) + (hinge_q * hinge_q).sum((-1, -2))),
         }
         total = sum(terms.values())
@@ -216,8 +227,8 @@ class TrajectoryCost:
         g_q = self.diff_t @ (g_der * self.inv_limit)  # (S, T, D)
         g_q += (2.0 * cfg.limit_weight) * hinge_q
         g_q[:, -1] += (2.0 * cfg.goal_weight) * goal_err
-        g_obs = (cfg.collision_weight / n_obs) * activation_slope(m["d_obs"], eta)
-        g_self = (cfg.self_collision_weight / n_self) * activation_slope(m["d_self"], eta_self)
+        g_obs = (cfg.collision_weight / n_obs) * slope_obs
+        g_self = (cfg.self_collision_weight / n_self) * slope_self
         g_qs = self._motion_backward(m, g_obs, g_self)  # (S, T', D)
         if time_stride == 1:
             g_q += g_qs

@@ -2,8 +2,13 @@
 
 `torch.optim.LBFGS` would treat the S seeds as one problem (one curvature model, one step length).
 Here every tensor carries the seed axis: x, g (S, n); history s, y (m, S, n); rho (m, S). The line
-search backtracks per seed (Armijo), re-evaluating only the seeds whose step was rejected, so a
-typical iteration costs one batched cost + gradient evaluation.
+search is per seed (Armijo) and spread over iterations: every iteration is exactly one batched cost +
+gradient evaluation, of each seed at its own step length (see `step`).
+
+Why not `torch.optim.LBFGS`: it would treat the S seeds as one problem, so one seed near an obstacle
+shortens every seed's step, and its strong-Wolfe search costs extra evaluations; and why not a
+backtracking search within the iteration: on CPU a second evaluation of even a few seeds costs most
+of a full one (`benchmarks/bench_optimize.py` prints both comparisons).
 """
 
 from __future__ import annotations
@@ -30,14 +35,16 @@ class LbfgsState:
     rho: torch.Tensor  # (m, S); 0 marks an empty or rejected pair
     gamma: torch.Tensor  # (S,) initial inverse-Hessian scale; 0 = no curvature yet
     converged: torch.Tensor | None = None  # (S,) bool: no decrease even by steepest descent; frozen
+    alpha: torch.Tensor | None = None  # (S,) step length the next iteration tries (adaptive line search)
     k: int = 0  # number of stored updates (ring buffer position)
-    evaluations: int = 0  # seed-evaluations / S
+    evaluations: int = 0  # batched evaluations (the second, shorter-steps one of an iteration counts as one)
 
 
 def init_state(x: torch.Tensor, f: torch.Tensor, g: torch.Tensor, terms: dict, m: int) -> LbfgsState:
     S, n = x.shape
     z = x.new_zeros
-    return LbfgsState(x, f, g, terms, z(m, S, n), z(m, S, n), z(m, S), z(S), torch.zeros(S, dtype=torch.bool, device=x.device))
+    return LbfgsState(x, f, g, terms, z(m, S, n), z(m, S, n), z(m, S), z(S), torch.zeros(S, dtype=torch.bool, device=x.device),
+                      x.new_ones(S))
 
 
 def direction(st: LbfgsState, cfg: OptimizeConfig) -> torch.Tensor:
@@ -64,48 +71,42 @@ def direction(st: LbfgsState, cfg: OptimizeConfig) -> torch.Tensor:
 
 
 def step(st: LbfgsState, value_and_grad: ValueAndGrad, cfg: OptimizeConfig) -> LbfgsState:
-    """One L-BFGS iteration for every seed, with a per-seed Armijo line search in two batched evaluations.
+    """One L-BFGS iteration for every seed in one batched evaluation: backtracking spread over iterations.
 
-    Every seed first tries the full step; the seeds that fail Armijo then try all the shorter steps
-    shrink, shrink^2, ... (line_search_steps - 1 of them) in one batched evaluation and take the longest
-    that passes (or, if none does, the lowest cost among them when it is below the current one).
-    On CPU an evaluation's cost hardly depends on how many candidates it holds, so this is as cheap
-    as one backtracking step and never needs more than two evaluations per iteration.
+    Each seed tries its own step length alpha (1 at first) along the L-BFGS direction. If Armijo holds
+    the step is taken and the next alpha grows by 1/shrink (at most 1); if not, the seed stays put and
+    its next alpha shrinks by `line_search_shrink`. After `line_search_steps` rejected lengths in a row
+    its curvature memory is dropped (steepest descent, alpha 1); a seed that fails that way with no
+    memory is converged and frozen, and frozen seeds are no longer evaluated.
     """
     d = direction(st, cfg)
     slope = (st.g * d).sum(-1)  # (S,) < 0
+    S = st.x.shape[0]
     x_new, f_new, g_new = st.x.clone(), st.f.clone(), st.g.clone()
     terms_new = {k: v.clone() for k, v in st.terms.items()}
-    accepted = torch.zeros(st.x.shape[0], dtype=torch.bool, device=st.x.device)
-
-    def take(seeds: torch.Tensor, xt, ft, gt, tt, rows: torch.Tensor):
-        x_new[seeds], f_new[seeds], g_new[seeds] = xt[rows], ft[rows], gt[rows]
-        for k in terms_new:
-            terms_new[k][seeds] = tt[k][rows]
-        accepted[seeds] = True
-
+    accepted = torch.zeros(S, dtype=torch.bool, device=st.x.device)
     pending = torch.nonzero(~st.converged).flatten()
+    alpha_min = cfg.line_search_shrink ** (cfg.line_search_steps - 1)
     if pending.numel():
-        xt = st.x[pending] + d[pending]
+        a = st.alpha[pending]
+        xt = st.x[pending] + a.unsqueeze(-1) * d[pending]
         ft, gt, tt = value_and_grad(xt, pending)
         st.evaluations += 1
-        ok = ft <= st.f[pending] + cfg.armijo_c1 * slope[pending]
-        if cfg.line_search_steps == 1:
-            ok = ok | (ft < st.f[pending])  # a single try keeps any decrease
-        take(pending[ok], xt, ft, gt, tt, torch.nonzero(ok).flatten())
-        pending = pending[~ok]
-    if pending.numel() and cfg.line_search_steps > 1:
-        n, L = pending.numel(), cfg.line_search_steps - 1
-        alphas = cfg.line_search_shrink ** torch.arange(1, L + 1, dtype=st.x.dtype, device=st.x.device)  # (L,)
-        xt = (st.x[pending].unsqueeze(0) + alphas.view(L, 1, 1) * d[pending].unsqueeze(0)).reshape(L * n, -1)
-        ft, gt, tt = value_and_grad(xt, pending.repeat(L))
-        st.evaluations += 1
-        f_try = ft.view(L, n)
-        ok = f_try <= st.f[pending] + cfg.armijo_c1 * alphas.view(L, 1) * slope[pending]  # (L, n)
-        first_ok = torch.where(ok.any(0), ok.to(torch.int8).argmax(0), f_try.argmin(0))  # longest passing step, else the lowest
-        rows = first_ok * n + torch.arange(n, device=st.x.device)
-        keep = ok.any(0) | (ft[rows] < st.f[pending])
-        take(pending[keep], xt, ft, gt, tt, rows[keep])
+        ok = ft <= st.f[pending] + cfg.armijo_c1 * a * slope[pending]
+        ok = ok | ((a <= alpha_min * 1.0001) & (ft < st.f[pending]))  # at the shortest step any decrease is kept
+        idx = pending[ok]
+        x_new[idx], f_new[idx], g_new[idx] = xt[ok], ft[ok], gt[ok]
+        for k in terms_new:
+            terms_new[k][idx] = tt[k][ok]
+        accepted[idx] = True
+        st.alpha[pending] = torch.where(ok, (a / cfg.line_search_shrink).clamp_max(1.0), a * cfg.line_search_shrink)
+    exhausted = ~accepted & ~st.converged & (st.alpha < alpha_min * 0.9999)
+    st.alpha = torch.where(exhausted, 1.0, st.alpha)
+    return _update_memory(st, x_new, f_new, g_new, terms_new, accepted, exhausted)
+
+
+def _update_memory(st: LbfgsState, x_new, f_new, g_new, terms_new, accepted, reset) -> LbfgsState:
+    """Store the new curvature pairs; `reset` seeds drop their memory (frozen if they had none)."""
     # Curvature pairs: store where accepted and s.y > 0; seeds with no step restart from steepest descent.
     s_vec, y_vec = x_new - st.x, g_new - st.g
     sy = (s_vec * y_vec).sum(-1)
@@ -118,7 +119,6 @@ def step(st: LbfgsState, value_and_grad: ValueAndGrad, cfg: OptimizeConfig) -> L
     yy = (y_vec * y_vec).sum(-1)
     st.gamma = torch.where(good, sy / yy.clamp_min(1e-30), st.gamma)
     # A seed that cannot decrease along steepest descent (no curvature yet) is converged: frozen.
-    reset = ~accepted & ~st.converged
     st.converged = st.converged | (reset & (st.rho == 0).all(0))
     st.rho[:, reset] = 0.0
     st.gamma = torch.where(reset, 0.0, st.gamma)

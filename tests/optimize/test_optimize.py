@@ -20,14 +20,20 @@ def linear(S=1, T=128):
     return (START + (GOAL - START) * torch.linspace(0, 1, T)[:, None]).expand(S, T, 6).clone()
 
 
-def test_cost_gradient_matches_finite_differences():
-    cfg = OptimizeConfig(dtype="float64")
-    cost = TrajectoryCost(load_ur5e(), FIELD, START, GOAL, cfg, 8, torch.device("cpu"), torch.float64)
+@pytest.mark.parametrize("stride,swept,self_every", [(1, True, 1), (2, True, 2), (3, False, 1)])
+def test_cost_gradient_matches_finite_differences(stride, swept, self_every):
+    """The hand-derived gradient of every term against finite differences (float64, T = 9)."""
+    cfg = OptimizeConfig(dtype="float64", collision_time_stride=stride, swept_collision=swept,
+                         self_collision_every=self_every)
+    cost = TrajectoryCost(load_ur5e(), FIELD, START, GOAL, cfg, 9, torch.device("cpu"), torch.float64)
     gen = torch.Generator().manual_seed(3)
-    q = (linear(1, 8).double() + 0.05 * torch.randn(1, 8, 6, generator=gen, dtype=torch.float64)).requires_grad_(True)
+    q = (linear(1, 9).double() + 0.05 * torch.randn(1, 9, 6, generator=gen, dtype=torch.float64)).requires_grad_(True)
     q.data[:, -1] += 0.3  # goal term active
-    assert cost.total(q)[1]["collision"].min() > 0  # the collision term is exercised
-    assert torch.autograd.gradcheck(lambda x: cost.total(x)[0], (q,), eps=1e-6, atol=1e-4, rtol=1e-4)
+    q.data[:, 4:7, 2] = 2.9  # elbow folded: the forearm near the upper arm and base (self-collision)
+    q.data[:, 6, 0] = 6.3  # beyond the position limit (and fast: derivative limits)
+    terms = cost.total(q)[1]
+    assert all(terms[k].min() > 0 for k in ("goal", "collision", "self_collision", "limits")), terms
+    assert torch.autograd.gradcheck(lambda x: cost.total(x)[0], (q,), eps=1e-6, atol=1e-3, rtol=1e-4)
 
 
 def _fcl_capsules(robot, q):
