@@ -149,11 +149,25 @@ def mesh_update(entity_id: str, vertices_m: np.ndarray, triangles: np.ndarray, t
     tri = e.triangles.add()
     _pose(tri, (0, 0, 0), (1, 0, 0, 0))
     _rgba(tri, (0.3, 0.9, 0.5, 0.7))
-    for v in np.asarray(vertices_m, dtype=np.float64):
-        pt = tri.points.add()
-        pt.x, pt.y, pt.z = v
+    tri.MergeFromString(_packed_points(tri, np.asarray(vertices_m, dtype=np.float64)))
     tri.indices.extend(np.asarray(triangles).ravel().tolist())
     return up
+
+
+def _packed_points(prim, xyz: np.ndarray) -> bytes:
+    """The wire bytes of `prim.points` for xyz (V, 3): one fixed-size Point3 record per vertex.
+
+    Building thousands of Point3 messages one by one in Python costs ~10 ms per mesh; the encoding
+    is fixed-size (three tagged doubles), so numpy writes it and protobuf parses it in C.
+    """
+    field = prim.DESCRIPTOR.fields_by_name["points"].number
+    rec = np.dtype([("tag", "u1"), ("len", "u1"), ("tx", "u1"), ("x", "<f8"), ("ty", "u1"), ("y", "<f8"),
+                    ("tz", "u1"), ("z", "<f8")])
+    out = np.empty(len(xyz), rec)
+    out["tag"], out["len"] = (field << 3) | 2, rec.itemsize - 2
+    out["tx"], out["ty"], out["tz"] = (1 << 3) | 1, (2 << 3) | 1, (3 << 3) | 1  # Point3 x=1, y=2, z=3 (fixed64)
+    out["x"], out["y"], out["z"] = xyz[:, 0], xyz[:, 1], xyz[:, 2]
+    return out.tobytes()
 
 
 # ---- decoders: message -> (arrays, attrs) ----------------------------------------------------

@@ -65,6 +65,7 @@ class RerunStream:
         self.part = self.path.with_name(f".{self.path.name}.part")
         self.rec = rr.RecordingStream("fmlog", recording_id=run)
         self._cameras: set[int] = set()
+        self._blueprint_cameras = 0  # camera count of the last blueprint sent
         self.rec.save(self.part, default_blueprint=blueprint(0))
         self.rec.send_recording_name(run)
         self.rec.send_property("fmlog", rr.AnyValues(**{k: v if isinstance(v, str) else json.dumps(v)
@@ -123,9 +124,7 @@ class RerunStream:
                                 camera_xyz=rr.ViewCoordinates.RDF, image_plane_distance=0.15))
         self.rec.log(f"{base}/depth", rr.DepthImage(depth_m, meter=1.0, colormap="turbo"))
         self.rec.log(f"{base}/segmentation", rr.SegmentationImage(segmentation))
-        if int(i) not in self._cameras:
-            self._cameras.add(int(i))
-            self.rec.send_blueprint(blueprint(max(self._cameras) + 1))
+        self._cameras.add(int(i))
 
     def points(self, topic: str, xyz_m, labels) -> None:
         self.rec.log(topic, rr.Points3D(xyz_m, class_ids=np.asarray(labels, dtype=np.uint16), radii=0.004))
@@ -151,11 +150,20 @@ class RerunStream:
     def log(self, text: str, level: str) -> None:
         self.rec.log("/log", rr.TextLog(text, level=level.upper()))
 
+    def _send_blueprint(self) -> None:
+        """A blueprint with a view per camera seen so far, when that count changed (once per stage at most)."""
+        n = max(self._cameras) + 1 if self._cameras else 0
+        if n != self._blueprint_cameras:
+            self._blueprint_cameras = n
+            self.rec.send_blueprint(blueprint(n))
+
     def flush(self) -> None:
-        self.rec.flush()
+        """Start writing what is batched (not waiting for it: the stage ends; `close` waits)."""
+        self._send_blueprint()
+        self.rec.flush(timeout_sec=0.0)
 
     def close(self) -> None:
-        self.rec.send_blueprint(blueprint(max(self._cameras) + 1 if self._cameras else 0))
+        self._send_blueprint()
         self.rec.flush()
         self.rec.disconnect()
         os.replace(self.part, self.path)
