@@ -9,7 +9,8 @@ for tuning) or the single-view reconstruction the planner uses (`perceive` at 16
 `linear` (1 seed) and `linear-batch` (`--seeds` identical seeds) are optimized for `--iterations`
 with snapshots at 5 and 25 and every seed is judged by `fmlog.check.check`. A problem is solved at
 budget b when at least one seed is feasible. Also printed: optimize time at each budget (snapshot
-`elapsed_s`) and how the optimizer's own feasibility estimate agrees with the checker.
+`elapsed_s`), the time of one cost + gradient evaluation of 10 seeds on each problem's field, and
+how the optimizer's own feasibility estimate agrees with the checker.
 `--set name=value` overrides an `OptimizeConfig` field (repeatable) for tuning.
 """
 
@@ -25,12 +26,27 @@ import torch
 
 from fmlog.check import check
 from fmlog.field import PrimitiveSdf, VoxelSdf
-from fmlog.optimize import OptimizeConfig, optimize
+from fmlog.optimize import OptimizeConfig, TrajectoryCost, optimize
+from fmlog.robot import load_ur5e
 from fmlog.scene import sample_problem
 from fmlog.scene.families import FAMILY_NAMES
 from fmlog.seed import SeedCondition, make_initializer
 
 BUDGETS = (0, 5, 25, 100)
+
+
+def cost_grad_time_s(problem, field, cfg: OptimizeConfig, seeds: torch.Tensor, repeats: int = 10) -> float:
+    """Median wall time of one cost + gradient evaluation of these seeds (S, 128, 6) on this problem's field."""
+    start = torch.as_tensor(np.asarray(problem.start_rad), dtype=torch.float32)
+    goal = torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32)
+    cost = TrajectoryCost(load_ur5e(), field, start, goal, cfg, seeds.shape[1], torch.device("cpu"), torch.float32)
+    cost.evaluate(seeds, with_grad=True)
+    times = []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        cost.evaluate(seeds, with_grad=True)
+        times.append(time.perf_counter() - t)
+    return float(np.median(times))
 
 
 def voxel_field(problem, cache: Path | None) -> VoxelSdf:
@@ -64,10 +80,14 @@ def parse_overrides(items: list[str]) -> dict:
     return out
 
 
+def seeds_for(problem, init_name: str, num_seeds: int) -> torch.Tensor:
+    cond = SeedCondition(np.asarray(problem.start_rad), np.asarray(problem.goal_rad), np.zeros((1, 4), np.float32))
+    return make_initializer(init_name).sample(cond, num_seeds, torch.Generator().manual_seed(0)).trajectories_rad
+
+
 def run_one(problem, field, init_name: str, num_seeds: int, cfg: OptimizeConfig):
     """-> {budget: (solved, optimizer_says_feasible (S,), checker_feasible (S,), elapsed_s)}."""
-    cond = SeedCondition(np.asarray(problem.start_rad), np.asarray(problem.goal_rad), np.zeros((1, 4), np.float32))
-    seeds = make_initializer(init_name).sample(cond, num_seeds, torch.Generator().manual_seed(0)).trajectories_rad
+    seeds = seeds_for(problem, init_name, num_seeds)
     start = torch.as_tensor(np.asarray(problem.start_rad), dtype=torch.float32)
     goal = torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32)
     res = optimize(seeds, start, goal, field, cfg, torch.Generator().manual_seed(0))
@@ -106,12 +126,14 @@ def main(argv=None) -> int:
     solved = {(i, e, b): 0 for i in inits for e in envs for b in BUDGETS}
     times = {(i, b): [] for i in inits for b in BUDGETS}
     agree = {i: np.zeros((2, 2), int) for i in inits}  # [own, truth] at the final budget
+    cost_grad = []  # per problem: one cost + gradient of `--seeds` linear seeds [s]
     t_all = time.perf_counter()
     for env in envs:
         for seed in range(args.first_seed, args.first_seed + args.per_family):
             problem = sample_problem(env, seed)
             field = PrimitiveSdf(problem.obstacles) if args.field == "primitive" else voxel_field(problem, args.cache)
             line = f"env {env} seed {seed}:"
+            cost_grad.append(cost_grad_time_s(problem, field, cfg, seeds_for(problem, "linear-batch", args.seeds)))
             for init in inits:
                 out = run_one(problem, field, init, 1 if init == "linear" else args.seeds, cfg)
                 for b, (ok, own, truth, t) in out.items():
@@ -134,6 +156,8 @@ def main(argv=None) -> int:
     print(f"{'overall':10s}" + "".join(f" {100 * sum(solved[(i, e, b)] for e in envs) / tot:15.1f}%"[:17]
                                           for i in inits for b in BUDGETS))
     print(f"{'median s':10s}" + "".join(f" {np.median(times[(i, b)]):16.3f}" for i in inits for b in BUDGETS))
+    print(f"one cost + gradient, {args.seeds} seeds x 128 x 6, over the {len(cost_grad)} problems: median "
+          f"{np.median(cost_grad) * 1e3:.2f} ms, 90th percentile {np.percentile(cost_grad, 90) * 1e3:.2f} ms")
     for i in inits:
         a = agree[i]
         print(f"{i}: optimizer-feasible vs checker-feasible at {max(BUDGETS)} (seeds): "
