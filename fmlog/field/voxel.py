@@ -35,7 +35,7 @@ class VoxelSdf(AnalyticField):
     """
 
     def __init__(self, origin_m, voxel_m: float, sdf_m: np.ndarray, free_distance_m: float = FREE_DISTANCE_M):
-        origin = np.asarray(origin_m, dtype=np.float64).reshape(-1)
+        origin = np.array(origin_m, dtype=np.float64).reshape(-1)  # own copy
         sdf = np.asarray(sdf_m)
         if origin.shape != (3,):
             raise ConfigError(f"VoxelSdf origin_m must have 3 values, got shape {np.shape(origin_m)}")
@@ -59,7 +59,7 @@ class VoxelSdf(AnalyticField):
         key = (str(device), dtype)
         if key not in self._cache:
             X, Y, Z = self.shape
-            flat = torch.as_tensor(self.sdf_m.reshape(-1), device=device).to(dtype)
+            flat = torch.tensor(self.sdf_m.reshape(-1), dtype=dtype, device=device)  # a copy (sdf_m may be read-only)
             offsets = torch.as_tensor(_CORNERS @ np.array([Y * Z, Z, 1]), device=device)  # (8,)
             col = lambda v, t=dtype: torch.as_tensor(np.asarray(v), dtype=t, device=device).view(3, 1)  # noqa: E731
             n = np.array(self.shape, dtype=np.float64)

@@ -74,9 +74,8 @@ def replay(run_dir) -> ReplayResult:
 
     opt_cfg = dataclasses.replace(config.optimize, iterations=config.iterations, record_stride=1, snapshot_iterations=(),
                                   device=config.device)
-    res = optimize(torch.as_tensor(inputs.arrays["seeds_rad"]).float(),
-                   torch.as_tensor(inputs.arrays["start_rad"], dtype=torch.float32),
-                   torch.as_tensor(inputs.arrays["goal_rad"], dtype=torch.float32), field, opt_cfg,
+    arrays = {k: torch.tensor(inputs.arrays[k], dtype=torch.float32) for k in ("seeds_rad", "start_rad", "goal_rad")}
+    res = optimize(arrays["seeds_rad"], arrays["start_rad"], arrays["goal_rad"], field, opt_cfg,
                    torch.Generator().manual_seed(int(seeds["optimize"])))
     q = res.trajectories_rad.detach().cpu().float().numpy()  # bit-identical is the CPU target
     recorded = result.arrays["q_rad"]

@@ -25,7 +25,8 @@ VALID_NAMES = ("linear", "linear-batch", "transformer", "transformer-batch", "fm
 def _as_tensor(name: str, value, shape_tail: tuple[int, ...], ndim: int) -> torch.Tensor:
     if not isinstance(value, (np.ndarray, torch.Tensor)):
         raise PlanningError(f"SeedCondition.{name} must be a numpy array or torch tensor, got {type(value).__name__}")
-    t = torch.as_tensor(np.asarray(value) if isinstance(value, np.ndarray) else value.detach().cpu()).float()
+    # A copy: arrays read from a recording are read-only views, and the condition must not alias them.
+    t = torch.tensor(value, dtype=torch.float32) if isinstance(value, np.ndarray) else value.detach().cpu().float()
     if t.ndim != ndim or tuple(t.shape[ndim - len(shape_tail):]) != shape_tail:
         want = "(N, 4)" if ndim == 2 else f"{shape_tail}"
         raise PlanningError(f"SeedCondition.{name} has shape {tuple(t.shape)}; expected {want}")
