@@ -114,6 +114,19 @@ def test_deterministic_and_snapshots_equal_shorter_budgets():
     assert [r.iteration for r in a.history] == list(range(9))
 
 
+def test_lbfgs_never_raises_a_seeds_cost_and_evaluates_once_per_iteration():
+    """Per-seed line search: each seed's cost is non-increasing over L-BFGS; one batched evaluation per iteration."""
+    bump = torch.sin(torch.linspace(0, torch.pi, 64))[:, None]
+    offsets = 0.5 * (2 * torch.rand(4, 1, 6, generator=torch.Generator().manual_seed(2)) - 1)
+    seeds = linear(4, 64) + bump * offsets  # seeds bent differently: they need different step lengths
+    res = optimize(seeds, START, GOAL, FIELD, OptimizeConfig(iterations=30, particle_iterations=0))
+    costs = torch.stack([r.cost for r in res.history[1:]])  # (30, S), the L-BFGS iterates
+    assert bool((costs[1:] <= costs[:-1]).all())
+    high = costs[0] > 1.0  # seeds that start in collision or beyond limits
+    assert int(high.sum()) >= 2 and bool((costs[-1][high] < 1e-2 * costs[0][high]).all())
+    assert res.evaluations <= 1 + 1 + 30  # the seeds, the L-BFGS start, one per iteration (fewer once seeds converge)
+
+
 def test_errors_name_the_field():
     with pytest.raises(ConfigError, match="particles"):
         OptimizeConfig(particles=0)
