@@ -172,3 +172,16 @@ def test_swept_collision_sees_a_thin_plate_between_two_waypoints():
 def test_new_config_fields_are_validated(field, value):
     with pytest.raises(ConfigError, match=field):
         OptimizeConfig(**{field: value})
+
+
+def test_a_field_with_only_query_gives_the_same_result():
+    """Fields need only `query`; the optimizer then takes their gradient from autograd."""
+
+    class QueryOnly:
+        def query(self, points_m):
+            return FIELD.query(points_m)
+
+    cfg = OptimizeConfig(iterations=12)
+    a = optimize(linear(2), START, GOAL, FIELD, cfg, torch.Generator().manual_seed(0))
+    b = optimize(linear(2), START, GOAL, QueryOnly(), cfg, torch.Generator().manual_seed(0))
+    torch.testing.assert_close(a.trajectories_rad, b.trajectories_rad, rtol=0, atol=1e-5)
