@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
+import functools
 import json
 import subprocess
 import time
@@ -24,8 +25,9 @@ from fmlog.record import schema as own
 from fmlog.record import topics as tp
 
 
+@functools.lru_cache(maxsize=1)
 def git_revision() -> str:
-    """`git rev-parse HEAD` of the fmlog checkout, or "unknown"."""
+    """`git rev-parse HEAD` of the fmlog checkout, or "unknown" (asked once per process: a subprocess costs ms)."""
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(fmlog.__file__).parent, capture_output=True,
                              text=True, timeout=5)
