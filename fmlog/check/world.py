@@ -10,6 +10,8 @@ to an obstacle primitive exceeds its radius cannot touch it.
 
 from __future__ import annotations
 
+import functools
+
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -106,14 +108,10 @@ class RobotGeometry:
         return fcl.Transform(T[:3, :3], T[:3, 3])
 
 
-_ROBOT_GEOMETRY: RobotGeometry | None = None
-
-
+@functools.cache
 def robot_geometry() -> RobotGeometry:
-    global _ROBOT_GEOMETRY
-    if _ROBOT_GEOMETRY is None:
-        _ROBOT_GEOMETRY = RobotGeometry()
-    return _ROBOT_GEOMETRY
+    """The checker's robot geometry (cached; immutable)."""
+    return RobotGeometry()
 
 
 def _fcl_shape(o: Obstacle):

@@ -11,27 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from fmlog.robot import load_ur5e
-from fmlog.robot.geometry import DH_A_M, DH_ALPHA_RAD, DH_D_M, SPHERE_MAX_OVERSHOOT_M
+from fmlog.robot.geometry import SPHERE_MAX_OVERSHOOT_M
+from fmlog.robot.kinematics import dh_frames_np
 from fmlog.scene.types import Obstacle
-
-
-def _dh_frames_np(q: np.ndarray) -> np.ndarray:
-    """(M, 6) -> (M, 7, 4, 4) T_base_link, same convention as fmlog.robot.kinematics."""
-    m = len(q)
-    out = np.empty((m, 7, 4, 4))
-    T = np.broadcast_to(np.eye(4), (m, 4, 4))
-    out[:, 0] = T
-    ca, sa = np.cos(DH_ALPHA_RAD), np.sin(DH_ALPHA_RAD)
-    ct, st = np.cos(q), np.sin(q)
-    A = np.zeros((m, 4, 4))
-    A[:, 3, 3] = 1.0
-    for i in range(6):
-        A[:, 0, 0], A[:, 0, 1], A[:, 0, 2], A[:, 0, 3] = ct[:, i], -st[:, i] * ca[i], st[:, i] * sa[i], DH_A_M[i] * ct[:, i]
-        A[:, 1, 0], A[:, 1, 1], A[:, 1, 2], A[:, 1, 3] = st[:, i], ct[:, i] * ca[i], -ct[:, i] * sa[i], DH_A_M[i] * st[:, i]
-        A[:, 2, 1], A[:, 2, 2], A[:, 2, 3] = sa[i], ca[i], DH_D_M[i]
-        T = T @ A
-        out[:, i + 1] = T
-    return out
 
 
 class SphereValidity:
@@ -65,7 +47,7 @@ class SphereValidity:
 
     def spheres(self, q: np.ndarray) -> np.ndarray:
         """(M, 6) -> (M, K, 3) sphere centres [m] in the base frame."""
-        T = _dh_frames_np(np.asarray(q, dtype=float))[:, self.link]  # (M, K, 4, 4)
+        T = dh_frames_np(q)[:, self.link]  # (M, K, 4, 4)
         return (T[..., :3, :3] @ self.centre[:, :, None])[..., 0] + T[..., :3, 3]
 
     def clearance(self, centres: np.ndarray) -> np.ndarray:

@@ -26,16 +26,9 @@ from fmlog.optimize.config import OptimizeConfig
 from fmlog.optimize.sphere_fk import SphereKinematics
 from fmlog.robot.geometry import SPHERE_MAX_OVERSHOOT_M
 
-TERM_NAMES = ("goal", "smoothness", "collision", "self_collision", "limits")
-
-
-def activation(d: torch.Tensor, eta: float) -> torch.Tensor:
-    """cuRobo-style smooth hinge on a signed distance d [m]; C^1, linear inside obstacles."""
-    return activation_and_slope(d, eta, False)[0]
-
-
 def activation_and_slope(d: torch.Tensor, eta: float, with_slope: bool = True):
-    """`activation(d)` and, if asked, its derivative: -1 inside, -(eta - d) / eta on [0, eta), 0 beyond."""
+    """cuRobo-style smooth hinge phi on a signed distance d [m] (C^1, linear inside obstacles) and, if
+    asked, its derivative: -1 inside, -(eta - d) / eta on [0, eta), 0 beyond."""
     neg_gap = (d - eta).clamp_max(0.0)  # -(eta - d)+
     inside = d < 0.0
     value = torch.where(inside, 0.5 * eta - d, neg_gap * neg_gap * (0.5 / eta))
@@ -143,7 +136,7 @@ class TrajectoryCost:
         qs = q if time_stride == 1 else q.index_select(1, self._time_index(q.shape[1], time_stride))
         c, tape = self.kin.forward(qs)  # (S, T', 3, K)
         co = c[..., self.obstacle_sphere]  # (S, T', 3, K')
-        m = {"c": c, "tape": tape, "stride": time_stride, "swept": (self.config.swept_collision if swept is None else swept) and co.shape[1] > 1,
+        m = {"c": c, "tape": tape, "swept": (self.config.swept_collision if swept is None else swept) and co.shape[1] > 1,
              "self_every": self_every}
         reach = self.radius
         if m["swept"]:

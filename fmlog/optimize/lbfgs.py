@@ -37,7 +37,7 @@ class LbfgsState:
     converged: torch.Tensor | None = None  # (S,) bool: no decrease even by steepest descent; frozen
     alpha: torch.Tensor | None = None  # (S,) step length the next iteration tries (adaptive line search)
     k: int = 0  # number of stored updates (ring buffer position)
-    evaluations: int = 0  # batched evaluations (the second, shorter-steps one of an iteration counts as one)
+    evaluations: int = 0  # batched cost + gradient evaluations (one per iteration)
 
 
 def init_state(x: torch.Tensor, f: torch.Tensor, g: torch.Tensor, terms: dict, m: int) -> LbfgsState:

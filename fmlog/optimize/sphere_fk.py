@@ -8,7 +8,7 @@ beyond j moves as dp/dq_j = z_{j-1} x (p - o_{j-1}), so for upstream gradients g
 
 Both sums are one matmul with a fixed (K, 6) "sphere is beyond joint j" matrix. `forward` returns
 the centres and a tape; `backward(tape, g)` maps a gradient on the centres to one on q. The cost
-calls both directly (no autograd graph); `centres_xyz` wraps them as an autograd function.
+calls both directly (no autograd graph).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import torch
 
-from fmlog.robot.geometry import DH_A_M, DH_ALPHA_RAD, DH_D_M
+from fmlog.robot.kinematics import frames_3x4
 
 
 @dataclass
@@ -68,14 +68,6 @@ class SphereKinematics:
         gs = g @ beyond  # (..., 3, 6)
         return (tape.z * (a - cross3(tape.o, gs))).sum(-2)
 
-    def centres(self, q: torch.Tensor) -> torch.Tensor:
-        """q: (..., 6) [rad] -> sphere centres (..., K, 3) [m] in base_link, differentiable in q."""
-        return _SphereCentres.apply(q, self).transpose(-1, -2)
-
-    def centres_xyz(self, q: torch.Tensor) -> torch.Tensor:
-        """q: (..., 6) [rad] -> sphere centres (..., 3, K) [m] (coordinate-major: the fast layout)."""
-        return _SphereCentres.apply(q, self)
-
     def radii(self, device, dtype) -> torch.Tensor:
         """(K,) [m]."""
         return self.tensors(device, dtype)[2]
@@ -86,42 +78,3 @@ def cross3(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     a0, a1, a2 = a.unbind(-2)
     b0, b1, b2 = b.unbind(-2)
     return torch.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], -2)
-
-
-def dh_link_transforms_3x4(q: torch.Tensor) -> torch.Tensor:
-    """`dh_link_transforms` without the constant last row, built in one stack: q (..., 6) -> (..., 6, 3, 4)."""
-    d = torch.as_tensor(DH_D_M, dtype=q.dtype, device=q.device)
-    a = torch.as_tensor(DH_A_M, dtype=q.dtype, device=q.device)
-    alpha = torch.as_tensor(DH_ALPHA_RAD, dtype=q.dtype, device=q.device)
-    ct, st = torch.cos(q), torch.sin(q)
-    ca, sa = torch.cos(alpha), torch.sin(alpha)
-    zero = torch.zeros_like(q)
-    rows = (ct, -st * ca, st * sa, a * ct,
-            st, ct * ca, -ct * sa, a * st,
-            zero, sa.expand_as(q), ca.expand_as(q), d.expand_as(q))
-    return torch.stack(rows, dim=-1).view(*q.shape, 3, 4)
-
-
-def frames_3x4(q: torch.Tensor) -> torch.Tensor:
-    """T_base_link without the constant last row. q: (..., 6) [rad] -> (..., 7, 3, 4), index 0 = base_link."""
-    A = dh_link_transforms_3x4(q)  # (..., 6, 3, 4)
-    eye = torch.eye(3, 4, dtype=q.dtype, device=q.device).expand(*q.shape[:-1], 3, 4)
-    frames = [eye, A[..., 0, :, :]]
-    for i in range(1, 6):
-        prev = frames[-1]
-        nxt = prev[..., :3] @ A[..., i, :, :]  # (..., 3, 4): [R R_i | R t_i]
-        nxt[..., 3] += prev[..., 3]
-        frames.append(nxt)
-    return torch.stack(frames, dim=-3)
-
-
-class _SphereCentres(torch.autograd.Function):
-    @staticmethod
-    def forward(ctx, q, kin: SphereKinematics):
-        p, tape = kin.forward(q)
-        ctx.kin, ctx.tape = kin, tape
-        return p
-
-    @staticmethod
-    def backward(ctx, g):
-        return ctx.kin.backward(ctx.tape, g), None

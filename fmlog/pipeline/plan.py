@@ -7,6 +7,7 @@ evaluation can perceive once and try every initializer on the same collision fie
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -43,6 +44,12 @@ class PlanConfig:
     reconstruct: ReconstructConfig = ReconstructConfig()
     optimize: OptimizeConfig = OptimizeConfig()
     check: CheckConfig = CheckConfig()
+
+    def optimizer_config(self, snapshot_iterations: tuple[int, ...] = ()) -> OptimizeConfig:
+        """The optimizer config a plan runs (and a replay re-runs): the run's budget and device, every
+        iteration kept in the history; snapshots do not change the result."""
+        return dataclasses.replace(self.optimize, iterations=self.iterations, record_stride=1,
+                                   snapshot_iterations=snapshot_iterations, device=self.device)
 
 
 @dataclass
@@ -98,7 +105,7 @@ def ee_paths(q_rad: np.ndarray) -> np.ndarray:
 def perceive(problem: Problem, config: PlanConfig, rec, seeds: StageSeeds, cameras: int | None = None) -> Perception:
     """Render the cameras, segment `config.camera`'s view, reconstruct the collision field."""
     times = {}
-    rcfg = config.render if cameras is None else _with(config.render, num_cameras=cameras)
+    rcfg = config.render if cameras is None else dataclasses.replace(config.render, num_cameras=cameras)
     with rec.stage("render"):
         t0 = time.perf_counter()
         rendered = render(problem, rcfg, seeds.numpy("render"))
@@ -150,8 +157,7 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
     if budgets[0] < 0 or budgets[-1] != config.iterations:
         raise ValueError(f"budgets {budgets} must lie in 0..{config.iterations}")
     snaps = tuple(b for b in budgets if 0 < b < config.iterations)
-    opt_cfg = _with(config.optimize, iterations=config.iterations, record_stride=1, snapshot_iterations=snaps,
-                    device=config.device)
+    opt_cfg = config.optimizer_config(snaps)
     with rec.stage("optimize"):
         res = optimize(sr.trajectories_rad.float(), torch.as_tensor(np.asarray(problem.start_rad), dtype=torch.float32),
                        torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32), perception.sdf, opt_cfg,
@@ -193,9 +199,3 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
                           res, by_budget)
     rec.metrics("plan", outcome.summary())
     return outcome
-
-
-def _with(cfg, **changes):
-    import dataclasses
-
-    return dataclasses.replace(cfg, **changes)

@@ -70,10 +70,7 @@ def replay(run_dir) -> ReplayResult:
         if not isinstance(err, FmlogError):
             raise
     field = VoxelSdf(np.asarray(sdf_b.arrays["origin_m"]), float(sdf_b.attrs["voxel_m"]), sdf_b.arrays["sdf_m"])
-    import dataclasses
-
-    opt_cfg = dataclasses.replace(config.optimize, iterations=config.iterations, record_stride=1, snapshot_iterations=(),
-                                  device=config.device)
+    opt_cfg = config.optimizer_config()
     arrays = {k: torch.tensor(inputs.arrays[k], dtype=torch.float32) for k in ("seeds_rad", "start_rad", "goal_rad")}
     res = optimize(arrays["seeds_rad"], arrays["start_rad"], arrays["goal_rad"], field, opt_cfg,
                    torch.Generator().manual_seed(int(seeds["optimize"])))

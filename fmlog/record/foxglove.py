@@ -154,6 +154,11 @@ def mesh_update(entity_id: str, vertices_m: np.ndarray, triangles: np.ndarray, t
     return up
 
 
+# One length-delimited Point3 on the wire: field tag, length, then x, y, z as tagged doubles.
+_POINT3_RECORD = np.dtype([("tag", "u1"), ("len", "u1"), ("tx", "u1"), ("x", "<f8"), ("ty", "u1"), ("y", "<f8"),
+                           ("tz", "u1"), ("z", "<f8")])
+
+
 def _packed_points(prim, xyz: np.ndarray) -> bytes:
     """The wire bytes of `prim.points` for xyz (V, 3): one fixed-size Point3 record per vertex.
 
@@ -161,10 +166,8 @@ def _packed_points(prim, xyz: np.ndarray) -> bytes:
     is fixed-size (three tagged doubles), so numpy writes it and protobuf parses it in C.
     """
     field = prim.DESCRIPTOR.fields_by_name["points"].number
-    rec = np.dtype([("tag", "u1"), ("len", "u1"), ("tx", "u1"), ("x", "<f8"), ("ty", "u1"), ("y", "<f8"),
-                    ("tz", "u1"), ("z", "<f8")])
-    out = np.empty(len(xyz), rec)
-    out["tag"], out["len"] = (field << 3) | 2, rec.itemsize - 2
+    out = np.empty(len(xyz), _POINT3_RECORD)
+    out["tag"], out["len"] = (field << 3) | 2, _POINT3_RECORD.itemsize - 2
     out["tx"], out["ty"], out["tz"] = (1 << 3) | 1, (2 << 3) | 1, (3 << 3) | 1  # Point3 x=1, y=2, z=3 (fixed64)
     out["x"], out["y"], out["z"] = xyz[:, 0], xyz[:, 1], xyz[:, 2]
     return out.tobytes()

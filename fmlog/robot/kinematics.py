@@ -1,33 +1,61 @@
-"""Batched, differentiable UR5e forward kinematics in torch (hand-written DH kernel).
+"""Batched UR5e forward kinematics from the DH table: torch (differentiable) and numpy (fast single calls).
 
-Kept apart from the object API in `model.py`. Works on any device/dtype the input has.
+Kept apart from the object API in `model.py`. The torch functions work on any device/dtype the
+input has; the numpy one serves per-configuration callers (the expert's OMPL validity checks),
+where torch's per-op overhead dominates. Both build T_{i-1,i} = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)
+from the same entries (`_dh_entries`) and chain 3x4 [R | t] blocks (`_chain_3x4`).
 """
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
 from fmlog.robot.geometry import DH_A_M, DH_ALPHA_RAD, DH_D_M
 
 
-def dh_link_transforms(q: torch.Tensor) -> torch.Tensor:
-    """Per-joint DH transforms.
+def _dh_entries(ct, st, ca, sa, a, d, zero) -> tuple:
+    """The 12 entries of the 3x4 [R | t] of T_{i-1,i}, row-major, from cos/sin of q and alpha."""
+    return (ct, -st * ca, st * sa, a * ct,
+            st, ct * ca, -ct * sa, a * st,
+            zero, sa + zero, ca + zero, d + zero)
 
-    q: (..., 6) [rad]  ->  (..., 6, 4, 4): T_{i-1,i} = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i).
-    """
-    d = torch.as_tensor(DH_D_M, dtype=q.dtype, device=q.device)
-    a = torch.as_tensor(DH_A_M, dtype=q.dtype, device=q.device)
-    alpha = torch.as_tensor(DH_ALPHA_RAD, dtype=q.dtype, device=q.device)
-    ct, st = torch.cos(q), torch.sin(q)
-    ca, sa = torch.cos(alpha).expand_as(q), torch.sin(alpha).expand_as(q)
-    zero, one = torch.zeros_like(q), torch.ones_like(q)
-    rows = (
-        (ct, -st * ca, st * sa, a * ct),
-        (st, ct * ca, -ct * sa, a * st),
-        (zero, sa, ca, d.expand_as(q)),
-        (zero, zero, zero, one),
-    )
-    return torch.stack([torch.stack(r, dim=-1) for r in rows], dim=-2)
+
+def _chain_3x4(A, eye, stack):
+    """Link transforms A (..., 6, 3, 4) -> frames (..., 7, 3, 4): F_0 = eye, F_i = F_{i-1} A_i."""
+    frames = [eye, A[..., 0, :, :]]
+    for i in range(1, 6):
+        prev = frames[-1]
+        nxt = prev[..., :3] @ A[..., i, :, :]  # (..., 3, 4): [R R_i | R t_i]
+        nxt[..., 3] += prev[..., 3]
+        frames.append(nxt)
+    return stack(frames, -3)
+
+
+def dh_link_transforms_3x4(q: torch.Tensor) -> torch.Tensor:
+    """Per-joint DH transforms without the constant last row. q: (..., 6) [rad] -> (..., 6, 3, 4)."""
+    c = lambda v: torch.as_tensor(v, dtype=q.dtype, device=q.device)  # noqa: E731
+    alpha = c(DH_ALPHA_RAD)
+    entries = _dh_entries(torch.cos(q), torch.sin(q), torch.cos(alpha), torch.sin(alpha), c(DH_A_M), c(DH_D_M),
+                          torch.zeros_like(q))
+    return torch.stack(entries, dim=-1).view(*q.shape, 3, 4)
+
+
+def _homogeneous(T_3x4: torch.Tensor) -> torch.Tensor:
+    """(..., 3, 4) -> (..., 4, 4) with the last row (0, 0, 0, 1)."""
+    bottom = torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=T_3x4.dtype, device=T_3x4.device)
+    return torch.cat([T_3x4, bottom.expand(*T_3x4.shape[:-2], 1, 4)], dim=-2)
+
+
+def dh_link_transforms(q: torch.Tensor) -> torch.Tensor:
+    """Per-joint DH transforms. q: (..., 6) [rad] -> (..., 6, 4, 4): T_{i-1,i}."""
+    return _homogeneous(dh_link_transforms_3x4(q))
+
+
+def frames_3x4(q: torch.Tensor) -> torch.Tensor:
+    """T_base_link without the constant last row. q: (..., 6) [rad] -> (..., 7, 3, 4), index 0 = base_link."""
+    eye = torch.eye(3, 4, dtype=q.dtype, device=q.device).expand(*q.shape[:-1], 3, 4)
+    return _chain_3x4(dh_link_transforms_3x4(q), eye, torch.stack)
 
 
 def dh_frames(q: torch.Tensor) -> torch.Tensor:
@@ -35,14 +63,20 @@ def dh_frames(q: torch.Tensor) -> torch.Tensor:
 
     q: (..., 6) [rad]  ->  T_base_link: (..., 7, 4, 4), index 0 = base_link, 6 = tool0 (F_6).
     """
-    A = dh_link_transforms(q)  # (..., 6, 4, 4)
-    eye = torch.eye(4, dtype=q.dtype, device=q.device).expand(*q.shape[:-1], 4, 4)
-    frames = [eye]
-    T = eye
-    for i in range(6):
-        T = T @ A[..., i, :, :]
-        frames.append(T)
-    return torch.stack(frames, dim=-3)
+    return _homogeneous(frames_3x4(q))
+
+
+def dh_frames_np(q: np.ndarray) -> np.ndarray:
+    """numpy `dh_frames`: (M, 6) [rad] -> (M, 7, 4, 4) T_base_link."""
+    q = np.asarray(q, dtype=np.float64)
+    entries = _dh_entries(np.cos(q), np.sin(q), np.cos(DH_ALPHA_RAD), np.sin(DH_ALPHA_RAD), DH_A_M, DH_D_M,
+                          np.zeros_like(q))
+    A = np.stack(entries, axis=-1).reshape(*q.shape, 3, 4)
+    F = _chain_3x4(A, np.broadcast_to(np.eye(3, 4), (*q.shape[:-1], 3, 4)), lambda xs, axis: np.stack(xs, axis=axis))
+    out = np.zeros((*F.shape[:-2], 4, 4))
+    out[..., :3, :] = F
+    out[..., 3, 3] = 1.0
+    return out
 
 
 def points_in_base(T_base_link: torch.Tensor, link_index: torch.Tensor, p_link_m: torch.Tensor) -> torch.Tensor:

@@ -6,6 +6,8 @@ out (on the input's device and dtype, differentiable).
 
 from __future__ import annotations
 
+import functools
+
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -14,7 +16,7 @@ import numpy as np
 import torch
 
 from fmlog.robot import geometry as g
-from fmlog.robot.kinematics import dh_frames, points_in_base
+from fmlog.robot.kinematics import dh_frames, dh_frames_np, points_in_base
 from fmlog.robot.spheres import fit_sphere_model
 
 
@@ -56,14 +58,14 @@ class UR5e:
         return Path(str(resources.files("fmlog.robot") / "ur5e.urdf"))
 
     def link_poses(self, q):
-        """T_base_link of the DH frames. q: (..., 6) [rad] -> (..., 7, 4, 4); index 6 is tool0."""
-        qt, back = _to_torch(q)
-        return back(dh_frames(qt))
+        """T_base_link of the DH frames. q: (..., 6) [rad] -> (..., 7, 4, 4); index 6 is tool0.
+
+        torch in, torch out (differentiable); anything else is computed in numpy (float64)."""
+        return dh_frames(q) if isinstance(q, torch.Tensor) else dh_frames_np(q)
 
     def fk(self, q):
         """T_base_tool0. q: (..., 6) [rad] -> (..., 4, 4)."""
-        qt, back = _to_torch(q)
-        return back(dh_frames(qt)[..., 6, :, :])
+        return self.link_poses(q)[..., 6, :, :]
 
     def spheres(self, q):
         """Sphere model in the base frame. q: (..., 6) [rad] -> (..., K, 4): centre xyz [m], radius [m]."""
@@ -88,12 +90,7 @@ def _to_torch(q):
     return torch.from_numpy(arr), lambda t: t.detach().numpy()
 
 
-_ROBOT: UR5e | None = None
-
-
+@functools.cache
 def load_ur5e() -> UR5e:
     """The UR5e model (cached; immutable)."""
-    global _ROBOT
-    if _ROBOT is None:
-        _ROBOT = UR5e()
-    return _ROBOT
+    return UR5e()
