@@ -86,3 +86,16 @@ def points_in_base(T_base_link: torch.Tensor, link_index: torch.Tensor, p_link_m
     """
     T = T_base_link[..., link_index, :, :]  # (..., K, 4, 4)
     return (T[..., :3, :3] @ p_link_m.unsqueeze(-1)).squeeze(-1) + T[..., :3, 3]
+
+
+def tool_jacobian(T_base_link: torch.Tensor) -> torch.Tensor:
+    """Geometric Jacobian of tool0 in the base frame from the DH frames (joint i turns about z of F_{i-1}).
+
+    T_base_link: (..., 7, 4, 4) from `dh_frames` (or (..., 7, 3, 4))  ->  (..., 6, 6), rows
+    (v [m/rad], w [rad/rad]), columns the joints; the same layout as pytorch-kinematics' `jacobian_tensor`.
+    """
+    z = T_base_link[..., :6, :3, 2]  # (..., 6, 3) joint axes
+    p = T_base_link[..., :6, :3, 3]  # (..., 6, 3) joint origins
+    p_tool = T_base_link[..., 6:7, :3, 3]  # (..., 1, 3)
+    v = torch.linalg.cross(z, p_tool - p, dim=-1)
+    return torch.cat([v, z], dim=-1).transpose(-1, -2)

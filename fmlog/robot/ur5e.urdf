@@ -3,92 +3,92 @@
 <robot name="ur5e">
   <link name="base_link">
     <inertial><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="0.000000 0.000000 0.025000" rpy="0.000000 -0.000000 1.570796"/><geometry><cylinder radius="0.0750" length="0.0500"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
-    <collision><origin xyz="0.000000 0.000000 0.025000" rpy="0.000000 -0.000000 1.570796"/><geometry><cylinder radius="0.0750" length="0.0500"/></geometry></collision>
-    <visual><origin xyz="0.000000 0.000000 0.000000" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0750"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
-    <collision><origin xyz="0.000000 0.000000 0.000000" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0750"/></geometry></collision>
-    <visual><origin xyz="0.000000 0.000000 0.050000" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0750"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
-    <collision><origin xyz="0.000000 0.000000 0.050000" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0750"/></geometry></collision>
+    <visual><origin xyz="0.000000000 0.000000000 0.025000000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><cylinder radius="0.0750" length="0.0500"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="0.000000000 0.000000000 0.025000000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><cylinder radius="0.0750" length="0.0500"/></geometry></collision>
+    <visual><origin xyz="0.000000000 0.000000000 0.000000000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0750"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="0.000000000 0.000000000 0.000000000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0750"/></geometry></collision>
+    <visual><origin xyz="0.000000000 0.000000000 0.050000000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0750"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="0.000000000 0.000000000 0.050000000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0750"/></geometry></collision>
   </link>
   <link name="shoulder_link">
     <inertial><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="0.000000 -0.000000 0.126250" rpy="0.000000 0.000000 1.570796"/><geometry><cylinder radius="0.0640" length="0.0725"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="0.000000 -0.000000 0.126250" rpy="0.000000 0.000000 1.570796"/><geometry><cylinder radius="0.0640" length="0.0725"/></geometry></collision>
-    <visual><origin xyz="0.000000 -0.000000 0.090000" rpy="0.000000 0.000000 1.570796"/><geometry><sphere radius="0.0640"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="0.000000 -0.000000 0.090000" rpy="0.000000 0.000000 1.570796"/><geometry><sphere radius="0.0640"/></geometry></collision>
-    <visual><origin xyz="0.000000 0.000000 0.162500" rpy="0.000000 0.000000 1.570796"/><geometry><sphere radius="0.0640"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="0.000000 0.000000 0.162500" rpy="0.000000 0.000000 1.570796"/><geometry><sphere radius="0.0640"/></geometry></collision>
-    <visual><origin xyz="0.000000 -0.057500 0.162500" rpy="1.570796 -1.570796 0.000000"/><geometry><cylinder radius="0.0640" length="0.1550"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="0.000000 -0.057500 0.162500" rpy="1.570796 -1.570796 0.000000"/><geometry><cylinder radius="0.0640" length="0.1550"/></geometry></collision>
-    <visual><origin xyz="0.000000 0.020000 0.162500" rpy="1.570796 -1.570796 0.000000"/><geometry><sphere radius="0.0640"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="0.000000 0.020000 0.162500" rpy="1.570796 -1.570796 0.000000"/><geometry><sphere radius="0.0640"/></geometry></collision>
-    <visual><origin xyz="0.000000 -0.135000 0.162500" rpy="1.570796 -1.570796 0.000000"/><geometry><sphere radius="0.0640"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="0.000000 -0.135000 0.162500" rpy="1.570796 -1.570796 0.000000"/><geometry><sphere radius="0.0640"/></geometry></collision>
+    <visual><origin xyz="0.000000000 -0.000000000 0.126250000" rpy="0.000000000000 0.000000000000 1.570796326795"/><geometry><cylinder radius="0.0640" length="0.0725"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="0.000000000 -0.000000000 0.126250000" rpy="0.000000000000 0.000000000000 1.570796326795"/><geometry><cylinder radius="0.0640" length="0.0725"/></geometry></collision>
+    <visual><origin xyz="0.000000000 -0.000000000 0.090000000" rpy="0.000000000000 0.000000000000 1.570796326795"/><geometry><sphere radius="0.0640"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="0.000000000 -0.000000000 0.090000000" rpy="0.000000000000 0.000000000000 1.570796326795"/><geometry><sphere radius="0.0640"/></geometry></collision>
+    <visual><origin xyz="0.000000000 0.000000000 0.162500000" rpy="0.000000000000 0.000000000000 1.570796326795"/><geometry><sphere radius="0.0640"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="0.000000000 0.000000000 0.162500000" rpy="0.000000000000 0.000000000000 1.570796326795"/><geometry><sphere radius="0.0640"/></geometry></collision>
+    <visual><origin xyz="0.000000000 -0.057500000 0.162500000" rpy="1.570796326795 -1.570796326795 0.000000000000"/><geometry><cylinder radius="0.0640" length="0.1550"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="0.000000000 -0.057500000 0.162500000" rpy="1.570796326795 -1.570796326795 0.000000000000"/><geometry><cylinder radius="0.0640" length="0.1550"/></geometry></collision>
+    <visual><origin xyz="0.000000000 0.020000000 0.162500000" rpy="1.570796326795 -1.570796326795 0.000000000000"/><geometry><sphere radius="0.0640"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="0.000000000 0.020000000 0.162500000" rpy="1.570796326795 -1.570796326795 0.000000000000"/><geometry><sphere radius="0.0640"/></geometry></collision>
+    <visual><origin xyz="0.000000000 -0.135000000 0.162500000" rpy="1.570796326795 -1.570796326795 0.000000000000"/><geometry><sphere radius="0.0640"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="0.000000000 -0.135000000 0.162500000" rpy="1.570796326795 -1.570796326795 0.000000000000"/><geometry><sphere radius="0.0640"/></geometry></collision>
   </link>
   <link name="upper_arm_link">
     <inertial><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="-0.212500 0.000000 0.135000" rpy="-3.141593 1.570796 0.000000"/><geometry><cylinder radius="0.0580" length="0.4250"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
-    <collision><origin xyz="-0.212500 0.000000 0.135000" rpy="-3.141593 1.570796 0.000000"/><geometry><cylinder radius="0.0580" length="0.4250"/></geometry></collision>
-    <visual><origin xyz="0.000000 0.000000 0.135000" rpy="-3.141593 1.570796 0.000000"/><geometry><sphere radius="0.0580"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
-    <collision><origin xyz="0.000000 0.000000 0.135000" rpy="-3.141593 1.570796 0.000000"/><geometry><sphere radius="0.0580"/></geometry></collision>
-    <visual><origin xyz="-0.425000 0.000000 0.135000" rpy="-3.141593 1.570796 0.000000"/><geometry><sphere radius="0.0580"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
-    <collision><origin xyz="-0.425000 0.000000 0.135000" rpy="-3.141593 1.570796 0.000000"/><geometry><sphere radius="0.0580"/></geometry></collision>
-    <visual><origin xyz="-0.425000 0.000000 0.067500" rpy="0.000000 -0.000000 1.570796"/><geometry><cylinder radius="0.0580" length="0.1350"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
-    <collision><origin xyz="-0.425000 0.000000 0.067500" rpy="0.000000 -0.000000 1.570796"/><geometry><cylinder radius="0.0580" length="0.1350"/></geometry></collision>
-    <visual><origin xyz="-0.425000 0.000000 0.000000" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0580"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
-    <collision><origin xyz="-0.425000 0.000000 0.000000" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0580"/></geometry></collision>
-    <visual><origin xyz="-0.425000 0.000000 0.135000" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0580"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
-    <collision><origin xyz="-0.425000 0.000000 0.135000" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0580"/></geometry></collision>
+    <visual><origin xyz="-0.212500000 0.000000000 0.135000000" rpy="-3.141592653590 1.570796326795 0.000000000000"/><geometry><cylinder radius="0.0580" length="0.4250"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="-0.212500000 0.000000000 0.135000000" rpy="-3.141592653590 1.570796326795 0.000000000000"/><geometry><cylinder radius="0.0580" length="0.4250"/></geometry></collision>
+    <visual><origin xyz="0.000000000 0.000000000 0.135000000" rpy="-3.141592653590 1.570796326795 0.000000000000"/><geometry><sphere radius="0.0580"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="0.000000000 0.000000000 0.135000000" rpy="-3.141592653590 1.570796326795 0.000000000000"/><geometry><sphere radius="0.0580"/></geometry></collision>
+    <visual><origin xyz="-0.425000000 0.000000000 0.135000000" rpy="-3.141592653590 1.570796326795 0.000000000000"/><geometry><sphere radius="0.0580"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="-0.425000000 0.000000000 0.135000000" rpy="-3.141592653590 1.570796326795 0.000000000000"/><geometry><sphere radius="0.0580"/></geometry></collision>
+    <visual><origin xyz="-0.425000000 0.000000000 0.067500000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><cylinder radius="0.0580" length="0.1350"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="-0.425000000 0.000000000 0.067500000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><cylinder radius="0.0580" length="0.1350"/></geometry></collision>
+    <visual><origin xyz="-0.425000000 0.000000000 0.000000000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0580"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="-0.425000000 0.000000000 0.000000000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0580"/></geometry></collision>
+    <visual><origin xyz="-0.425000000 0.000000000 0.135000000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0580"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="-0.425000000 0.000000000 0.135000000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0580"/></geometry></collision>
   </link>
   <link name="forearm_link">
     <inertial><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="-0.196100 0.000000 0.000000" rpy="-3.141593 1.570796 0.000000"/><geometry><cylinder radius="0.0450" length="0.3922"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="-0.196100 0.000000 0.000000" rpy="-3.141593 1.570796 0.000000"/><geometry><cylinder radius="0.0450" length="0.3922"/></geometry></collision>
-    <visual><origin xyz="0.000000 0.000000 0.000000" rpy="-3.141593 1.570796 0.000000"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="0.000000 0.000000 0.000000" rpy="-3.141593 1.570796 0.000000"/><geometry><sphere radius="0.0450"/></geometry></collision>
-    <visual><origin xyz="-0.392200 0.000000 0.000000" rpy="-3.141593 1.570796 0.000000"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="-0.392200 0.000000 0.000000" rpy="-3.141593 1.570796 0.000000"/><geometry><sphere radius="0.0450"/></geometry></collision>
-    <visual><origin xyz="-0.392200 0.000000 0.066650" rpy="0.000000 -0.000000 1.570796"/><geometry><cylinder radius="0.0450" length="0.1333"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="-0.392200 0.000000 0.066650" rpy="0.000000 -0.000000 1.570796"/><geometry><cylinder radius="0.0450" length="0.1333"/></geometry></collision>
-    <visual><origin xyz="-0.392200 0.000000 0.000000" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="-0.392200 0.000000 0.000000" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0450"/></geometry></collision>
-    <visual><origin xyz="-0.392200 0.000000 0.133300" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="-0.392200 0.000000 0.133300" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0450"/></geometry></collision>
+    <visual><origin xyz="-0.196100000 0.000000000 0.000000000" rpy="-3.141592653590 1.570796326795 0.000000000000"/><geometry><cylinder radius="0.0450" length="0.3922"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="-0.196100000 0.000000000 0.000000000" rpy="-3.141592653590 1.570796326795 0.000000000000"/><geometry><cylinder radius="0.0450" length="0.3922"/></geometry></collision>
+    <visual><origin xyz="0.000000000 0.000000000 0.000000000" rpy="-3.141592653590 1.570796326795 0.000000000000"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="0.000000000 0.000000000 0.000000000" rpy="-3.141592653590 1.570796326795 0.000000000000"/><geometry><sphere radius="0.0450"/></geometry></collision>
+    <visual><origin xyz="-0.392200000 0.000000000 0.000000000" rpy="-3.141592653590 1.570796326795 0.000000000000"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="-0.392200000 0.000000000 0.000000000" rpy="-3.141592653590 1.570796326795 0.000000000000"/><geometry><sphere radius="0.0450"/></geometry></collision>
+    <visual><origin xyz="-0.392200000 0.000000000 0.066650000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><cylinder radius="0.0450" length="0.1333"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="-0.392200000 0.000000000 0.066650000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><cylinder radius="0.0450" length="0.1333"/></geometry></collision>
+    <visual><origin xyz="-0.392200000 0.000000000 0.000000000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="-0.392200000 0.000000000 0.000000000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0450"/></geometry></collision>
+    <visual><origin xyz="-0.392200000 0.000000000 0.133300000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="-0.392200000 0.000000000 0.133300000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0450"/></geometry></collision>
   </link>
   <link name="wrist_1_link">
     <inertial><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="0.000000 -0.039850 0.133300" rpy="1.570796 -1.570796 0.000000"/><geometry><cylinder radius="0.0450" length="0.1197"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
-    <collision><origin xyz="0.000000 -0.039850 0.133300" rpy="1.570796 -1.570796 0.000000"/><geometry><cylinder radius="0.0450" length="0.1197"/></geometry></collision>
-    <visual><origin xyz="0.000000 0.020000 0.133300" rpy="1.570796 -1.570796 0.000000"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
-    <collision><origin xyz="0.000000 0.020000 0.133300" rpy="1.570796 -1.570796 0.000000"/><geometry><sphere radius="0.0450"/></geometry></collision>
-    <visual><origin xyz="0.000000 -0.099700 0.133300" rpy="1.570796 -1.570796 0.000000"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
-    <collision><origin xyz="0.000000 -0.099700 0.133300" rpy="1.570796 -1.570796 0.000000"/><geometry><sphere radius="0.0450"/></geometry></collision>
+    <visual><origin xyz="0.000000000 -0.039850000 0.133300000" rpy="1.570796326795 -1.570796326795 0.000000000000"/><geometry><cylinder radius="0.0450" length="0.1197"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="0.000000000 -0.039850000 0.133300000" rpy="1.570796326795 -1.570796326795 0.000000000000"/><geometry><cylinder radius="0.0450" length="0.1197"/></geometry></collision>
+    <visual><origin xyz="0.000000000 0.020000000 0.133300000" rpy="1.570796326795 -1.570796326795 0.000000000000"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="0.000000000 0.020000000 0.133300000" rpy="1.570796326795 -1.570796326795 0.000000000000"/><geometry><sphere radius="0.0450"/></geometry></collision>
+    <visual><origin xyz="0.000000000 -0.099700000 0.133300000" rpy="1.570796326795 -1.570796326795 0.000000000000"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="0.000000000 -0.099700000 0.133300000" rpy="1.570796326795 -1.570796326795 0.000000000000"/><geometry><sphere radius="0.0450"/></geometry></collision>
   </link>
   <link name="wrist_2_link">
     <inertial><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="0.000000 0.025000 0.099700" rpy="-1.570796 1.570796 0.000000"/><geometry><cylinder radius="0.0450" length="0.0900"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="0.000000 0.025000 0.099700" rpy="-1.570796 1.570796 0.000000"/><geometry><cylinder radius="0.0450" length="0.0900"/></geometry></collision>
-    <visual><origin xyz="0.000000 -0.020000 0.099700" rpy="-1.570796 1.570796 0.000000"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="0.000000 -0.020000 0.099700" rpy="-1.570796 1.570796 0.000000"/><geometry><sphere radius="0.0450"/></geometry></collision>
-    <visual><origin xyz="0.000000 0.070000 0.099700" rpy="-1.570796 1.570796 0.000000"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
-    <collision><origin xyz="0.000000 0.070000 0.099700" rpy="-1.570796 1.570796 0.000000"/><geometry><sphere radius="0.0450"/></geometry></collision>
+    <visual><origin xyz="0.000000000 0.025000000 0.099700000" rpy="-1.570796326795 1.570796326795 0.000000000000"/><geometry><cylinder radius="0.0450" length="0.0900"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="0.000000000 0.025000000 0.099700000" rpy="-1.570796326795 1.570796326795 0.000000000000"/><geometry><cylinder radius="0.0450" length="0.0900"/></geometry></collision>
+    <visual><origin xyz="0.000000000 -0.020000000 0.099700000" rpy="-1.570796326795 1.570796326795 0.000000000000"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="0.000000000 -0.020000000 0.099700000" rpy="-1.570796326795 1.570796326795 0.000000000000"/><geometry><sphere radius="0.0450"/></geometry></collision>
+    <visual><origin xyz="0.000000000 0.070000000 0.099700000" rpy="-1.570796326795 1.570796326795 0.000000000000"/><geometry><sphere radius="0.0450"/></geometry><material name="c0.55"><color rgba="0.55 0.75 0.95 1"/></material></visual>
+    <collision><origin xyz="0.000000000 0.070000000 0.099700000" rpy="-1.570796326795 1.570796326795 0.000000000000"/><geometry><sphere radius="0.0450"/></geometry></collision>
   </link>
   <link name="wrist_3_link">
     <inertial><mass value="1.0"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
-    <visual><origin xyz="0.000000 0.000000 0.082100" rpy="0.000000 -0.000000 1.570796"/><geometry><cylinder radius="0.0400" length="0.0350"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
-    <collision><origin xyz="0.000000 0.000000 0.082100" rpy="0.000000 -0.000000 1.570796"/><geometry><cylinder radius="0.0400" length="0.0350"/></geometry></collision>
-    <visual><origin xyz="0.000000 0.000000 0.064600" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0400"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
-    <collision><origin xyz="0.000000 0.000000 0.064600" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0400"/></geometry></collision>
-    <visual><origin xyz="0.000000 0.000000 0.099600" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0400"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
-    <collision><origin xyz="0.000000 0.000000 0.099600" rpy="0.000000 -0.000000 1.570796"/><geometry><sphere radius="0.0400"/></geometry></collision>
+    <visual><origin xyz="0.000000000 0.000000000 0.082100000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><cylinder radius="0.0400" length="0.0350"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="0.000000000 0.000000000 0.082100000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><cylinder radius="0.0400" length="0.0350"/></geometry></collision>
+    <visual><origin xyz="0.000000000 0.000000000 0.064600000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0400"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="0.000000000 0.000000000 0.064600000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0400"/></geometry></collision>
+    <visual><origin xyz="0.000000000 0.000000000 0.099600000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0400"/></geometry><material name="c0.35"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="0.000000000 0.000000000 0.099600000" rpy="0.000000000000 -0.000000000000 1.570796326795"/><geometry><sphere radius="0.0400"/></geometry></collision>
   </link>
   <link name="tool0"><inertial><mass value="0.001"/><inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial></link>
-  <joint name="shoulder_pan_joint" type="revolute"><parent link="base_link"/><child link="shoulder_link"/><origin xyz="0.000000 0.000000 0.000000" rpy="0.000000 -0.000000 0.000000"/><axis xyz="0 0 1"/><limit lower="-6.283185" upper="6.283185" effort="150" velocity="3.141593"/></joint>
-  <joint name="shoulder_lift_joint" type="revolute"><parent link="shoulder_link"/><child link="upper_arm_link"/><origin xyz="0.000000 0.000000 0.162500" rpy="1.570796 -0.000000 0.000000"/><axis xyz="0 0 1"/><limit lower="-6.283185" upper="6.283185" effort="150" velocity="3.141593"/></joint>
-  <joint name="elbow_joint" type="revolute"><parent link="upper_arm_link"/><child link="forearm_link"/><origin xyz="-0.425000 0.000000 0.000000" rpy="0.000000 -0.000000 0.000000"/><axis xyz="0 0 1"/><limit lower="-3.141593" upper="3.141593" effort="150" velocity="3.141593"/></joint>
-  <joint name="wrist_1_joint" type="revolute"><parent link="forearm_link"/><child link="wrist_1_link"/><origin xyz="-0.392200 0.000000 0.000000" rpy="0.000000 -0.000000 0.000000"/><axis xyz="0 0 1"/><limit lower="-6.283185" upper="6.283185" effort="150" velocity="3.141593"/></joint>
-  <joint name="wrist_2_joint" type="revolute"><parent link="wrist_1_link"/><child link="wrist_2_link"/><origin xyz="0.000000 0.000000 0.133300" rpy="1.570796 -0.000000 0.000000"/><axis xyz="0 0 1"/><limit lower="-6.283185" upper="6.283185" effort="150" velocity="3.141593"/></joint>
-  <joint name="wrist_3_joint" type="revolute"><parent link="wrist_2_link"/><child link="wrist_3_link"/><origin xyz="0.000000 0.000000 0.099700" rpy="-1.570796 -0.000000 0.000000"/><axis xyz="0 0 1"/><limit lower="-6.283185" upper="6.283185" effort="150" velocity="3.141593"/></joint>
-  <joint name="wrist_3-tool0_fixed_joint" type="fixed"><parent link="wrist_3_link"/><child link="tool0"/><origin xyz="0.000000 0.000000 0.099600" rpy="0.000000 -0.000000 0.000000"/></joint>
+  <joint name="shoulder_pan_joint" type="revolute"><parent link="base_link"/><child link="shoulder_link"/><origin xyz="0.000000000 0.000000000 0.000000000" rpy="0.000000000000 -0.000000000000 0.000000000000"/><axis xyz="0 0 1"/><limit lower="-6.283185" upper="6.283185" effort="150" velocity="3.141593"/></joint>
+  <joint name="shoulder_lift_joint" type="revolute"><parent link="shoulder_link"/><child link="upper_arm_link"/><origin xyz="0.000000000 0.000000000 0.162500000" rpy="1.570796326795 -0.000000000000 0.000000000000"/><axis xyz="0 0 1"/><limit lower="-6.283185" upper="6.283185" effort="150" velocity="3.141593"/></joint>
+  <joint name="elbow_joint" type="revolute"><parent link="upper_arm_link"/><child link="forearm_link"/><origin xyz="-0.425000000 0.000000000 0.000000000" rpy="0.000000000000 -0.000000000000 0.000000000000"/><axis xyz="0 0 1"/><limit lower="-3.141593" upper="3.141593" effort="150" velocity="3.141593"/></joint>
+  <joint name="wrist_1_joint" type="revolute"><parent link="forearm_link"/><child link="wrist_1_link"/><origin xyz="-0.392200000 0.000000000 0.000000000" rpy="0.000000000000 -0.000000000000 0.000000000000"/><axis xyz="0 0 1"/><limit lower="-6.283185" upper="6.283185" effort="150" velocity="3.141593"/></joint>
+  <joint name="wrist_2_joint" type="revolute"><parent link="wrist_1_link"/><child link="wrist_2_link"/><origin xyz="0.000000000 0.000000000 0.133300000" rpy="1.570796326795 -0.000000000000 0.000000000000"/><axis xyz="0 0 1"/><limit lower="-6.283185" upper="6.283185" effort="150" velocity="3.141593"/></joint>
+  <joint name="wrist_3_joint" type="revolute"><parent link="wrist_2_link"/><child link="wrist_3_link"/><origin xyz="0.000000000 0.000000000 0.099700000" rpy="-1.570796326795 -0.000000000000 0.000000000000"/><axis xyz="0 0 1"/><limit lower="-6.283185" upper="6.283185" effort="150" velocity="3.141593"/></joint>
+  <joint name="wrist_3-tool0_fixed_joint" type="fixed"><parent link="wrist_3_link"/><child link="tool0"/><origin xyz="0.000000000 0.000000000 0.099600000" rpy="0.000000000000 -0.000000000000 0.000000000000"/></joint>
   <!-- acceleration limit 12.0 rad/s^2 per joint (see geometry.py) -->
 </robot>

@@ -46,8 +46,8 @@ def _rpy(R: np.ndarray) -> tuple[float, float, float]:
 
 
 def _origin(T: np.ndarray) -> str:
-    xyz = " ".join(f"{v:.6f}" for v in T[:3, 3])
-    rpy = " ".join(f"{v:.6f}" for v in _rpy(T[:3, :3]))
+    xyz = " ".join(f"{v:.9f}" for v in T[:3, 3])
+    rpy = " ".join(f"{v:.12f}" for v in _rpy(T[:3, :3]))
     return f'<origin xyz="{xyz}" rpy="{rpy}"/>'
 
 
