@@ -26,6 +26,14 @@ def _rate(x) -> str:
     return DASH if x is None else f"{x:.1f}%"
 
 
+def _interval(lo, hi) -> str:
+    return "" if lo is None or hi is None else f" [{lo:.1f}–{hi:.1f}]"
+
+
+def _p(x) -> str:
+    return DASH if x is None else (f"{x:.2g}" if x < 0.001 else f"{x:.3f}")
+
+
 def _secs(x) -> str:
     return DASH if x is None else f"{x:.4g}"
 
@@ -39,10 +47,10 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
 
 
 def success_markdown(joined: pl.DataFrame, inits, title: str) -> list[str]:
-    """One success-rate table: rows = groups, columns = init x budget, cells "ours (paper)"."""
+    """One success-rate table: rows = groups, columns = init x budget, cells "ours [Wilson 95 %] (paper)"."""
     budgets = sorted(set(joined["budget"].to_list()))
-    cell = {(g, i, b): (r, p) for g, i, b, r, p in
-            joined.select("group", "init", "budget", "success_rate", "paper_success_rate").iter_rows()}
+    cols = ["group", "init", "budget", "success_rate", "paper_success_rate", "ci_low", "ci_high"]
+    cell = {(g, i, b): (r, p, lo, hi) for g, i, b, r, p, lo, hi in joined.select(cols).iter_rows()}
     ours_n = dict(joined.filter(pl.col("n").is_not_null()).group_by("group").agg(pl.col("n").max()).iter_rows())
     paper_n = dict(joined.filter(pl.col("paper_test_cases").is_not_null())
                    .group_by("group").agg(pl.col("paper_test_cases").max()).iter_rows())
@@ -54,8 +62,9 @@ def success_markdown(joined: pl.DataFrame, inits, title: str) -> list[str]:
         vals = []
         for i in inits:
             for b in budgets:
-                ours, paper = cell.get((g, i, b), (None, None))
-                vals.append(_rate(ours) if paper is None else f"{_rate(ours)} ({_rate(paper)})")
+                ours, paper, lo, hi = cell.get((g, i, b), (None, None, None, None))
+                text = _rate(ours) + _interval(lo, hi)
+                vals.append(text if paper is None else f"{text} ({_rate(paper)})")
         rows.append([g, n] + vals)
     return [f"### {title}", "", *_table(header, rows), ""]
 
@@ -89,30 +98,50 @@ def time_markdown(joined: pl.DataFrame) -> list[str]:
     return out
 
 
+def paired_markdown(paired: pl.DataFrame) -> list[str]:
+    """The McNemar table: one row per split group x comparison x budget."""
+    if paired.height == 0:
+        return []
+    header = ["Group", "Comparison", "Iterations", "n (paired)", "left", "right", "left only", "right only",
+              "p (exact McNemar)", "left > right"]
+    rows = [[r["group"], f"{PAPER_METHOD.get(r['left'], r['left'])} vs {PAPER_METHOD.get(r['right'], r['right'])}",
+             _budget_label(r["budget"]), str(r["n"]), _rate(r["left_rate"]), _rate(r["right_rate"]),
+             str(r["left_only"]), str(r["right_only"]), _p(r["p_value"]), r["verdict"]]
+            for r in paired.iter_rows(named=True)]
+    return ["### Paired tests: exact McNemar (two-sided) on the problems both initializers were evaluated on", "",
+            "Only discordant problems (one solves, the other does not) carry evidence; \"undecided\" = p ≥ 0.05.",
+            "", *_table(header, rows), ""]
+
+
 def ordering_markdown(ours: list[OrderingResult], paper: list[OrderingResult] | None = None) -> list[str]:
     """The target-ordering check as a bullet list (ours, then the paper's for reference)."""
     if not ours:
         return []
-    out = [f"### Target ordering at {ours[0].budget} iterations", ""]
+    out = [f"### Target ordering at {ours[0].budget} iterations", "",
+           "Ours: each comparison decided by exact McNemar on paired problems (holds / fails at p < 0.05, "
+           "else undecided). Paper: raw published rates (no per-problem data).", ""]
     out += [f"- ours, {r.describe()}" for r in ours]
     out += [f"- paper, {r.describe()}" for r in paper or []]
     return out + [""]
 
 
 def render(success_joined: pl.DataFrame, times_joined: pl.DataFrame, ordering: list[OrderingResult],
-           paper_ordering: list[OrderingResult] | None = None, source: str = "") -> str:
+           paper_ordering: list[OrderingResult] | None = None, source: str = "",
+           paired: pl.DataFrame | None = None, provenance: list[str] | None = None) -> str:
     """The whole report: heading, Tables I-III, ordering check."""
     ran = sorted(set(success_joined.filter(pl.col("n").is_not_null())["init"].to_list()))
     missing = [i for i in PAPER_METHOD if i not in ran]
     lines = ["# fmlog evaluation vs. the paper", ""]
     if source:
         lines += [f"Recordings: `{source}`.", ""]
-    lines += ["Each cell is ours (paper); `–` = not evaluated. A problem is solved when at least one seed "
-              "is feasible on the ground-truth obstacles.", ""]
+    lines += provenance or []
+    lines += ["Each cell is ours [Wilson 95 % interval] (paper); `–` = not evaluated. A problem is solved when "
+              "at least one seed is feasible on the ground-truth obstacles.", ""]
     if missing:
         lines += [f"Not evaluated here: {', '.join(missing)}.", ""]
     lines += success_markdown(success_joined, TABLE_I, "Table I: success rate with batched optimization")
     lines += success_markdown(success_joined, TABLE_II, "Table II: success rate with the learned initializer")
+    lines += paired_markdown(paired if paired is not None else pl.DataFrame())
     lines += time_markdown(times_joined)
     lines += ordering_markdown(ordering, paper_ordering)
     return "\n".join(lines)

@@ -1,7 +1,7 @@
 """PNG figures of the evaluation beside the paper (matplotlib, Agg backend; the end of `analyze`).
 
 `success_plot`: success rate vs optimization iterations per initializer, seen and unseen panels,
-ours solid and the paper dashed. `time_plot`: one panel per budget, a bar per initializer stacked
+ours solid (shaded: Wilson 95 % interval) and the paper dashed. `time_plot`: one panel per budget, a bar per initializer stacked
 seeding + optimization, the paper's mean planning time as a marker. Inputs: `with_paper` frames.
 """
 
@@ -49,6 +49,9 @@ def success_plot(joined: pl.DataFrame, path) -> Path:
             d = g.filter(pl.col("init") == init)
             for col, style, marker in (("success_rate", "-", "o"), ("paper_success_rate", "--", "x")):
                 pts = d.filter(pl.col(col).is_not_null())
+                if pts.height and col == "success_rate" and "ci_low" in pts.columns:
+                    ax.fill_between([x_of[b] for b in pts["budget"]], pts["ci_low"].to_list(), pts["ci_high"].to_list(),
+                                    color=_color(init, k), alpha=0.10, lw=0)
                 if pts.height:
                     ax.plot([x_of[b] for b in pts["budget"]], pts[col].to_list(), style, marker=marker,
                             color=_color(init, k), lw=2 if style == "-" else 1.3, ms=6,

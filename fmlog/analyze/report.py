@@ -1,4 +1,4 @@
-"""Eval rows -> every table and figure on disk: tables.md, success/times Parquet + CSV, two PNGs.
+"""Eval rows -> every table and figure on disk: tables.md, success/times/paired Parquet + CSV, two PNGs.
 
 `write_report` is what `fmlog tables` runs; it only writes files and returns what it wrote.
 """
@@ -12,6 +12,7 @@ import polars as pl
 
 from fmlog.analyze.markdown import render
 from fmlog.analyze.ordering import ordering_check
+from fmlog.analyze.paired import paired_tests
 from fmlog.analyze.plots import success_plot, time_plot
 from fmlog.analyze.reference import paper_success, with_paper
 from fmlog.analyze.tables import success_table, time_table
@@ -19,36 +20,41 @@ from fmlog.analyze.tables import success_table, time_table
 
 @dataclass(frozen=True)
 class Report:
-    """`markdown`: the text of tables.md; `paths`: {name: written file}; the joined long tables."""
+    """`markdown`: the text of tables.md; `paths`: {name: written file}; the joined long tables and
+    the paired McNemar tests."""
 
     markdown: str
     success: pl.DataFrame
     times: pl.DataFrame
+    paired: pl.DataFrame
     paths: dict[str, Path] = field(default_factory=dict)
 
 
-def build_report(df: pl.DataFrame, source: str = "", ordering_budget: int = 25) -> Report:
-    """Tables I-III joined with the paper, the ordering checks (ours and the paper's) and the Markdown."""
+def build_report(df: pl.DataFrame, source: str = "", ordering_budget: int = 25,
+                 provenance: list[str] | None = None) -> Report:
+    """Tables I-III joined with the paper (Wilson intervals), the paired McNemar tests, the ordering
+    checks (ours paired, the paper's raw) and the Markdown; `provenance`: Markdown lines to head it."""
     success = with_paper(success_table(df).long)
     times = with_paper(time_table(df))
+    paired = paired_tests(df)
     paper = paper_success().rename({"paper_success_rate": "success_rate"})
     md = render(success, times, ordering_check(df, ordering_budget), ordering_check(paper, ordering_budget),
-                source=source)
-    return Report(markdown=md, success=success, times=times)
+                source=source, paired=paired, provenance=provenance)
+    return Report(markdown=md, success=success, times=times, paired=paired)
 
 
 def write_report(report: Report, out_dir) -> Report:
-    """Write tables.md, success.{parquet,csv}, times.{parquet,csv}, success_vs_iterations.png,
+    """Write tables.md, success / times / paired .{parquet,csv}, success_vs_iterations.png,
     planning_time.png under `out_dir`; returns the report with `paths` filled in."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = {"tables.md": out / "tables.md"}
     paths["tables.md"].write_text(report.markdown + "\n")
-    for name, table in (("success", report.success), ("times", report.times)):
+    for name, table in (("success", report.success), ("times", report.times), ("paired", report.paired)):
         paths[f"{name}.parquet"] = out / f"{name}.parquet"
         paths[f"{name}.csv"] = out / f"{name}.csv"
         table.write_parquet(paths[f"{name}.parquet"])
         table.write_csv(paths[f"{name}.csv"])
     paths["success_vs_iterations.png"] = success_plot(report.success, out / "success_vs_iterations.png")
     paths["planning_time.png"] = time_plot(report.times, out / "planning_time.png")
-    return Report(report.markdown, report.success, report.times, paths)
+    return Report(report.markdown, report.success, report.times, report.paired, paths)

@@ -11,11 +11,13 @@ from dataclasses import dataclass
 import polars as pl
 
 from fmlog.analyze.load import paper_sorted, with_groups
+from fmlog.analyze.stats import wilson_interval
 
 
 @dataclass(frozen=True)
 class SuccessTable:
-    """`long`: group, init, budget, n (problems), successes, success_rate [%];
+    """`long`: group, init, budget, n (problems), successes, success_rate [%], ci_low / ci_high [%]
+    (Wilson 95 % interval);
     `wide`: one row per group: group, n, then `<init>@<budget>` success rate [%] columns."""
 
     long: pl.DataFrame
@@ -31,11 +33,19 @@ def success_table(df: pl.DataFrame) -> SuccessTable:
         successes=pl.col("success").sum().cast(pl.Int64),
         success_rate=100.0 * pl.col("success").mean(),
     ))
+    long = with_wilson(long)
     n = g.group_by("group").agg(n=pl.col("problem_id").n_unique().cast(pl.Int64))
     cell = long.with_columns(col=pl.format("{}@{}", pl.col("init"), pl.col("budget")))
     wide = cell.pivot(on="col", index="group", values="success_rate", sort_columns=False)
     wide = paper_sorted(n.join(wide, on="group", how="left"))
     return SuccessTable(long=long, wide=wide)
+
+
+def with_wilson(long: pl.DataFrame) -> pl.DataFrame:
+    """Add ci_low / ci_high [%]: the Wilson 95 % interval of successes / n on each row."""
+    bounds = [wilson_interval(k, n) for k, n in long.select("successes", "n").iter_rows()]
+    return long.with_columns(ci_low=pl.Series([100.0 * lo for lo, _ in bounds], dtype=pl.Float64),
+                             ci_high=pl.Series([100.0 * hi for _, hi in bounds], dtype=pl.Float64))
 
 
 def time_table(df: pl.DataFrame) -> pl.DataFrame:

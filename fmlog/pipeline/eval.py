@@ -11,6 +11,7 @@ problem x initializer x budget); `/eval/problem` marks a problem finished, so a 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import time
 import warnings
 from dataclasses import dataclass
@@ -37,6 +38,7 @@ class EvalConfig:
     splits: tuple[str, ...] = ("seen", "unseen")
     num_seeds: int = 10
     limit_per_env: int = 0  # 0 = every validation problem
+    max_per_split: int = 0  # 0 = all; else the first N of each split by subset_rank (a fixed rule)
     checkpoint_dir: str | None = None
     render: RenderConfig = RenderConfig(width=160, height=120, num_cameras=1)
     record_stride: int = 25
@@ -50,6 +52,8 @@ class EvalConfig:
             raise ConfigError(f"--iters {self.budgets}: need non-negative iteration counts")
         if not self.inits:
             raise ConfigError("--inits: name at least one initializer")
+        if self.max_per_split < 0 or self.limit_per_env < 0:
+            raise ConfigError(f"--max-per-split {self.max_per_split} / --limit {self.limit_per_env}: need >= 0 (0 = all)")
 
     def plan_config(self, init: str) -> PlanConfig:
         return PlanConfig(init=init, num_seeds=self.num_seeds, iterations=max(self.budgets), camera=0,
@@ -57,18 +61,35 @@ class EvalConfig:
                           render=self.render)
 
 
+SUBSET_RULE = "first N of each split by sha256(problem_id), ascending"
+
+
+def subset_rank(problem_id: str) -> str:
+    """The fixed order of the evaluation subset: a problem's sha256 hex digest (independent of
+    env, seed and of which problems a dataset happens to hold, so a larger N only adds problems)."""
+    return hashlib.sha256(problem_id.encode()).hexdigest()
+
+
 def select_problems(ds, config: EvalConfig) -> list[dict]:
-    """The evaluation items: {problem, env, seed, split, problem_id} of the requested splits."""
+    """The evaluation items: {problem, env, seed, split, problem_id} of the requested splits.
+
+    limit_per_env: the lowest seeds of each env; max_per_split: the first N by `subset_rank`.
+    """
     items = []
     for split in config.splits:
         sub = ds.select(ds.split == SPLIT_OF[split])
+        chosen = []
         for env in sorted(set(sub.env.tolist())):
             idx = np.flatnonzero(sub.env == env)
             idx = idx[np.argsort(sub.seed[idx], kind="stable")]
             if config.limit_per_env:
                 idx = idx[: config.limit_per_env]
-            items += [{"problem": sub.problems[i], "env": int(sub.env[i]), "seed": int(sub.seed[i]), "split": split,
-                       "problem_id": str(sub.problem_id[i])} for i in idx]
+            chosen += idx.tolist()
+        if config.max_per_split:
+            keep = set(sorted(chosen, key=lambda i: subset_rank(str(sub.problem_id[i])))[: config.max_per_split])
+            chosen = [i for i in chosen if i in keep]
+        items += [{"problem": sub.problems[i], "env": int(sub.env[i]), "seed": int(sub.seed[i]), "split": split,
+                   "problem_id": str(sub.problem_id[i])} for i in chosen]
     return items
 
 

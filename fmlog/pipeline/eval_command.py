@@ -15,6 +15,8 @@ def add_arguments(p) -> None:
     p.add_argument("--iters", default="0,5,25,100", help="iteration budgets, read off one run (default 0,5,25,100)")
     p.add_argument("--seeds", type=int, default=10, help="seeds per batched initializer (default 10)")
     p.add_argument("--limit", type=int, default=0, help="at most this many problems per env and split (0 = all)")
+    p.add_argument("--max-per-split", type=int, default=0,
+                   help="at most N problems per split, the first N by sha256(problem_id) (0 = all)")
     p.add_argument("--checkpoints", default=None, help="folder with fm/ and transformer/ (default: shipped)")
     p.add_argument("--out", required=True, help="evaluation folder, e.g. recordings/eval/<run>/")
     p.add_argument("--workers", type=int, default=1)
@@ -43,7 +45,8 @@ def run(args) -> int:
         raise ConfigError(f"--workers {args.workers}: need >= 1")
     config = EvalConfig(inits=tuple(x.strip() for x in args.inits.split(",") if x.strip()),
                         budgets=_ints(args.iters, "--iters"), splits=tuple(x.strip() for x in args.splits.split(",")),
-                        num_seeds=args.seeds, limit_per_env=args.limit, checkpoint_dir=args.checkpoints, render=render)
+                        num_seeds=args.seeds, limit_per_env=args.limit, max_per_split=args.max_per_split,
+                        checkpoint_dir=args.checkpoints, render=render)
     from fmlog.pipeline.eval import load_initializers
 
     load_initializers(config)  # fail fast (unknown initializer, missing checkpoint) before any worker starts

@@ -23,25 +23,33 @@ def test_markdown_headers_and_cells(report):
     assert "| Env ID | # Test Cases | FM 1-step: Init." in md
     assert "| Seen (Env 1-6) | 12 (758) |" in md and "| Unseen (Env 7) | 4 (634) |" in md
     assert "| Env 1 | 2 (113) |" in md
-    assert "91.7% (86.7%)" in md  # FM 2-step, seen, 25 iterations: ours (paper)
-    assert "75.0% (89.1%)" in md  # FM 2-step, unseen, 25 iterations
+    assert "91.7% [64.6–98.5] (86.7%)" in md  # FM 2-step, seen, 25 iterations: ours [Wilson] (paper)
+    assert "75.0% [30.1–95.4] (89.1%)" in md  # FM 2-step, unseen, 25 iterations
     assert "| Method | Init. | 5 it. | 25 it. | 100 it. |" in md
     assert "(0.2963)" in md  # Table III, FM 2-step at 100 iterations
-    assert "ours, Unseen (Env 7) @ 25 it.: does not hold" in md
+    assert "ours, Unseen (Env 7) @ 25 it.: undecided" in md
+    assert "### Paired tests: exact McNemar" in md
     assert "paper, Seen (Env 1-6) @ 25 it.: holds" in md
 
 
 def test_markdown_rows_have_one_cell_per_column(report):
-    for line in report.markdown.splitlines():
-        if line.startswith("| Env ID"):
+    lines = report.markdown.splitlines()
+    width, checked = None, 0
+    for k, line in enumerate(lines):
+        if not line.startswith("| "):
+            width = None
+        elif width is None:  # a table's header: the next line is its separator
+            assert lines[k + 1].startswith("| ---"), line
             width = line.count("|")
-        elif line.startswith("| Env ") or line.startswith("| Seen") or line.startswith("| Unseen"):
+        else:
             assert line.count("|") == width, line
+            checked += 1
+    assert checked > 8 * 2 + 24
 
 
 def test_write_report_files(report, tmp_path):
     written = write_report(report, tmp_path / "tables")
-    names = {"tables.md", "success.parquet", "success.csv", "times.parquet", "times.csv",
+    names = {"tables.md", "success.parquet", "success.csv", "times.parquet", "times.csv", "paired.parquet", "paired.csv",
              "success_vs_iterations.png", "planning_time.png"}
     assert set(written.paths) == names
     for name in ("success_vs_iterations.png", "planning_time.png"):

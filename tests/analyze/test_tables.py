@@ -116,21 +116,88 @@ def test_with_paper_keeps_paper_cells_we_did_not_run(df):
     assert with_paper(ours, how="left")["budget"].max() == 25
 
 
-def test_ordering_check(df):
+def test_ordering_check_on_the_small_fixture_is_undecided(df):
+    # 12 seen / 4 unseen problems, quotas one or two apart: no comparison reaches p < 0.05
     seen, unseen = ordering_check(df, budget=25)
-    assert seen.group == "Seen (Env 1-6)" and seen.holds is True
-    # unseen quotas // 3: fm-2 3, fm-1 3, transformer-batch 3 -> FM-1 > Transformer-batch fails
-    assert unseen.holds is False
-    failed = [(c.left, c.right) for c in unseen.comparisons if c.holds is False]
-    assert failed == [("fm-1", "transformer-batch")]
+    assert seen.group == "Seen (Env 1-6)" and seen.verdict == "undecided"
+    assert [c.verdict for c in seen.comparisons] == ["undecided"] * 4
+    fm2_fm1 = seen.comparisons[0]  # fm-2 solves p < 11, fm-1 p < 10: one discordant problem
+    assert (fm2_fm1.left_rate, fm2_fm1.right_rate, fm2_fm1.p_value) == (pytest.approx(100 * 11 / 12),
+                                                                         pytest.approx(100 * 10 / 12), 1.0)
+    assert unseen.verdict == "undecided"
     paper = paper_success().rename({"paper_success_rate": "success_rate"})
-    assert [r.holds for r in ordering_check(paper, 25)] == [True, True]
+    assert [r.verdict for r in ordering_check(paper, 25)] == ["holds", "holds"]  # raw rates, no p-value
+    assert all(c.p_value is None for r in ordering_check(paper, 25) for c in r.comparisons)
 
 
-def test_ordering_unknown_when_an_init_is_missing(df):
+def test_ordering_not_evaluated_when_an_init_is_missing(df):
     seen, _ = ordering_check(df.filter(pl.col("init") != "fm-1"), budget=25)
-    assert seen.holds is None
-    assert [c.holds for c in seen.comparisons] == [None, None, True, True]
+    assert seen.verdict == "undecided"
+    assert [c.verdict for c in seen.comparisons] == ["n/a", "n/a", "undecided", "undecided"]
+
+
+def _decisive(n: int = 30) -> pl.DataFrame:
+    """Seen: fm-2 solves all n, fm-1 2n/3, transformer-batch n/3, transformer 0, linear-batch n/3,
+    linear 0. Unseen: the same with fm-1 and transformer-batch swapped."""
+    quota = {"fm-2": n, "fm-1": 2 * n // 3, "transformer-batch": n // 3, "transformer": 0,
+             "linear-batch": n // 3, "linear": 0}
+    swap = {"fm-1": "transformer-batch", "transformer-batch": "fm-1"}
+    rows = []
+    for split in ("seen", "unseen"):
+        for p in range(n):
+            for init, q in quota.items():
+                q = quota[swap.get(init, init)] if split == "unseen" else q
+                rows.append({"problem_id": f"{split}-{p}", "split": split, "env": 7 if split == "unseen" else 1,
+                             "init": init, "budget": 25, "success": p < q})
+    return pl.DataFrame(rows)
+
+
+def test_ordering_holds_and_fails_on_decisive_pairs():
+    seen, unseen = ordering_check(_decisive(), budget=25)
+    # every comparison: n/3 = 10 discordant problems all one way -> p = 2 / 2**10
+    assert seen.verdict == "holds"
+    assert [c.p_value for c in seen.comparisons] == [pytest.approx(2 / 1024)] * 4
+    assert unseen.verdict == "fails"
+    # unseen: fm-1 solves 10, transformer-batch 20 -> FM-1 > Transformer-batch fails (10 against, p = 2 / 2**10)
+    assert [c.verdict for c in unseen.comparisons] == ["holds", "fails", "holds", "holds"]
+    assert [c.p_value for c in unseen.comparisons] == [pytest.approx(2 / 2**20), pytest.approx(2 / 1024),
+                                                       pytest.approx(2 / 2**20), pytest.approx(2 / 1024)]
+
+
+def test_paired_tests_counts_and_p_values():
+    from fmlog.analyze import paired_tests
+
+    t = paired_tests(_decisive())
+    assert t.height == 2 * 2 * 2  # seen/unseen x (fm-1, fm-2) x (transformer-batch, linear-batch), one budget
+    r = t.filter((pl.col("group") == "Unseen (Env 7)") & (pl.col("left") == "fm-1")
+                 & (pl.col("right") == "transformer-batch")).row(0, named=True)
+    # unseen: fm-1 solves p < 10, transformer-batch p < 20 -> 10 right-only, p = 2 / 2**10
+    assert (r["n"], r["both"], r["left_only"], r["right_only"], r["neither"]) == (30, 10, 0, 10, 10)
+    assert r["p_value"] == pytest.approx(2 / 1024) and r["verdict"] == "fails"
+    r = t.filter((pl.col("group") == "Seen (Env 1-6)") & (pl.col("left") == "fm-2")
+                 & (pl.col("right") == "linear-batch")).row(0, named=True)
+    assert (r["left_only"], r["right_only"], r["verdict"]) == (20, 0, "holds")
+    assert r["p_value"] == pytest.approx(2 / 2**20)
+
+
+def test_paired_tests_use_only_problems_both_ran():
+    from fmlog.analyze import paired_test
+
+    d = _decisive()
+    d = d.filter(~((pl.col("init") == "fm-1") & (pl.col("problem_id") == "seen-0")))
+    r = paired_test(d, "fm-1", "linear-batch").filter(pl.col("group") == "Seen (Env 1-6)").row(0, named=True)
+    assert r["n"] == 29 and r["both"] == 9
+
+
+def test_success_table_has_wilson_intervals(df):
+    from fmlog.analyze import wilson_interval
+
+    long = success_table(df).long
+    c = _cell(long, "Seen (Env 1-6)", "fm-2", 25)  # 11 of 12
+    lo, hi = wilson_interval(11, 12)
+    assert (c["ci_low"], c["ci_high"]) == (pytest.approx(100 * lo), pytest.approx(100 * hi))
+    assert c["ci_low"] < c["success_rate"] < c["ci_high"]
+    assert _cell(long, "Env 2", "linear", 0)["ci_low"] == 0.0  # 0 of 2
 
 
 def test_load_eval_errors(tmp_path):
