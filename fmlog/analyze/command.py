@@ -18,6 +18,7 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     from fmlog.analyze.load import load_eval
+    from fmlog.analyze.provenance import eval_provenance, provenance_markdown
     from fmlog.analyze.report import build_report, write_report
     from fmlog.errors import RecordingError
 
@@ -25,7 +26,9 @@ def run(args) -> int:
     if not eval_dir.exists():
         raise RecordingError(f"{eval_dir}: no such folder; run `fmlog eval ... --out {eval_dir}` first")
     out = Path(args.out) if args.out else eval_dir / "tables"
-    report = write_report(build_report(load_eval(eval_dir), source=str(eval_dir), ordering_budget=args.budget), out)
+    df = load_eval(eval_dir)
+    lines = provenance_markdown(eval_provenance(eval_dir))
+    report = write_report(build_report(df, source=str(eval_dir), ordering_budget=args.budget, provenance=lines), out)
     print(report.markdown)
     print(f"wrote {', '.join(sorted(report.paths))} to {out}", file=sys.stderr)
     return 0

@@ -60,6 +60,19 @@ class ExpertDataset:
                            torch.from_numpy(d.env.astype(np.int64)))
 
 
+def content_hash(ds: ExpertDataset) -> str:
+    """"sha256:<hex>" over the problems sorted by id: each problem_id (UTF-8, NUL-terminated) then its
+    expert trajectory as little-endian float32 (T, D) bytes. Two folders holding the same expert
+    problems hash the same whatever their shards, order or salvaged duplicates."""
+    import hashlib
+
+    h = hashlib.sha256()
+    for i in np.argsort(ds.problem_id.astype(str), kind="stable"):
+        h.update(str(ds.problem_id[i]).encode() + b"\0")
+        h.update(np.ascontiguousarray(ds.trajectories_rad[i], dtype="<f4").tobytes())
+    return "sha256:" + h.hexdigest()
+
+
 def dataset_info(folder) -> dict:
     """The folder's dataset.json (the generate command, preset, envs), or {} for a bare folder."""
     path = Path(folder) / "dataset.json"

@@ -32,10 +32,50 @@ def _ints(text: str, flag: str) -> tuple[int, ...]:
         raise ConfigError(f"{flag} {text!r}: expected comma-separated integers like 0,5,25,100") from None
 
 
+def used_checkpoints(config) -> dict:
+    """{model kind: checkpoint_provenance} of the checkpoints the configured learned initializers load."""
+    from fmlog.seed.checkpoint import checkpoint_provenance
+    from fmlog.seed.interface import checkpoint_folder
+
+    kinds = {"fm" if i.startswith("fm-") else "transformer" for i in config.inits if i.startswith(("fm-", "transformer"))}
+    return {k: checkpoint_provenance(checkpoint_folder(k, config.checkpoint_dir)) for k in sorted(kinds)}
+
+
+def _pathless(v):
+    """Checkpoint summaries without their folder path (the same checkpoint may be named from elsewhere)."""
+    return {k: {kk: vv for kk, vv in s.items() if kk != "path"} for k, s in v.items()} if isinstance(v, dict) else v
+
+
+def check_resume(out_dir, meta: dict) -> None:
+    """ConfigError if `out_dir` already holds eval recordings made from another dataset (content
+    hash) or other checkpoints: their rows would mix into one table."""
+    import warnings
+    from pathlib import Path
+
+    from fmlog.errors import ConfigError, RecordingError
+    from fmlog.record.read import mcap_paths, read_metadata
+
+    if not Path(out_dir).exists():
+        return
+    for path in mcap_paths(out_dir):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                old = read_metadata(path)
+            except RecordingError:
+                continue
+        if old.get("command") != "eval":
+            continue
+        for key in ("dataset_hash", "checkpoints"):
+            if key in old and _pathless(old[key]) != _pathless(meta[key]):
+                raise ConfigError(f"{path}: recorded {key} {json.dumps(old[key])[:200]} differs from this run's "
+                                  f"{json.dumps(meta[key])[:200]}; evaluate into another --out")
+
+
 def run(args) -> int:
     from fmlog.errors import ConfigError
-    from fmlog.pipeline.dataset import dataset_info, load_dataset
-    from fmlog.pipeline.eval import EvalConfig, evaluate
+    from fmlog.pipeline.dataset import content_hash, dataset_info, load_dataset
+    from fmlog.pipeline.eval import SUBSET_RULE, EvalConfig, evaluate
     from fmlog.render import RenderConfig
 
     info = dataset_info(args.data)
@@ -51,7 +91,9 @@ def run(args) -> int:
 
     load_initializers(config)  # fail fast (unknown initializer, missing checkpoint) before any worker starts
     ds = load_dataset(args.data)
-    meta = {"command": "eval", "data": str(args.data), "dataset": info}
+    meta = {"command": "eval", "data": str(args.data), "dataset": info, "dataset_hash": content_hash(ds),
+            "checkpoints": used_checkpoints(config), "subset_rule": SUBSET_RULE if config.max_per_split else "all"}
+    check_resume(args.out, meta)
     report = evaluate(ds, config, args.out, workers=args.workers, progress=not args.no_progress, metadata=meta)
     json.dump({k: v for k, v in report.items() if k != "config"}, sys.stdout, indent=2)
     print()

@@ -3,7 +3,10 @@
 Trains through the dataset loader; every epoch's losses (train, val seen, val unseen) are recorded
 to `DIR/train-<stamp>.mcap/.rrd`; the checkpoint in DIR resumes an interrupted run. `--ship` also
 writes a float16 copy (no optimizer state) into the package's checkpoint folder with a
-`PROVENANCE.json` naming the command, dataset, seed and git revision.
+`PROVENANCE.json` naming the command, dataset (path and content hash), seed, git revision, the
+epoch shipped and the selection rule (lowest seen-validation loss); `--ship-to DIR` ships into DIR
+instead (what `pipelines/reproduce.sh smoke` does, so the package's checkpoints stay untouched).
+Every checkpoint written carries the same provenance in its checkpoint.json.
 """
 
 from __future__ import annotations
@@ -25,18 +28,22 @@ def add_arguments(p) -> None:
     p.add_argument("--device", default=None, help="cpu, cuda or auto (default: the preset's)")
     p.add_argument("--out", required=True, help="checkpoint + recording folder")
     p.add_argument("--ship", action="store_true", help="also install a float16 copy as the shipped checkpoint")
+    p.add_argument("--ship-to", default=None, metavar="ROOT",
+                   help="with --ship: install into ROOT/<model>/ instead of the package's checkpoint folder")
     p.add_argument("--no-progress", action="store_true")
 
 
 def run(args) -> int:
     from fmlog.errors import ConfigError
-    from fmlog.pipeline.dataset import dataset_info, load_dataset
+    from fmlog.pipeline.dataset import content_hash, dataset_info, load_dataset
     from fmlog.record import Recorder
     from fmlog.record.recorder import git_revision
     from fmlog.seed.train import TRAIN_PRESETS, train
 
     if args.preset not in TRAIN_PRESETS:
         raise ConfigError(f"--preset {args.preset!r}: allowed {sorted(TRAIN_PRESETS)}")
+    if args.ship_to is not None and not args.ship:
+        raise ConfigError(f"--ship-to {args.ship_to}: needs --ship")
     changes = {"seed": args.seed, "progress": not args.no_progress}
     if args.epochs is not None:
         changes["epochs"] = args.epochs
@@ -50,7 +57,8 @@ def run(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     provenance = {"command": "fmlog " + " ".join(sys.argv[1:]) if sys.argv and "fmlog" in sys.argv[0] else
                   f"fmlog train --data {args.data} --model {args.model} --preset {args.preset} --seed {args.seed} "
-                  f"--out {args.out}", "dataset": str(args.data), "dataset_info": dataset_info(args.data),
+                  f"--out {args.out}", "dataset": str(args.data), "dataset_hash": content_hash(ds),
+                  "dataset_info": dataset_info(args.data),
                   "dataset_problems": {k: int((ds.split == k).sum()) for k in sorted(set(ds.split))},
                   "model": args.model, "train_config": config.to_dict(), "seed": args.seed, "git_revision": git_revision()}
     meta = {"command": "train", **provenance}
@@ -60,34 +68,42 @@ def run(args) -> int:
             with rec.stage("epoch"):
                 rec.metrics("train", {"model": args.model, **metrics})
 
-        result = train(args.model, train_set, val_sets, config, out, on_epoch=on_epoch)
+        result = train(args.model, train_set, val_sets, config, out, on_epoch=on_epoch,
+                       provenance={k: provenance[k] for k in ("command", "dataset", "dataset_hash", "git_revision")})
     provenance["this_run_wall_s"] = time.perf_counter() - t0
     provenance["train_time_s"] = sum(h.get("epoch_time_s", 0.0) for h in result.history)  # all epochs, resumed ones too
     provenance["epochs_trained"] = len(result.history)
     provenance["final"] = result.history[-1] if result.history else {}
     (out / "PROVENANCE.json").write_text(json.dumps(provenance, indent=2) + "\n")
     if args.ship:
-        _ship(out, args.model, provenance)
+        _ship(out, args.model, provenance, args.ship_to)
     json.dump({"model": args.model, "epochs": len(result.history), "time_s": round(result.time_s, 1),
                "final": provenance["final"], "out": str(out)}, sys.stdout, indent=2)
     print()
     return 0
 
 
-def _ship(out: Path, kind: str, provenance: dict) -> None:
-    """Float16 weights + metadata (no optimizer state) into fmlog/seed/checkpoints/<kind>/."""
-    from fmlog.seed.checkpoint import load_checkpoint, save_checkpoint
+def _ship(out: Path, kind: str, provenance: dict, root=None) -> Path:
+    """Float16 weights + metadata (no optimizer state) of the best-validation epoch into
+    ROOT/<kind>/ (default: fmlog/seed/checkpoints/<kind>/), with PROVENANCE.json."""
+    from fmlog.errors import CheckpointError
+    from fmlog.seed.checkpoint import PROVENANCE_FILE, load_checkpoint, save_checkpoint
     from fmlog.seed.interface import CHECKPOINT_ROOT
-
-    from fmlog.seed.train import BEST_DIR
+    from fmlog.seed.train import BEST_DIR, SELECTION_RULE
 
     best = out / BEST_DIR
-    ck = load_checkpoint(best if (best / "checkpoint.json").exists() else out, expect_kind=kind)
-    provenance = {**provenance, "shipped_epoch": int(ck.meta["epoch"]),
-                  "selection": "lowest val_seen_loss" if (best / "checkpoint.json").exists() else "last epoch"}
-    dest = CHECKPOINT_ROOT / kind
+    if not (best / "checkpoint.json").exists():
+        raise CheckpointError(f"{best}: no best-validation checkpoint to ship (the run has no seen validation "
+                              f"split?); ship only what the selection rule '{SELECTION_RULE}' picked")
+    ck = load_checkpoint(best, expect_kind=kind)
+    provenance = {**provenance, "shipped_epoch": int(ck.meta["epoch"]), "selection": SELECTION_RULE,
+                  "shipped_from": str(best)}
+    dest = (CHECKPOINT_ROOT if root is None else Path(root)) / kind
     if dest.exists():
         shutil.rmtree(dest)
     save_checkpoint(dest, ck.model, ck.normalizer, train_config=ck.meta["train_config"], epoch=int(ck.meta["epoch"]),
-                    history=ck.meta["history"], optimizer=None, weights_dtype="float16")
-    (dest / "PROVENANCE.json").write_text(json.dumps(provenance, indent=2) + "\n")
+                    history=ck.meta["history"], optimizer=None, weights_dtype="float16",
+                    provenance={k: provenance[k] for k in ("command", "dataset", "dataset_hash", "git_revision",
+                                                           "shipped_epoch", "selection")})
+    (dest / PROVENANCE_FILE).write_text(json.dumps(provenance, indent=2) + "\n")
+    return dest

@@ -72,8 +72,12 @@ def _optim_from_tensors(tensors: dict[str, torch.Tensor], groups: list) -> dict:
 
 def save_checkpoint(out_dir: str | Path, model: torch.nn.Module, normalizer: JointNormalizer, *, train_config: dict,
                     epoch: int, history: list[dict], optimizer: torch.optim.Optimizer | None = None,
-                    weights_dtype: str = "float32") -> Path:
-    """Write the checkpoint folder atomically-per-file (tmp + rename, metadata last). Returns out_dir."""
+                    weights_dtype: str = "float32", provenance: dict | None = None) -> Path:
+    """Write the checkpoint folder atomically-per-file (tmp + rename, metadata last). Returns out_dir.
+
+    provenance: where the weights came from (dataset path and content hash, command, selection rule,
+    shipped epoch), stored as `checkpoint.json["provenance"]` so every copy of a checkpoint carries it.
+    """
     if weights_dtype not in ("float32", "float16"):
         raise CheckpointError(f"weights_dtype={weights_dtype!r}; allowed: float32, float16")
     out = Path(out_dir)
@@ -91,10 +95,34 @@ def save_checkpoint(out_dir: str | Path, model: torch.nn.Module, normalizer: Joi
         "schema_version": SCHEMA_VERSION, "model_kind": model.kind, "model_config": model.cfg.to_dict(),
         "train_config": train_config, "normalizer": normalizer.to_dict(), "epoch": epoch, "history": history,
         "optimizer_param_groups": groups, "weights_dtype": weights_dtype,
-        "fmlog_version": fmlog.__version__, "git_rev": _git_rev(),
+        "fmlog_version": fmlog.__version__, "git_rev": _git_rev(), "provenance": dict(provenance or {}),
     }
     (out / (META_FILE + ".tmp")).write_text(json.dumps(meta, indent=1))
     os.replace(out / (META_FILE + ".tmp"), out / META_FILE)
+    return out
+
+
+PROVENANCE_FILE = "PROVENANCE.json"
+
+
+def checkpoint_provenance(path: str | Path) -> dict:
+    """What a checkpoint folder says about its origin, flat: path, model kind, epoch stored, git
+    revision of the training code, and (when recorded) dataset, dataset_hash, shipped_epoch,
+    selection, command. Reads checkpoint.json and, if present, PROVENANCE.json (which wins)."""
+    path = Path(path)
+    meta = read_meta(path)
+    prov = dict(meta.get("provenance") or {})
+    side = path / PROVENANCE_FILE
+    if side.is_file():
+        try:
+            prov.update(json.loads(side.read_text()))
+        except (json.JSONDecodeError, UnicodeDecodeError) as err:
+            raise CheckpointError(f"{side}: not valid JSON ({err})") from err
+    out = {"path": str(path), "model_kind": meta.get("model_kind"), "epoch": meta.get("epoch"),
+           "git_revision": prov.get("git_revision", meta.get("git_rev"))}
+    for k in ("dataset", "dataset_hash", "shipped_epoch", "selection", "command", "representation"):
+        if k in prov:
+            out[k] = prov[k]
     return out
 
 

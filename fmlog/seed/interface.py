@@ -102,7 +102,7 @@ def resolve_device(device: str) -> torch.device:
         raise ConfigError(f"device={device!r} is not a torch device; use 'cpu', 'cuda', 'cuda:N' or 'auto'") from err
 
 
-def _checkpoint_folder(kind: str, checkpoint_dir: str | Path | None) -> Path:
+def checkpoint_folder(kind: str, checkpoint_dir: str | Path | None) -> Path:
     """Accept either the checkpoint folder itself or a root holding `fm/` and `transformer/`."""
     root = CHECKPOINT_ROOT if checkpoint_dir is None else Path(checkpoint_dir)
     return root if (root / "checkpoint.json").is_file() else root / kind
@@ -118,9 +118,9 @@ def make_initializer(name: str, checkpoint_dir: str | Path | None = None, device
         return LinearInitializer(name, replicate=name == "linear-batch")
     match = re.fullmatch(r"fm-(\d+)", name) if isinstance(name, str) else None
     if match and int(match.group(1)) >= 1:
-        ckpt = load_checkpoint(_checkpoint_folder("fm", checkpoint_dir), expect_kind="fm", device=str(dev))
+        ckpt = load_checkpoint(checkpoint_folder("fm", checkpoint_dir), expect_kind="fm", device=str(dev))
         return LearnedInitializer(name, ckpt.model, ckpt.normalizer, num_steps=int(match.group(1)), replicate=True)
     if name in ("transformer", "transformer-batch"):
-        ckpt = load_checkpoint(_checkpoint_folder("transformer", checkpoint_dir), expect_kind="transformer", device=str(dev))
+        ckpt = load_checkpoint(checkpoint_folder("transformer", checkpoint_dir), expect_kind="transformer", device=str(dev))
         return LearnedInitializer(name, ckpt.model, ckpt.normalizer, num_steps=None, replicate=name == "transformer-batch")
     raise ConfigError(f"unknown initializer {name!r}; valid: {', '.join(VALID_NAMES)}")

@@ -18,7 +18,7 @@ from typing import Callable
 import torch
 from tqdm import tqdm
 
-from fmlog.errors import ConfigError
+from fmlog.errors import CheckpointError, ConfigError
 from fmlog.seed.checkpoint import META_FILE, build_network, load_checkpoint, save_checkpoint
 from fmlog.seed.cloud import random_subsample, strided_subsample
 from fmlog.seed.config import DOF, HORIZON, model_preset
@@ -162,6 +162,7 @@ def evaluate(model, data: TrainingSet, norm: JointNormalizer, batch_size: int, s
 
 BEST_DIR = "best"  # the checkpoint with the lowest validation loss so far lives in out_dir/best
 BEST_SPLIT = "seen"
+SELECTION_RULE = "lowest val_seen_loss"
 
 
 def _is_best(history: list[dict], split: str) -> bool:
@@ -174,8 +175,12 @@ def _is_best(history: list[dict], split: str) -> bool:
 
 
 def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingSet], config: TrainConfig,
-          out_dir: str | Path, on_epoch: Callable[[int, dict], None] | None = None) -> TrainResult:
-    """Train `model_kind` ('fm' or 'transformer'); resumes from out_dir's checkpoint if there is one."""
+          out_dir: str | Path, on_epoch: Callable[[int, dict], None] | None = None,
+          provenance: dict | None = None) -> TrainResult:
+    """Train `model_kind` ('fm' or 'transformer'); resumes from out_dir's checkpoint if there is one.
+
+    provenance: stored in every checkpoint written (dataset path and content hash, command).
+    """
     from fmlog.seed.interface import resolve_device
 
     if model_kind not in LOSSES:
@@ -192,6 +197,11 @@ def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingS
     if (out / META_FILE).is_file():
         ck = load_checkpoint(out, expect_kind=model_kind, expect_model_config=mcfg,
                              expect_train_config=config.to_dict(), device=str(dev), with_optimizer=True)
+        stored = (ck.meta.get("provenance") or {}).get("dataset_hash")
+        wanted = (provenance or {}).get("dataset_hash")
+        if stored and wanted and stored != wanted:
+            raise CheckpointError(f"{out / META_FILE}: field 'provenance.dataset_hash' is {stored!r} but this "
+                                  f"dataset hashes to {wanted!r}; resume on the same data or use another --out")
         model.load_state_dict(ck.model.state_dict())
         if ck.optimizer_state is not None:
             opt.load_state_dict(ck.optimizer_state)
@@ -220,9 +230,11 @@ def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingS
         for name, vs in val_sets.items():
             metrics[f"val_{name}_loss"] = evaluate(model, vs, norm, config.batch_size, config.seed + 7919)
         history.append(metrics)
-        save_checkpoint(out, model, norm, train_config=config.to_dict(), epoch=epoch + 1, history=history, optimizer=opt)
+        save_checkpoint(out, model, norm, train_config=config.to_dict(), epoch=epoch + 1, history=history, optimizer=opt,
+                        provenance={**(provenance or {}), "selection": "last epoch"})
         if _is_best(history, BEST_SPLIT):  # model selection on the seen validation split
-            save_checkpoint(out / BEST_DIR, model, norm, train_config=config.to_dict(), epoch=epoch + 1, history=history)
+            save_checkpoint(out / BEST_DIR, model, norm, train_config=config.to_dict(), epoch=epoch + 1, history=history,
+                            provenance={**(provenance or {}), "selection": SELECTION_RULE})
         bar.set_postfix(loss=f"{metrics['train_loss']:.4f}")
         if on_epoch is not None:
             on_epoch(epoch, metrics)

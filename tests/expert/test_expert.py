@@ -58,3 +58,5 @@ def test_rrt_connect_plus_smoothing_solves_a_problem_that_the_straight_line_cann
     np.testing.assert_array_equal(traj[-1], goal)
     verdict = check(problem, traj)
     assert verdict.within_limits, verdict.reason
+    assert verdict.collision_free, verdict.reason  # the smoothed trajectory, not only the RRT path, clears the wall
+    assert verdict.feasible, verdict.reason

@@ -44,3 +44,46 @@ def test_eval_reads_budgets_off_one_run_and_resumes(smoke_dataset, smoke_checkpo
     assert len(finished(out)) == 2
     again = json.loads(fmlog(*args).stdout)
     assert again["evaluated"] == 0 and again["already_done"] == 2
+
+
+def test_ship_records_provenance_and_eval_and_tables_carry_it(smoke_dataset, tmp_path):
+    from fmlog.pipeline.dataset import content_hash, load_dataset
+    from fmlog.record.read import read_metadata, mcap_paths
+    from fmlog.seed.checkpoint import checkpoint_provenance, load_checkpoint, read_meta
+
+    train_dir, shipped = tmp_path / "fm", tmp_path / "shipped"
+    fmlog("train", "--data", smoke_dataset, "--model", "fm", "--preset", "tiny", "--epochs", "3", "--out", train_dir,
+          "--ship", "--ship-to", shipped, "--no-progress")
+    dataset_hash = content_hash(load_dataset(smoke_dataset))
+    history = read_meta(train_dir)["history"]
+    best_epoch = 1 + min(range(len(history)), key=lambda k: history[k]["val_seen_loss"])
+    prov = json.loads((shipped / "fm" / "PROVENANCE.json").read_text())
+    assert prov["dataset_hash"] == dataset_hash and dataset_hash.startswith("sha256:")
+    assert prov["shipped_epoch"] == best_epoch and prov["selection"] == "lowest val_seen_loss"
+    assert len(prov["git_revision"]) >= 7 and "--ship" in prov["command"]
+    ck = load_checkpoint(shipped / "fm")
+    assert ck.meta["weights_dtype"] == "float16" and ck.meta["epoch"] == best_epoch
+    assert ck.meta["provenance"]["dataset_hash"] == dataset_hash  # inside checkpoint.json too
+    summary = checkpoint_provenance(shipped / "fm")
+    assert (summary["shipped_epoch"], summary["dataset_hash"]) == (best_epoch, dataset_hash)
+
+    bad = fmlog("train", "--data", smoke_dataset, "--model", "fm", "--preset", "tiny", "--out", tmp_path / "x",
+                "--ship-to", shipped, "--no-progress", check=False)
+    assert bad.returncode == 2 and "--ship-to" in bad.stderr and "needs --ship" in bad.stderr
+
+    out = tmp_path / "eval"
+    fmlog("eval", "--data", smoke_dataset, "--inits", "linear,fm-1", "--iters", "0,2", "--seeds", "2", "--limit", "1",
+          "--checkpoints", shipped, "--out", out, "--no-progress")
+    meta = read_metadata(mcap_paths(out)[0])
+    assert meta["dataset_hash"] == dataset_hash and meta["subset_rule"] == "all"
+    assert meta["checkpoints"]["fm"]["shipped_epoch"] == best_epoch
+    assert meta["checkpoints"]["fm"]["dataset_hash"] == dataset_hash
+    tables = fmlog("tables", str(out)).stdout
+    assert f"content hash `{dataset_hash}`" in tables and f"shipped epoch {best_epoch}" in tables
+    # other checkpoints into the same eval folder would mix rows: refused, nothing lost
+    other = tmp_path / "other"
+    fmlog("train", "--data", smoke_dataset, "--model", "fm", "--preset", "tiny", "--epochs", "1", "--seed", "1",
+          "--out", tmp_path / "fm1", "--ship", "--ship-to", other, "--no-progress")
+    mixed = fmlog("eval", "--data", smoke_dataset, "--inits", "linear,fm-1", "--iters", "0,2", "--seeds", "2",
+                  "--limit", "1", "--checkpoints", other, "--out", out, "--no-progress", check=False)
+    assert mixed.returncode == 2 and "checkpoints" in mixed.stderr and "another --out" in mixed.stderr
