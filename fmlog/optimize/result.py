@@ -76,3 +76,39 @@ class OptimizeResult:
             out[f"best_{k}"] = float(v[b])
         out["best_min_distance_m"] = float(self.feasibility["min_distance_m"][b])
         return out
+
+
+def _cat(xs: list[torch.Tensor | None]) -> torch.Tensor | None:
+    return None if any(x is None for x in xs) else torch.cat(xs)
+
+
+def concat_results(results: list[OptimizeResult]) -> OptimizeResult:
+    """Runs over disjoint seed groups (one per goal of a pose-goal plan) as one result of S = sum S_g seeds.
+
+    Every run must have the same iterations and snapshots (one config). Times add up (the runs are
+    sequential); the best seed is re-chosen over all: lowest cost among the optimizer-feasible, else lowest."""
+    if len(results) == 1:
+        return results[0]
+    first = results[0]
+    cost = torch.cat([r.cost for r in results])
+    feas = {k: torch.cat([r.feasibility[k] for r in results]) for k in first.feasibility}
+    ok = feas["feasible"]
+    best = int(torch.nonzero(ok)[torch.argmin(cost[ok])]) if bool(ok.any()) else int(torch.argmin(cost))
+    history = []
+    for hs in zip(*(r.history for r in results)):  # same config: the same iterations recorded
+        assert len({h.iteration for h in hs}) == 1, "concat_results: runs recorded different iterations"
+        history.append(IterRecord(hs[0].iteration, hs[0].phase, torch.cat([h.cost for h in hs]),
+                                  {k: torch.cat([h.terms[k] for h in hs]) for k in hs[0].terms},
+                                  _cat([h.q for h in hs])))
+    snapshots = {it: Snapshot(it, torch.cat([r.snapshots[it].trajectories_rad for r in results]),
+                              torch.cat([r.snapshots[it].cost for r in results]),
+                              {k: torch.cat([r.snapshots[it].terms[k] for r in results]) for k in s0.terms},
+                              torch.cat([r.snapshots[it].feasible for r in results]),
+                              sum(r.snapshots[it].elapsed_s for r in results))
+                 for it, s0 in first.snapshots.items()}
+    return OptimizeResult(
+        trajectories_rad=torch.cat([r.trajectories_rad for r in results]), cost=cost,
+        terms={k: torch.cat([r.terms[k] for r in results]) for k in first.terms}, feasibility=feas,
+        best_index=best, iterations=first.iterations, evaluations=sum(r.evaluations for r in results),
+        time_s=sum(r.time_s for r in results), particle_time_s=sum(r.particle_time_s for r in results),
+        lbfgs_time_s=sum(r.lbfgs_time_s for r in results), history=history, snapshots=snapshots)
