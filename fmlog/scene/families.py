@@ -19,16 +19,21 @@ from fmlog.scene.types import Obstacle
 FAMILY_NAMES = {1: "shelves", 2: "tabletop", 3: "dresser", 4: "pillars", 5: "beams", 6: "bins", 7: "wall"}
 BASE_CLEARANCE_M = 0.15
 _T = 0.02  # board / wall thickness [m]
+_INTO = (1.0, 0.0, 0.0)  # approach along a unit's local x: away from the base, into the unit (horizontal)
 
 
 @dataclass(frozen=True)
 class Region:
-    """An oriented box (yaw about z) in the base frame where tool0 may be placed."""
+    """An oriented box (yaw about z) in the base frame where tool0 may be placed.
+
+    `approach` is the unit direction (base frame) tool0's z axis points along when a goal is placed
+    here as a tool pose: into a shelf cell or through a window, down into a drawer or a bin."""
 
     centre_m: np.ndarray  # (3,)
     half_m: np.ndarray  # (3,)
     yaw_rad: float
     name: str
+    approach: tuple[float, float, float] = (0.0, 0.0, -1.0)
 
     def contains(self, p_m: np.ndarray) -> np.ndarray:
         """p_m: (N, 3) -> (N,) bool."""
@@ -59,8 +64,11 @@ class _Frame:
     def box(self, name: str, size, centre, yaw: float = 0.0) -> Obstacle:
         return _box(name, size, self.world(centre), self.yaw + yaw)
 
-    def region(self, name: str, centre, half) -> Region:
-        return Region(self.world(centre), np.asarray(half, float), self.yaw, name)
+    def region(self, name: str, centre, half, approach=(0.0, 0.0, -1.0)) -> Region:
+        """A region in this frame; `approach` in frame axes (default straight down)."""
+        ax, ay, az = approach
+        world = (self.c * ax - self.s * ay, self.s * ax + self.c * ay, az)
+        return Region(self.world(centre), np.asarray(half, float), self.yaw, name, tuple(float(v) for v in world))
 
 
 def _quat_yaw(yaw: float) -> tuple[float, float, float, float]:
@@ -115,7 +123,8 @@ def shelves(rng: np.random.Generator):
         for j in range(columns):
             zc = z0 + (i + 0.5) * level_h
             yc = -width / 2 + (j + 0.5) * cw
-            regions.append(f.region(f"cell{i}{j}", (0.05 + depth * 0.2, yc, zc), (0.04, cw / 2 - 0.08, level_h / 2 - 0.07)))
+            regions.append(f.region(f"cell{i}{j}", (0.05 + depth * 0.2, yc, zc), (0.04, cw / 2 - 0.08, level_h / 2 - 0.07),
+                                    approach=_INTO))
     return obs, regions
 
 
@@ -191,7 +200,8 @@ def pillars(rng: np.random.Generator):
     regions = []
     for k in range(10):
         f = _Frame((0.0, 0.0), rng.uniform(-math.pi, math.pi))
-        regions.append(f.region(f"gap{k}", (rng.uniform(0.4, 0.62), 0, rng.uniform(0.25, 0.6)), (0.06, 0.06, 0.08)))
+        regions.append(f.region(f"gap{k}", (rng.uniform(0.4, 0.62), 0, rng.uniform(0.25, 0.6)), (0.06, 0.06, 0.08),
+                                approach=_INTO))
     return obs, regions
 
 
@@ -207,7 +217,8 @@ def beams(rng: np.random.Generator):
         obs.append(f.box(f"beam{k}", (w, 0.9, 0.05), (0, 0, z)))
         for s in (-1, 1):
             obs.append(f.box(f"beam{k}_post{'lr'[s > 0]}", (0.05, 0.05, z - 0.025), (0, s * 0.42, (z - 0.025) / 2)))
-        regions.append(f.region(f"under{k}", (0, rng.uniform(-0.12, 0.12), 0.5 * (z - 0.025) + 0.02), (w / 2 + 0.03, 0.12, max(0.02, 0.5 * (z - 0.025) - 0.09))))
+        regions.append(f.region(f"under{k}", (0, rng.uniform(-0.12, 0.12), 0.5 * (z - 0.025) + 0.02), (w / 2 + 0.03, 0.12, max(0.02, 0.5 * (z - 0.025) - 0.09)),
+                                approach=_INTO))
         obs.append(f.box(f"block{k}", (0.08, 0.08, 0.12), (0.18, rng.choice([-0.3, 0.3]), 0.06)))
     return obs, regions
 
@@ -242,7 +253,8 @@ def wall(rng: np.random.Generator):
         lo, hi = z - win_h / 2, z + win_h / 2
         obs.append(f.box(f"wall_sill{k}", (_T * 2, win_w, lo), (_T, y, lo / 2)))
         obs.append(f.box(f"wall_lintel{k}", (_T * 2, win_w, height - hi), (_T, y, (hi + height) / 2)))
-        regions.append(f.region(f"window{k}", (2 * _T + 0.08, y, z), (0.05, win_w / 2 - 0.09, win_h / 2 - 0.09)))
+        regions.append(f.region(f"window{k}", (2 * _T + 0.08, y, z), (0.05, win_w / 2 - 0.09, win_h / 2 - 0.09),
+                                approach=_INTO))
     obs.append(f.box("wall_shelf", (0.3, width, _T), (0.25, 0, rng.uniform(0.1, 0.2))))
     return obs, regions
 
