@@ -1,4 +1,9 @@
-"""`fmlog recordings verify DIR | salvage FILE [--out OUT]`: check and repair recordings."""
+"""`fmlog recordings verify TARGET | salvage TARGET [--out OUT]`: check and repair recordings.
+
+Exit codes: 0 = every file complete (verify) / a copy was written or none was needed (salvage);
+3 = some file truncated or unfinished, none corrupt (verify); 4 = some file corrupt (verify) /
+nothing recoverable from some file (salvage); 2 = bad input (no such folder, no recordings).
+"""
 
 from __future__ import annotations
 
@@ -7,35 +12,34 @@ import json
 
 def add_arguments(parser) -> None:
     sub = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
-    v = sub.add_parser("verify", help="state of every .mcap/.rrd in DIR (ok, truncated, corrupt, unfinished)")
-    v.add_argument("dir")
-    v.add_argument("--json", action="store_true", help="print only the JSON dict")
-    s = sub.add_parser("salvage", help="write a valid, indexed copy of what FILE still holds")
-    s.add_argument("file")
-    s.add_argument("--out", default=None, help="output .mcap (default: <name>.salvaged.mcap next to FILE)")
-
-
-def _describe(st) -> str:
-    if st.state in ("truncated", "unfinished") and st.lost_bytes:
-        return f"{st.state} ({st.messages} messages readable, ~{st.lost_estimate} lost)"
-    if st.state == "ok" and st.messages:
-        return f"ok ({st.messages} messages)"
-    return st.state + (f" ({st.detail})" if st.detail and st.state != "ok" else "")
+    v = sub.add_parser("verify", help="decode every .mcap/.rrd under TARGET: complete, truncated, corrupt or "
+                                      "unfinished, with readable and lost counts (exit 0 only if all complete; "
+                                      "3 truncated/unfinished; 4 corrupt)")
+    v.add_argument("target", metavar="TARGET", help="a recording file or a folder of them")
+    v.add_argument("--json", action="store_true", help="print only the JSON report")
+    s = sub.add_parser("salvage", help="write every intact message of a damaged recording to X.salvaged.mcap "
+                                       "(.rrd: X.salvaged.rrd), which readers and replay then use in its place "
+                                       "(exit 4 if nothing was recoverable)")
+    s.add_argument("target", metavar="TARGET", help="a recording file, or a folder: every damaged recording in it")
+    s.add_argument("--out", default=None, help="output file for a single TARGET (default: X.salvaged.<fmt> beside it)")
 
 
 def run(args) -> int:
     from fmlog.record import repair
 
     if args.action == "salvage":
-        st = repair.salvage(args.file, args.out)
-        print(f"{args.file}: {_describe(st)}; {st.detail}")
-        return 0
-    states = repair.verify(args.dir)
-    report = {"dir": args.dir, "files": [s.as_dict() for s in states]}
-    if not args.json:
-        width = max([len(s.path) for s in states] + [4])
+        results = repair.salvage(args.target, args.out)
+        for r in results:
+            print(r.describe())
+        nothing = any(not r.out and r.source.state != "complete" for r in results)
+        return repair.EXIT_CORRUPT if nothing else repair.EXIT_OK
+    states = repair.verify(args.target)
+    report = {"target": args.target, "exit_code": repair.exit_code(states), "files": [s.as_dict() for s in states]}
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        width = max(len(s.path) for s in states)
         print(f"{'file':<{width}}  state")
         for s in states:
-            print(f"{s.path:<{width}}  {_describe(s)}")
-    print(json.dumps(report, indent=None if not args.json else 2))
-    return 0
+            print(f"{s.path:<{width}}  {s.describe()}")
+    return report["exit_code"]

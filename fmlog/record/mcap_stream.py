@@ -30,7 +30,8 @@ class McapStream:
         self.part = self.path.with_name(f".{self.path.name}.part")
         self.run = run
         self._file = open(self.part, "wb")
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression])
+        self._writer = Writer(self._file, chunk_size=chunk_size, compression=_COMPRESSION[compression],
+                              enable_data_crcs=True)  # verify checks every byte of the data section
         self._writer.start(profile=PROFILE, library="fmlog.record")
         self._schemas: dict[str, int] = {}
         self._channels: dict[tuple[str, str], int] = {}

@@ -1,17 +1,17 @@
 """Readers: MCAP recordings -> numpy bundles and Polars tables (the start of `analyze`).
 
-`read_arrays` / `read_table` / `read_metrics` take one file, a folder or many paths. An intact file
-is read through its summary and chunk index, touching only the chunks of the asked topic; a
-truncated or unfinished (`.part`) file is salvaged in file order: every complete chunk is read, a
-`warnings.warn` names the file and how much was lost, and the other files still load.
+`read_arrays` / `read_table` / `read_metrics` take one file, a folder or many paths (a folder gives
+one file per recording, see `fmlog.record.files`). An intact file is read through its summary and
+chunk index, touching only the chunks of the asked topic; a damaged, truncated or unfinished
+(`.part`) file is walked record by record (`fmlog.record.mcap_check`): every intact chunk is read,
+a `warnings.warn` names the file and how much was lost, and the other files still load.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Iterator
 
@@ -19,8 +19,6 @@ import numpy as np
 
 from fmlog.errors import RecordingError
 from fmlog.record import schema as own
-
-MAGIC = b"\x89MCAP0\r\n"
 
 
 @dataclass
@@ -40,117 +38,48 @@ class Bundle:
         return self.log_time_ns
 
 
-@dataclass
-class FileState:
-    """What `scan` found: state in ok | truncated | corrupt | unfinished (.part, salvageable)."""
-
-    path: str
-    state: str
-    messages: int = 0
-    lost_estimate: int = 0
-    lost_bytes: int = 0
-    detail: str = ""
-    channels: dict = field(default_factory=dict)
-
-    def as_dict(self) -> dict:
-        return {k: v for k, v in self.__dict__.items() if k != "channels"}
-
-
 def mcap_paths(paths) -> list[Path]:
-    """Expand files/folders (recursively: *.mcap and unfinished .*.mcap.part) in sorted order."""
-    if isinstance(paths, (str, os.PathLike)):
-        paths = [paths]
-    out: list[Path] = []
-    for p in map(Path, paths):
-        if p.is_dir():
-            out += sorted(q for q in p.rglob("*") if q.name.endswith(".mcap") or q.name.endswith(".mcap.part"))
-        elif p.exists():
-            out.append(p)
-        else:
-            raise RecordingError(f"{p}: no such recording (give .mcap files or folders holding them)")
-    return out
+    """Expand files/folders (recursively) into the .mcap files readers read, in sorted order: one file
+    per recording by the rule of `fmlog.record.files` (a salvaged copy stands in for its source)."""
+    from fmlog.record.files import recording_files
+
+    return recording_files(paths, suffixes=(".mcap",))
 
 
-def _intact(f, size: int) -> bool:
-    if size < 2 * len(MAGIC):
-        return False
-    f.seek(size - len(MAGIC))
-    tail = f.read(len(MAGIC))
-    f.seek(0)
-    return tail == MAGIC
+def iter_raw(path: Path, topics: Iterable[str] | None = None) -> Iterator[tuple[str, object, object]]:
+    """Yield (schema_name, channel, message) of every intact message of one file.
 
+    Damage (a torn tail, a bad chunk, a broken index) never stops the read: every intact chunk is
+    read and one `warnings.warn` names the file and what was lost. A file that is not an MCAP
+    recording at all raises `RecordingError`."""
+    from fmlog.record.mcap_check import McapScan, walk_topics
 
-def iter_raw(path: Path, topics: Iterable[str] | None = None, salvage_only: bool = False,
-             state: FileState | None = None) -> Iterator[tuple[str, object, object]]:
-    """Yield (schema_name, channel, message) records of one file; salvage if not intact."""
-    from mcap.reader import SeekingReader
-
-    topics = None if topics is None else set(topics)
-    st = state or FileState(str(path), "ok")
-    size = path.stat().st_size
-    with open(path, "rb") as f:
-        if not salvage_only and _intact(f, size):
-            try:
-                reader = SeekingReader(f)
-                summary = reader.get_summary()
-            except Exception as err:  # noqa: BLE001 - any parse failure means: fall back to salvage
-                summary, st.detail = None, f"index unreadable ({err})"
-            if summary is not None:
-                st.channels = {c.id: c for c in summary.channels.values()}
-                for schema, channel, message in reader.iter_messages(topics=topics, log_time_order=False):
-                    st.messages += 1
-                    yield schema.name if schema else "", channel, message
-                return
-        f.seek(0)
-        yield from _salvage(f, size, topics, st)
-
-
-def _salvage(f, size: int, topics, st: FileState):
-    from mcap.records import Channel, Chunk, DataEnd, Message, Schema
-    from mcap.stream_reader import StreamReader, breakup_chunk
-
-    schemas, channels = {}, {}
-    good_end, chunk_bytes, chunk_msgs = 0, 0, 0
-    reader = StreamReader(f, emit_chunks=True)
-    complete = False
+    path = Path(path)
+    scan = McapScan(str(path))
     try:
-        for record in reader.records:
-            inner = breakup_chunk(record) if isinstance(record, Chunk) else [record]
-            n_before = st.messages
-            for r in inner:
-                if isinstance(r, Schema):
-                    schemas[r.id] = r
-                elif isinstance(r, Channel):
-                    channels[r.id] = r
-                elif isinstance(r, Message):
-                    ch = channels.get(r.channel_id)
-                    st.messages += 1
-                    if ch is not None and (topics is None or ch.topic in topics):
-                        sc = schemas.get(ch.schema_id)
-                        yield sc.name if sc else "", ch, r
-            if isinstance(record, Chunk):
-                chunk_bytes += f.tell() - good_end
-                chunk_msgs += st.messages - n_before
-            good_end = f.tell()
-            if isinstance(record, DataEnd):
-                complete = True
-    except Exception as err:  # noqa: BLE001 - a torn record ends the readable part, whatever its error
-        st.detail = f"stopped at byte {good_end} of {size}: {type(err).__name__}"
-    st.channels = channels
-    st.lost_bytes = size - good_end if not complete else 0
-    if st.lost_bytes:
-        per_msg = chunk_bytes / chunk_msgs if chunk_msgs else 0
-        st.lost_estimate = max(1, round(st.lost_bytes / per_msg)) if per_msg else 1
-    st.state = "unfinished" if str(st.path).endswith(".part") else ("truncated" if st.lost_bytes else "ok")
-    if st.messages == 0 and not complete:
-        st.state = "corrupt"
-    if st.state != "ok":
-        warnings.warn(f"{st.path}: {st.state} recording: read {st.messages} messages from complete chunks; "
-                      f"the last chunk was lost ({st.lost_bytes} bytes, ~{st.lost_estimate} messages). "
-                      f"Run `fmlog recordings salvage {st.path}` for an indexed copy.", stacklevel=3)
+        yield from walk_topics(path, topics, scan=scan)
+    except OSError as err:
+        raise RecordingError(f"{path}: cannot read the recording ({err.strerror or err})") from err
+    if not scan.problems:
+        return
+    if scan.messages == 0 and scan.state == "corrupt" and not path.name.endswith(".part"):
+        raise RecordingError(f"{path}: not a readable MCAP recording ({scan.problems[0]})")
+    lost = "an unknown number of messages lost" if scan.lost is None else f"{scan.lost} messages lost"
+    warnings.warn(f"{path}: {scan.state} recording: read {scan.messages} intact messages, {lost} "
+                  f"({scan.problems[0]}). `fmlog recordings salvage {path}` writes a repaired copy "
+                  f"that readers then use in its place.", stacklevel=3)
 
 
 def _to_bundle(path: Path, schema_name: str, channel, message) -> Bundle:
+    try:
+        return _decode(path, schema_name, channel, message)
+    except RecordingError:
+        raise
+    except Exception as err:  # noqa: BLE001 - a message that does not parse is a damaged recording
+        raise RecordingError(f"{path}: a {channel.topic} message does not parse ({type(err).__name__})") from err
+
+
+def _decode(path: Path, schema_name: str, channel, message) -> Bundle:
     if schema_name == own.ARRAY_BUNDLE:
         run, pid, attrs, arrays = own.decode_bundle(message.data)
     elif schema_name == own.METRICS:
@@ -182,20 +111,15 @@ def read_arrays(paths, topic: str, problem_id: str | None = None) -> list[Bundle
 
 def read_metadata(path) -> dict:
     """The run's `fmlog` metadata record (config, seeds, version, git revision), JSON-decoded."""
-    from mcap.records import Metadata
-    from mcap.stream_reader import StreamReader
+    from fmlog.record.mcap_check import metadata
 
-    out = {}
-    with open(path, "rb") as f:
-        try:
-            for record in StreamReader(f).records:
-                if isinstance(record, Metadata) and record.name == "fmlog":
-                    out = {k: _maybe_json(v) for k, v in record.metadata.items()}
-                    break
-        except Exception as err:  # noqa: BLE001 - a torn file ends the search
-            if not out:
-                raise RecordingError(f"{path}: no readable metadata record ({type(err).__name__})") from err
-    return out
+    try:
+        values = metadata(path).get("fmlog")
+    except OSError as err:
+        raise RecordingError(f"{path}: cannot read the recording ({err.strerror or err})") from err
+    if values is None:
+        raise RecordingError(f"{path}: no readable `fmlog` metadata record")
+    return {k: _maybe_json(v) for k, v in values.items()}
 
 
 def _maybe_json(v: str):
@@ -212,7 +136,10 @@ def read_metrics(paths):
     rows = []
     for path in mcap_paths(paths):
         for _, channel, message in iter_raw(path, ["/metrics"]):
-            run, pid, stage, values = own.decode_metrics(message.data)
+            try:
+                run, pid, stage, values = own.decode_metrics(message.data)
+            except Exception as err:  # noqa: BLE001 - see _to_bundle
+                raise RecordingError(f"{path}: a /metrics message does not parse ({type(err).__name__})") from err
             rows.append({"run": run, "stage": stage, "problem_id": pid, "log_time_ns": message.log_time, **values})
     base = {"run": pl.String, "stage": pl.String, "problem_id": pl.String, "log_time_ns": pl.Int64}
     if not rows:

@@ -14,7 +14,7 @@ from fmlog.cli import main
 from fmlog.errors import RecordingError
 from fmlog.record import Recorder
 from fmlog.record.read import read_arrays
-from fmlog.record.repair import salvage, scan_mcap, verify
+from fmlog.record.repair import salvage, scan_file, verify
 
 
 def _write(d, n=200):
@@ -31,7 +31,7 @@ def test_truncated_file_salvages_every_complete_chunk(tmp_path):
     cut = tmp_path / "cut.mcap"
     data = path.read_bytes()
     cut.write_bytes(data[: len(data) // 2])
-    with pytest.warns(UserWarning, match=r"cut\.mcap.*last chunk was lost"):
+    with pytest.warns(UserWarning, match=r"cut\.mcap: truncated recording: read \d+ intact messages"):
         got = read_arrays([cut, path], "/dataset/expert")
     n_cut = len(got) - len(clouds)
     # each 12 KiB message sits in 64 KiB chunks: half the file holds nearly half the messages
@@ -39,10 +39,10 @@ def test_truncated_file_salvages_every_complete_chunk(tmp_path):
     for b in got[:n_cut]:
         assert np.array_equal(b.arrays["cloud"], clouds[b.attrs["i"]])
     assert [b.attrs["i"] for b in got[:n_cut]] == list(range(n_cut))
-    st = scan_mcap(cut)
-    assert st.state == "truncated" and st.messages == n_cut and st.lost_estimate >= 1
-    out = salvage(cut)
-    assert out.messages == n_cut
+    st = scan_file(cut)
+    assert st.state == "truncated" and st.readable == n_cut and st.lost is None  # what followed the cut is unknown
+    (out,) = salvage(cut)
+    assert out.kept == n_cut and out.out == str(tmp_path / "cut.salvaged.mcap")
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         again = read_arrays(tmp_path / "cut.salvaged.mcap", "/dataset/expert")
@@ -52,7 +52,9 @@ def test_truncated_file_salvages_every_complete_chunk(tmp_path):
 def test_garbage_file_is_corrupt(tmp_path):
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(b"not an mcap at all" * 10)
-    assert scan_mcap(bad).state == "corrupt"
+    assert scan_file(bad).state == "corrupt"
+    with pytest.raises(RecordingError, match="not a readable MCAP"):
+        read_arrays(bad, "/x")
     with pytest.raises(RecordingError, match="no such"):
         read_arrays(tmp_path / "missing.mcap", "/x")
 
@@ -86,11 +88,13 @@ def test_sigkill_leaves_a_salvageable_part_file(tmp_path, capsys):
     assert (tmp_path / ".killed.rrd.part").exists()
     states = {s.path: s for s in verify(tmp_path)}
     st = states[str(part)]
-    assert st.state == "unfinished" and st.messages > 60
+    assert st.state == "unfinished" and st.readable > 60
     assert states[str(tmp_path / ".killed.rrd.part")].state == "unfinished"
-    assert main(["recordings", "verify", str(tmp_path)]) == 0
+    assert main(["recordings", "verify", str(tmp_path)]) == 3  # unfinished: not all complete
+    assert "unfinished" in capsys.readouterr().out
+    assert main(["recordings", "verify", "--json", str(tmp_path)]) == 3
     out = capsys.readouterr().out
-    report = json.loads(out.strip().splitlines()[-1])
+    report = json.loads(out)
     assert any(f["state"] == "unfinished" and f["path"].endswith(".killed.mcap.part") for f in report["files"])
     assert "unfinished" in out
     assert main(["recordings", "salvage", str(part), "--out", str(tmp_path / "s.mcap")]) == 0
