@@ -114,8 +114,13 @@ def test_rrd_cut_anywhere_is_never_complete(small_run, tmp_path, cut):
 
 def test_rrd_zeroed_chunk_is_corrupt_and_salvage_keeps_the_rest(small_run, tmp_path):
     _, rrd = small_run
+    import struct
+
     data = bytearray(rrd.read_bytes())
-    data[len(data) // 3: len(data) // 3 + 16] = bytes(16)  # a frame header or the data it frames
+    pos = 12  # file header; then frames (kind u64, length u64, payload): zero the header of the third
+    for _ in range(3):
+        pos += 16 + struct.unpack_from("<QQ", data, pos)[1]
+    data[pos: pos + 16] = bytes(16)  # (.rrd chunks carry no checksum: damage inside a payload may decode)
     path = tmp_path / "run.rrd"
     path.write_bytes(bytes(data))
     st = scan_file(path)
@@ -201,8 +206,8 @@ def _fuzz_cases(data: bytes, n: int, seed: int = 18):
         if kind == 0:
             b[at] ^= 1 << int(rng.integers(8))
         elif kind == 1:
-            n = int(rng.integers(1, 2048))
-            b[at: at + n] = bytes(len(b[at: at + n]))
+            width = int(rng.integers(1, 2048))
+            b[at: at + width] = bytes(len(b[at: at + width]))
         elif kind == 2:
             b = b[:at]
         else:
@@ -216,7 +221,9 @@ def test_fuzz_verify_never_calls_damage_complete_and_readers_raise_only_recordin
     """60 random byte-level damages (bit flips, zeroed runs, cuts, insertions) of a small MCAP."""
     mcap, _ = small_run
     path = tmp_path / "run.mcap"
-    for kind, at, data in _fuzz_cases(mcap.read_bytes(), 60):
+    cases = _fuzz_cases(mcap.read_bytes(), 60)
+    assert len(cases) == 60
+    for kind, at, data in cases:
         path.write_bytes(data)
         st = scan_file(path)
         assert st.state != "complete", (kind, at)
