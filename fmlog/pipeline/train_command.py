@@ -25,6 +25,17 @@ def add_arguments(p) -> None:
     p.add_argument("--preset", default="cpu", help="tiny, cpu or paper (default cpu)")
     p.add_argument("--epochs", type=int, default=None, help="override the preset's epochs")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--representation", choices=("waypoints", "bspline"), default=None,
+                   help="what the network generates: 128 waypoints (paper) or 16 B-spline control points")
+    p.add_argument("--residual", action="store_true", default=None,
+                   help="generate the deviation from linear interpolation (in that space)")
+    p.add_argument("--cross-attention", action="store_true", default=None,
+                   help="trajectory tokens cross-attend to the level-1 PointNet++ tokens (local scene)")
+    p.add_argument("--num-points", type=int, default=0, help="cloud points the encoder sees (default: the preset's)")
+    p.add_argument("--dropout", type=float, default=None, help="Transformer dropout (default: the preset's)")
+    p.add_argument("--weight-decay", type=float, default=None, help="AdamW weight decay (default: the preset's)")
+    p.add_argument("--patience", type=int, default=None,
+                   help="early stopping: epochs without a lower seen-validation loss (default: the preset's; 0 = off)")
     p.add_argument("--device", default=None, help="cpu, cuda or auto (default: the preset's)")
     p.add_argument("--out", required=True, help="checkpoint + recording folder")
     p.add_argument("--ship", action="store_true", help="also install a float16 copy as the shipped checkpoint")
@@ -49,6 +60,11 @@ def run(args) -> int:
         changes["epochs"] = args.epochs
     if args.device is not None:
         changes["device"] = args.device
+    for flag in ("representation", "residual", "cross_attention", "dropout", "weight_decay", "patience"):
+        if getattr(args, flag) is not None:
+            changes[flag] = getattr(args, flag)
+    if args.num_points:
+        changes["num_points"] = args.num_points
     config = dataclasses.replace(TRAIN_PRESETS[args.preset], **changes)
     ds = load_dataset(args.data)
     train_set = ds.training_set("train")

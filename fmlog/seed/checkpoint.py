@@ -46,6 +46,14 @@ class Checkpoint:
     meta: dict
     path: Path
     optimizer_state: dict | None = None  # torch optimizer state_dict, or None if not saved
+    target_normalizer: JointNormalizer | None = None  # of the generated objects; None: `normalizer` (older checkpoints)
+
+    @property
+    def codec(self):
+        """The `TrajectoryCodec` that maps this network's outputs to trajectories [rad]."""
+        from fmlog.seed.representation import TrajectoryCodec
+
+        return TrajectoryCodec(self.model.cfg, self.target_normalizer or self.normalizer)
 
 
 def _git_rev() -> str:
@@ -72,7 +80,8 @@ def _optim_from_tensors(tensors: dict[str, torch.Tensor], groups: list) -> dict:
 
 def save_checkpoint(out_dir: str | Path, model: torch.nn.Module, normalizer: JointNormalizer, *, train_config: dict,
                     epoch: int, history: list[dict], optimizer: torch.optim.Optimizer | None = None,
-                    weights_dtype: str = "float32", provenance: dict | None = None) -> Path:
+                    weights_dtype: str = "float32", provenance: dict | None = None,
+                    target_normalizer: JointNormalizer | None = None) -> Path:
     """Write the checkpoint folder atomically-per-file (tmp + rename, metadata last). Returns out_dir.
 
     provenance: where the weights came from (dataset path and content hash, command, selection rule,
@@ -97,6 +106,8 @@ def save_checkpoint(out_dir: str | Path, model: torch.nn.Module, normalizer: Joi
         "optimizer_param_groups": groups, "weights_dtype": weights_dtype,
         "fmlog_version": fmlog.__version__, "git_rev": _git_rev(), "provenance": dict(provenance or {}),
     }
+    if target_normalizer is not None:
+        meta["target_normalizer"] = target_normalizer.to_dict()
     (out / (META_FILE + ".tmp")).write_text(json.dumps(meta, indent=1))
     os.replace(out / (META_FILE + ".tmp"), out / META_FILE)
     return out
@@ -185,4 +196,7 @@ def load_checkpoint(path: str | Path, *, expect_kind: str | None = None, expect_
             optim = _optim_from_tensors(load_file(path / OPTIM_FILE), meta["optimizer_param_groups"])
         except (OSError, SafetensorError) as err:
             raise CheckpointError(f"{path / OPTIM_FILE}: cannot read optimizer state ({err})") from err
-    return Checkpoint(model, JointNormalizer.from_dict(meta.get("normalizer", {}), str(meta_path)), meta, path, optim)
+    target = meta.get("target_normalizer")
+    target = None if target is None else JointNormalizer.from_dict(target, f"{meta_path} (target_normalizer)")
+    return Checkpoint(model, JointNormalizer.from_dict(meta.get("normalizer", {}), str(meta_path)), meta, path, optim,
+                      target)

@@ -21,18 +21,20 @@ class EncodedCondition:
     """Everything the networks need from one batch of problems, encoded once.
 
     embedding: (B, cloud_dim + start_dim + goal_dim); cloud_tokens: (B, P2, C2 + 3);
-    start / goal: (B, D) normalized.
+    start / goal: (B, D) normalized; local_tokens: (B, P1, C1 + 3) level-1 set-abstraction
+    centres [m] + features (the cross-attention memory).
     """
 
     embedding: torch.Tensor
     cloud_tokens: torch.Tensor
     start: torch.Tensor
     goal: torch.Tensor
+    local_tokens: torch.Tensor | None = None
 
     def repeat(self, s: int) -> "EncodedCondition":
         """Broadcast every problem to S seeds: (B, ...) -> (B*S, ...)."""
-        return EncodedCondition(*(x.repeat_interleave(s, dim=0) for x in
-                                  (self.embedding, self.cloud_tokens, self.start, self.goal)))
+        return EncodedCondition(*(None if x is None else x.repeat_interleave(s, dim=0) for x in
+                                  (self.embedding, self.cloud_tokens, self.start, self.goal, self.local_tokens)))
 
 
 class ConditionEncoder(nn.Module):
@@ -45,9 +47,9 @@ class ConditionEncoder(nn.Module):
         self.goal = nn.Linear(cfg.dof, cfg.goal_dim)
 
     def forward(self, points: torch.Tensor, start: torch.Tensor, goal: torch.Tensor) -> EncodedCondition:
-        cloud, tokens = self.cloud(points)
+        cloud, tokens, local = self.cloud(points)
         emb = torch.cat([cloud, self.start(start), self.goal(goal)], dim=-1)
-        return EncodedCondition(emb, tokens, start, goal)
+        return EncodedCondition(emb, tokens, start, goal, local)
 
 
 class TimeEmbedding(nn.Module):

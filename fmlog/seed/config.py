@@ -26,6 +26,13 @@ class ModelConfig:
     num_points: points the cloud is subsampled to before PointNet++ (paper 1024).
     sa_npoints / sa_radii_m / sa_nsample / sa_mlp: the two set-abstraction levels; then a global SA
     to `cloud_dim`.
+    representation: what the network generates, "waypoints" (T = horizon tokens, the paper's) or
+    "bspline" (num_control_points tokens: the optimizer's clamped cubic B-spline control points).
+    residual: generate the deviation from linear interpolation (in that space) instead of q itself.
+    cross_attention: trajectory tokens also cross-attend to the level-1 set-abstraction tokens
+    (sa_npoints[0] local centres + features) in every block, beside the pooled AdaLN vector.
+    dropout: inside the Transformer regressor's layers (the FM net has none).
+    Defaults are the paper's (and what checkpoints written before these fields were added hold).
     """
 
     preset: str = "custom"
@@ -47,6 +54,11 @@ class ModelConfig:
     tf_decoder_layers: int = 3
     horizon: int = HORIZON
     dof: int = DOF
+    representation: str = "waypoints"
+    residual: bool = False
+    num_control_points: int = 16
+    cross_attention: bool = False
+    dropout: float = 0.0
 
     def __post_init__(self):
         def bad(field: str, value, allowed: str):
@@ -63,8 +75,16 @@ class ModelConfig:
             bad("latent_dim", self.latent_dim, f"a multiple of num_heads={self.num_heads}")
         if self.time_dim % 2:
             bad("time_dim", self.time_dim, "an even int (sin and cos halves)")
-        if self.horizon // self.se_reduction < 1:
-            bad("se_reduction", self.se_reduction, f"<= horizon={self.horizon}")
+        if self.representation not in ("waypoints", "bspline"):
+            bad("representation", self.representation, "'waypoints' or 'bspline'")
+        if not isinstance(self.residual, bool) or not isinstance(self.cross_attention, bool):
+            bad("residual/cross_attention", (self.residual, self.cross_attention), "booleans")
+        if not isinstance(self.num_control_points, int) or not 4 <= self.num_control_points < self.horizon:
+            bad("num_control_points", self.num_control_points, f"an int in 4..{self.horizon - 1}")
+        if not 0.0 <= self.dropout < 1.0:
+            bad("dropout", self.dropout, "a float in [0, 1)")
+        if self.num_tokens // self.se_reduction < 1:
+            bad("se_reduction", self.se_reduction, f"<= the number of tokens {self.num_tokens}")
         if self.mlp_ratio <= 0:
             bad("mlp_ratio", self.mlp_ratio, "> 0")
         if len(self.sa_npoints) != 2 or len(self.sa_radii_m) != 2 or len(self.sa_nsample) != 2 or len(self.sa_mlp) != 3:
@@ -73,6 +93,11 @@ class ModelConfig:
             bad("sa_npoints", self.sa_npoints, f"decreasing and <= num_points={self.num_points}")
         if self.sa_mlp[2][-1] != self.cloud_dim:
             bad("sa_mlp", self.sa_mlp, f"the global MLP must end at cloud_dim={self.cloud_dim}")
+
+    @property
+    def num_tokens(self) -> int:
+        """K: tokens the networks generate (horizon waypoints or num_control_points)."""
+        return self.horizon if self.representation == "waypoints" else self.num_control_points
 
     @property
     def cond_dim(self) -> int:

@@ -1,6 +1,7 @@
 """The Flow Matching velocity network u_phi(x_t, t | cloud, start, goal).
 
-Sits at the heart of the `fm-K` initializers: a normalized trajectory (B, T, D) becomes T tokens
+Sits at the heart of the `fm-K` initializers: a normalized trajectory (B, K, D) becomes K tokens
+(K = 128 waypoints or 16 B-spline control points, `fmlog.seed.representation`)
 (channel-lifting linear + learnable positional embedding), passes a U-shaped stack of
 SE-Transformer blocks (input blocks, middle block, output blocks that concatenate the matching
 input block's output and project back), and a linear head outputs the velocity (B, T, D).
@@ -30,10 +31,12 @@ class FlowMatchingNet(nn.Module):
         self.encoder = ConditionEncoder(cfg)
         self.time = TimeEmbedding(cfg.time_dim)
         self.lift = nn.Linear(cfg.dof, c)
-        self.pos = nn.Parameter(torch.randn(1, cfg.horizon, c) * 0.02)
+        self.pos = nn.Parameter(torch.randn(1, cfg.num_tokens, c) * 0.02)
+        self.memory = nn.Linear(self.encoder.cloud.local_dim, c) if cfg.cross_attention else None
 
         def block():
-            return SETransformerBlock(c, cd, cfg.num_heads, cfg.mlp_ratio, cfg.horizon, cfg.se_reduction)
+            return SETransformerBlock(c, cd, cfg.num_heads, cfg.mlp_ratio, cfg.num_tokens, cfg.se_reduction,
+                                      cross_attention=cfg.cross_attention)
 
         half = (cfg.num_layers - 1) // 2
         self.in_blocks = nn.ModuleList(block() for _ in range(half))
@@ -47,15 +50,17 @@ class FlowMatchingNet(nn.Module):
         return self.encoder(points, start, goal)
 
     def forward(self, x: torch.Tensor, t: torch.Tensor, cond: EncodedCondition) -> torch.Tensor:
-        """x: (B, T, D) normalized x_t, t: (B,) or scalar in [0, 1] -> velocity (B, T, D)."""
+        """x: (B, K, D) normalized x_t (K tokens: waypoints or control points), t: (B,) or scalar in
+        [0, 1] -> velocity (B, K, D)."""
         t = t.expand(x.shape[0]) if t.ndim == 0 else t
         c = torch.cat([cond.embedding, self.time(t)], dim=-1)  # (B, cond_dim)
+        mem = None if self.memory is None else self.memory(cond.local_tokens)  # (B, P1, C)
         h = self.lift(x) + self.pos
         skips = []
         for blk in self.in_blocks:
-            h = blk(h, c)
+            h = blk(h, c, mem)
             skips.append(h)
-        h = self.mid_block(h, c)
+        h = self.mid_block(h, c, mem)
         for blk, proj in zip(self.out_blocks, self.skip_proj):
-            h = blk(proj(torch.cat([h, skips.pop()], dim=-1)), c)
+            h = blk(proj(torch.cat([h, skips.pop()], dim=-1)), c, mem)
         return self.final(h, c)

@@ -78,10 +78,18 @@ def anchor_endpoints(q: torch.Tensor, start_rad: torch.Tensor, goal_rad: torch.T
 
 
 class LearnedInitializer:
-    """`fm-K` (num_steps=K, S diverse seeds) or `transformer[-batch]` (num_steps=None, deterministic)."""
+    """`fm-K` (num_steps=K, S diverse seeds) or `transformer[-batch]` (num_steps=None, deterministic).
 
-    def __init__(self, name: str, model: torch.nn.Module, normalizer: JointNormalizer, num_steps: int | None, replicate: bool):
+    codec: how the network's K tokens become (T, D) trajectories (`fmlog.seed.representation`);
+    default: waypoints normalized by `normalizer` (what every checkpoint before the option was).
+    """
+
+    def __init__(self, name: str, model: torch.nn.Module, normalizer: JointNormalizer, num_steps: int | None, replicate: bool,
+                 codec=None):
+        from fmlog.seed.representation import TrajectoryCodec
+
         self.name, self.model, self.normalizer = name, model.eval(), normalizer
+        self.codec = codec if codec is not None else TrajectoryCodec(model.cfg, normalizer)
         self.num_steps, self.replicate = num_steps, replicate
         self.device = next(model.parameters()).device
         self.limits = torch.as_tensor(JOINT_LIMITS_RAD, dtype=torch.float32, device=self.device)  # (D, 2)
@@ -100,10 +108,13 @@ class LearnedInitializer:
             if self.num_steps is None:
                 z = self.model(cond=enc).expand(s, -1, -1)  # (S, T, D)
             else:
-                x0 = torch.randn((s, cfg.horizon, cfg.dof), generator=generator, device=generator.device).to(dev)
+                x0 = torch.randn((s, cfg.num_tokens, cfg.dof), generator=generator, device=generator.device).to(dev)
                 z = euler_sample(self.model, x0, self.num_steps, enc.repeat(s))
-            q = smooth_in_time(self.normalizer.denormalize(z), SMOOTHING_SIGMA_WAYPOINTS)
-            q = anchor_endpoints(q, cond.start_rad.to(dev), cond.goal_rad.to(dev))
+            s_rad, g_rad = cond.start_rad.to(dev), cond.goal_rad.to(dev)
+            q = self.codec.decode(z, s_rad.expand(z.shape[0], -1), g_rad.expand(z.shape[0], -1))  # (S, T, D)
+            if not self.codec.smooth_by_construction:
+                q = smooth_in_time(q, SMOOTHING_SIGMA_WAYPOINTS)
+            q = anchor_endpoints(q, s_rad, g_rad)
             q = torch.maximum(torch.minimum(q, self.limits[:, 1]), self.limits[:, 0]).clone()
             q[:, 0] = cond.start_rad.to(dev)
             if dev.type == "cuda":

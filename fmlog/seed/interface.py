@@ -119,8 +119,10 @@ def make_initializer(name: str, checkpoint_dir: str | Path | None = None, device
     match = re.fullmatch(r"fm-(\d+)", name) if isinstance(name, str) else None
     if match and int(match.group(1)) >= 1:
         ckpt = load_checkpoint(checkpoint_folder("fm", checkpoint_dir), expect_kind="fm", device=str(dev))
-        return LearnedInitializer(name, ckpt.model, ckpt.normalizer, num_steps=int(match.group(1)), replicate=True)
+        return LearnedInitializer(name, ckpt.model, ckpt.normalizer, num_steps=int(match.group(1)), replicate=True,
+                                  codec=ckpt.codec)
     if name in ("transformer", "transformer-batch"):
         ckpt = load_checkpoint(checkpoint_folder("transformer", checkpoint_dir), expect_kind="transformer", device=str(dev))
-        return LearnedInitializer(name, ckpt.model, ckpt.normalizer, num_steps=None, replicate=name == "transformer-batch")
+        return LearnedInitializer(name, ckpt.model, ckpt.normalizer, num_steps=None, replicate=name == "transformer-batch",
+                                  codec=ckpt.codec)
     raise ConfigError(f"unknown initializer {name!r}; valid: {', '.join(VALID_NAMES)}")

@@ -79,7 +79,8 @@ class SetAbstraction(nn.Module):
 
 
 class PointNetEncoder(nn.Module):
-    """2 SA levels + global SA: (B, N, 4) cloud -> (B, cloud_dim) and level-2 tokens (B, P2, C2 + 3)."""
+    """2 SA levels + global SA: (B, N, 4) cloud -> (B, cloud_dim), level-2 tokens (B, P2, C2 + 3) and
+    level-1 tokens (B, P1, C1 + 3)."""
 
     def __init__(self, cfg):
         super().__init__()
@@ -88,11 +89,12 @@ class PointNetEncoder(nn.Module):
         self.sa2 = SetAbstraction(cfg.sa_npoints[1], cfg.sa_radii_m[1], cfg.sa_nsample[1], m1[-1], m2)
         self.global_mlp = shared_mlp(m2[-1] + 3, m3)
         self.token_dim = m2[-1] + 3
+        self.local_dim = m1[-1] + 3
 
-    def forward(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """points: (B, N, 4) [m, label] -> global (B, cloud_dim), tokens (B, P2, C2 + 3)."""
+    def forward(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """points: (B, N, 4) [m, label] -> global (B, cloud_dim), tokens (B, P2, C2 + 3), local (B, P1, C1 + 3)."""
         xyz, label = points[..., :3], points[..., 3:4]
         c1, f1 = self.sa1(xyz, label)
         c2, f2 = self.sa2(c1, f1)
         tokens = torch.cat([c2, f2], dim=-1)  # (B, P2, C2+3)
-        return self.global_mlp(tokens).amax(dim=1), tokens
+        return self.global_mlp(tokens).amax(dim=1), tokens, torch.cat([c1, f1], dim=-1)

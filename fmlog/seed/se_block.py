@@ -30,24 +30,38 @@ class SqueezeExcite(nn.Module):
 
 
 class SETransformerBlock(nn.Module):
-    """x: (B, T, C) latent tokens, c: (B, cond_dim) condition embedding -> (B, T, C)."""
+    """x: (B, T, C) latent tokens, c: (B, cond_dim) condition embedding -> (B, T, C).
 
-    def __init__(self, dim: int, cond_dim: int, num_heads: int, mlp_ratio: float, num_tokens: int, se_reduction: int):
+    cross_attention: an extra AdaLN-Zero sublayer between self-attention and MLP where the tokens
+    attend to `memory` (B, P, C) (local point-cloud tokens); off, the block is the paper's.
+    """
+
+    def __init__(self, dim: int, cond_dim: int, num_heads: int, mlp_ratio: float, num_tokens: int, se_reduction: int,
+                 cross_attention: bool = False):
         super().__init__()
+        self.cross = None
+        if cross_attention:
+            self.norm_x = nn.LayerNorm(dim, elementwise_affine=False, eps=1e-6)
+            self.cross = nn.MultiheadAttention(dim, num_heads, batch_first=True)
         self.norm1 = nn.LayerNorm(dim, elementwise_affine=False, eps=1e-6)
         self.attn = nn.MultiheadAttention(dim, num_heads, batch_first=True)
         self.norm2 = nn.LayerNorm(dim, elementwise_affine=False, eps=1e-6)
         hidden = int(dim * mlp_ratio)
         self.mlp = nn.Sequential(nn.Linear(dim, hidden), nn.GELU(approximate="tanh"), nn.Linear(hidden, dim))
         self.se = SqueezeExcite(num_tokens, se_reduction)
-        self.ada = nn.Sequential(nn.SiLU(), nn.Linear(cond_dim, 6 * dim))
+        self.ada = nn.Sequential(nn.SiLU(), nn.Linear(cond_dim, (9 if cross_attention else 6) * dim))
         nn.init.zeros_(self.ada[1].weight)
         nn.init.zeros_(self.ada[1].bias)
 
-    def forward(self, x: torch.Tensor, c: torch.Tensor) -> torch.Tensor:
-        shift_a, scale_a, gate_a, shift_m, scale_m, gate_m = self.ada(c).chunk(6, dim=-1)  # 6 x (B, C)
+    def forward(self, x: torch.Tensor, c: torch.Tensor, memory: torch.Tensor | None = None) -> torch.Tensor:
+        mods = self.ada(c).chunk(9 if self.cross is not None else 6, dim=-1)  # 6 or 9 x (B, C)
+        shift_a, scale_a, gate_a, shift_m, scale_m, gate_m = mods[:6]
         h = modulate(self.norm1(x), shift_a, scale_a)
         x = x + gate_a.unsqueeze(1) * self.attn(h, h, h, need_weights=False)[0]
+        if self.cross is not None:
+            shift_x, scale_x, gate_x = mods[6:]
+            h = modulate(self.norm_x(x), shift_x, scale_x)
+            x = x + gate_x.unsqueeze(1) * self.cross(h, memory, memory, need_weights=False)[0]
         h = modulate(self.norm2(x), shift_m, scale_m)
         return x + gate_m.unsqueeze(1) * self.se(self.mlp(h))
 

@@ -24,13 +24,19 @@ from fmlog.seed.cloud import random_subsample, strided_subsample
 from fmlog.seed.config import DOF, HORIZON, model_preset
 from fmlog.seed.loss import fm_loss, regression_loss
 from fmlog.seed.normalizer import JointNormalizer
+from fmlog.seed.representation import TrajectoryCodec
 
 LOSSES = {"fm": fm_loss, "transformer": regression_loss}
 
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """preset: ModelConfig preset name; warmup_epochs then cosine decay to lr * min_lr_ratio (if cosine)."""
+    """preset: ModelConfig preset name; warmup_epochs then cosine decay to lr * min_lr_ratio (if cosine).
+
+    representation / residual / cross_attention / num_points / dropout: change the preset's
+    ModelConfig (None / 0 = the preset's value; see `ModelConfig`). patience: stop when the seen
+    validation loss has not improved for that many epochs (0 = train every epoch).
+    """
 
     preset: str = "cpu"
     epochs: int = 40
@@ -44,9 +50,17 @@ class TrainConfig:
     seed: int = 0
     device: str = "cpu"
     progress: bool = True
+    representation: str | None = None
+    residual: bool | None = None
+    cross_attention: bool | None = None
+    num_points: int = 0
+    dropout: float | None = None
+    patience: int = 0
 
     def __post_init__(self):
-        model_preset(self.preset)
+        self.model_config()  # validates the preset and the model options
+        if not isinstance(self.patience, int) or self.patience < 0:
+            raise ConfigError(f"TrainConfig.patience={self.patience!r}; must be an int >= 0 (0 = no early stopping)")
         for name in ("epochs", "batch_size"):
             if not isinstance(getattr(self, name), int) or getattr(self, name) < 1:
                 raise ConfigError(f"TrainConfig.{name}={getattr(self, name)!r}; must be an int >= 1")
@@ -55,6 +69,16 @@ class TrainConfig:
         if self.lr <= 0 or not 0 <= self.min_lr_ratio <= 1 or self.weight_decay < 0 or self.grad_clip <= 0:
             raise ConfigError(f"TrainConfig lr={self.lr}, min_lr_ratio={self.min_lr_ratio}, weight_decay="
                               f"{self.weight_decay}, grad_clip={self.grad_clip}: need lr>0, 0<=min_lr_ratio<=1, wd>=0, clip>0")
+
+    def model_config(self):
+        """The preset's ModelConfig with this config's model options applied."""
+        import dataclasses
+
+        changes = {k: getattr(self, k) for k in ("representation", "residual", "cross_attention", "dropout")
+                   if getattr(self, k) is not None}
+        if self.num_points:
+            changes["num_points"] = self.num_points
+        return dataclasses.replace(model_preset(self.preset), **changes)
 
     def to_dict(self) -> dict:
         return {k: v for k, v in asdict(self).items() if k != "progress"}
@@ -132,8 +156,10 @@ def lr_at(step: int, steps_per_epoch: int, cfg: TrainConfig) -> float:
 
 
 def make_batch(data: TrainingSet, idx: torch.Tensor, num_points: int, norm: JointNormalizer,
-               generator: torch.Generator | None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-    """Rows idx -> (x1 (b, T, D), points (b, n, 4), start (b, D), goal (b, D)), all normalized.
+               generator: torch.Generator | None, codec=None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Rows idx -> (x1 (b, K, D), points (b, n, 4), start (b, D), goal (b, D)), all normalized.
+
+    codec: the `TrajectoryCodec` making the target x1 (None: waypoints normalized by `norm`).
 
     generator given: one random camera and random point subset per row; None: camera 0, strided points.
     """
@@ -143,18 +169,19 @@ def make_batch(data: TrainingSet, idx: torch.Tensor, num_points: int, norm: Join
     else:
         cam = torch.randint(cams, (b,), generator=generator, device=idx.device)
         pts = random_subsample(data.clouds[idx, cam], num_points, generator)
-    return (norm.normalize(data.trajectories_rad[idx]), pts, norm.normalize(data.start_rad[idx]),
-            norm.normalize(data.goal_rad[idx]))
+    q, s, g = data.trajectories_rad[idx], data.start_rad[idx], data.goal_rad[idx]
+    x1 = norm.normalize(q) if codec is None else codec.encode(q, s, g)
+    return x1, pts, norm.normalize(s), norm.normalize(g)
 
 
-def evaluate(model, data: TrainingSet, norm: JointNormalizer, batch_size: int, seed: int) -> float:
+def evaluate(model, data: TrainingSet, norm: JointNormalizer, batch_size: int, seed: int, codec=None) -> float:
     """Mean loss over a split with fixed noise (comparable across epochs)."""
     loss_fn, gen = LOSSES[model.kind], torch.Generator(data.start_rad.device).manual_seed(seed)
     total, count = 0.0, 0
     with torch.no_grad():
         for i in range(0, len(data), batch_size):
             idx = torch.arange(i, min(i + batch_size, len(data)), device=data.start_rad.device)
-            x1, pts, s, g = make_batch(data, idx, model.cfg.num_points, norm, None)
+            x1, pts, s, g = make_batch(data, idx, model.cfg.num_points, norm, None, codec)
             total += float(loss_fn(model, x1, model.encode(pts, s, g), gen)) * len(idx)
             count += len(idx)
     return total / count
@@ -174,6 +201,13 @@ def _is_best(history: list[dict], split: str) -> bool:
     return history[-1][key] <= min(h.get(key, float("inf")) for h in history)
 
 
+def _stale_epochs(history: list[dict], split: str) -> int:
+    """Epochs since the lowest `val_<split>_loss` (0 when the last epoch is the best; 0 without val)."""
+    key = f"val_{split}_loss"
+    losses = [h[key] for h in history if key in h]
+    return len(losses) - 1 - min(range(len(losses)), key=losses.__getitem__) if losses else 0
+
+
 def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingSet], config: TrainConfig,
           out_dir: str | Path, on_epoch: Callable[[int, dict], None] | None = None,
           provenance: dict | None = None) -> TrainResult:
@@ -187,13 +221,14 @@ def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingS
         raise ConfigError(f"model_kind={model_kind!r}; valid: {sorted(LOSSES)}")
     t_start, out = time.perf_counter(), Path(out_dir)
     dev = resolve_device(config.device)
-    mcfg = model_preset(config.preset)
+    mcfg = config.model_config()
     train_set, val_sets = train_set.to(dev), {k: v.to(dev) for k, v in val_sets.items()}
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(config.seed)
         model = build_network(model_kind, mcfg).to(dev)
     opt = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     norm, history, start = JointNormalizer.fit(train_set.trajectories_rad.cpu()), [], 0
+    codec = TrajectoryCodec(mcfg).fit(train_set.trajectories_rad.cpu(), train_set.start_rad.cpu(), train_set.goal_rad.cpu())
     if (out / META_FILE).is_file():
         ck = load_checkpoint(out, expect_kind=model_kind, expect_model_config=mcfg,
                              expect_train_config=config.to_dict(), device=str(dev), with_optimizer=True)
@@ -206,8 +241,10 @@ def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingS
         if ck.optimizer_state is not None:
             opt.load_state_dict(ck.optimizer_state)
         norm, history, start = ck.normalizer, list(ck.meta["history"]), int(ck.meta["epoch"])
+        codec = ck.codec
     loss_fn, steps = LOSSES[model_kind], math.ceil(len(train_set) / config.batch_size)
-    bar = tqdm(range(start, config.epochs), desc=f"train {model_kind}", disable=not config.progress,
+    stopped = bool(config.patience and history and _stale_epochs(history, BEST_SPLIT) >= config.patience)
+    bar = tqdm(range(start, start if stopped else config.epochs), desc=f"train {model_kind}", disable=not config.progress,
                initial=start, total=config.epochs)
     for epoch in bar:
         model.train()
@@ -217,7 +254,7 @@ def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingS
             for group in opt.param_groups:
                 group["lr"] = lr_at(epoch * steps + i, steps, config)
             x1, pts, s, g = make_batch(train_set, perm[i * config.batch_size:(i + 1) * config.batch_size],
-                                       mcfg.num_points, norm, gen)
+                                       mcfg.num_points, norm, gen, codec)
             loss = loss_fn(model, x1, model.encode(pts, s, g), gen)
             opt.zero_grad(set_to_none=True)
             loss.backward()
@@ -228,15 +265,17 @@ def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingS
         metrics = {"epoch": epoch, "train_loss": run_loss / steps, "lr": opt.param_groups[0]["lr"],
                    "epoch_time_s": time.perf_counter() - t_ep}
         for name, vs in val_sets.items():
-            metrics[f"val_{name}_loss"] = evaluate(model, vs, norm, config.batch_size, config.seed + 7919)
+            metrics[f"val_{name}_loss"] = evaluate(model, vs, norm, config.batch_size, config.seed + 7919, codec)
         history.append(metrics)
         save_checkpoint(out, model, norm, train_config=config.to_dict(), epoch=epoch + 1, history=history, optimizer=opt,
-                        provenance={**(provenance or {}), "selection": "last epoch"})
+                        provenance={**(provenance or {}), "selection": "last epoch"}, target_normalizer=codec.target)
         if _is_best(history, BEST_SPLIT):  # model selection on the seen validation split
             save_checkpoint(out / BEST_DIR, model, norm, train_config=config.to_dict(), epoch=epoch + 1, history=history,
-                            provenance={**(provenance or {}), "selection": SELECTION_RULE})
+                            provenance={**(provenance or {}), "selection": SELECTION_RULE}, target_normalizer=codec.target)
         bar.set_postfix(loss=f"{metrics['train_loss']:.4f}")
         if on_epoch is not None:
             on_epoch(epoch, metrics)
+        if config.patience and _stale_epochs(history, BEST_SPLIT) >= config.patience:
+            break  # early stopping; the best epoch is in out_dir/best
     bar.close()
     return TrainResult(out, model_kind, history, start, time.perf_counter() - t_start)

@@ -1,8 +1,8 @@
 """The deterministic Transformer initializer network (the paper's Transformer baseline).
 
 Sits beside `fm_model`: same condition encoders, then an encoder over condition tokens
-[level-2 PointNet++ tokens, global cloud token, start token, goal token] and a decoder whose T
-learned query tokens cross-attend to them; a linear head regresses the normalized trajectory
+[level-2 PointNet++ tokens (+ level-1 tokens with `cross_attention`), global cloud token, start
+token, goal token] and a decoder whose K learned query tokens (waypoints or control points) cross-attend to them; a linear head regresses the normalized trajectory
 (B, T, D). Trained by MSE; called as `model(cond=...)`.
 """
 
@@ -30,15 +30,16 @@ class TransformerNet(nn.Module):
         self.start_token = nn.Linear(cfg.start_dim, c)
         self.goal_token = nn.Linear(cfg.goal_dim, c)
         self.type_emb = nn.Parameter(torch.randn(4, c) * 0.02)  # cloud, global, start, goal
+        self.local_token = nn.Linear(self.encoder.cloud.local_dim, c) if cfg.cross_attention else None
 
         def layer(cls):
-            return cls(c, cfg.num_heads, int(c * cfg.mlp_ratio), dropout=0.0, activation="gelu",
+            return cls(c, cfg.num_heads, int(c * cfg.mlp_ratio), dropout=cfg.dropout, activation="gelu",
                        batch_first=True, norm_first=True)
 
         self.cond_encoder = nn.TransformerEncoder(layer(nn.TransformerEncoderLayer), cfg.tf_encoder_layers,
                                                   enable_nested_tensor=False)
         self.decoder = nn.TransformerDecoder(layer(nn.TransformerDecoderLayer), cfg.tf_decoder_layers)
-        self.queries = nn.Parameter(torch.randn(1, cfg.horizon, c) * 0.02)
+        self.queries = nn.Parameter(torch.randn(1, cfg.num_tokens, c) * 0.02)
         self.norm = nn.LayerNorm(c)
         self.head = nn.Linear(c, cfg.dof)
 
@@ -56,6 +57,8 @@ class TransformerNet(nn.Module):
             (self.start_token(s) + self.type_emb[2]).unsqueeze(1),
             (self.goal_token(e) + self.type_emb[3]).unsqueeze(1),
         ], dim=1)  # (B, P2 + 3, C)
+        if self.local_token is not None:
+            memory = torch.cat([memory, self.local_token(cond.local_tokens) + self.type_emb[0]], dim=1)  # (B, P2+3+P1, C)
         memory = self.cond_encoder(memory)
         h = self.decoder(self.queries.expand(emb.shape[0], -1, -1), memory)
         return self.head(self.norm(h))
