@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from fmlog.check import configs_in_collision
 from fmlog.check import check
 from fmlog.field import PrimitiveSdf, VoxelSdf
 from fmlog.optimize import OptimizeConfig, TrajectoryCost, optimize
@@ -130,7 +131,7 @@ def main(argv=None) -> int:
     t_all = time.perf_counter()
     for env in envs:
         for seed in range(args.first_seed, args.first_seed + args.per_family):
-            problem = sample_problem(env, seed)
+            problem = sample_problem(env, seed, in_collision=configs_in_collision)
             field = PrimitiveSdf(problem.obstacles) if args.field == "primitive" else voxel_field(problem, args.cache)
             line = f"env {env} seed {seed}:"
             cost_grad.append(cost_grad_time_s(problem, field, cfg, seeds_for(problem, "linear-batch", args.seeds)))

@@ -16,6 +16,7 @@ from collections import defaultdict
 
 import numpy as np
 
+from fmlog.check import configs_in_collision
 from fmlog.reconstruct import ReconstructConfig, reconstruct, score_reconstruction
 from fmlog.render import RenderConfig, render
 from fmlog.scene import sample_problem
@@ -42,7 +43,7 @@ def main() -> None:
     for env in args.families:
         st = stats[env]
         for seed in range(args.problems):
-            problem = sample_problem(env, seed)
+            problem = sample_problem(env, seed, in_collision=configs_in_collision)
             rng = np.random.default_rng(seed)
             res = render(problem, rcfg, rng)
             st["image_s"] += res.image_s

@@ -14,6 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from fmlog.check import configs_in_collision
 from fmlog.pipeline.plan import PlanConfig
 from fmlog.pipeline.plan_command import plan_to_dir
 from fmlog.render import RenderConfig
@@ -34,7 +35,7 @@ def main() -> None:
     walls = {True: [], False: []}
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(args.problems):
-            problem = sample_problem(1 + i % 7, 500 + i)
+            problem = sample_problem(1 + i % 7, 500 + i, in_collision=configs_in_collision)
             for r in range(args.repeats):
                 for record in ((True, False) if r % 2 == 0 else (False, True)):
                     t0 = time.perf_counter()

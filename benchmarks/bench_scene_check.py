@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 
+from fmlog.check import configs_in_collision
 from fmlog.check import check
 from fmlog.scene import FAMILY_NAMES, sample_problem
 
@@ -23,7 +24,7 @@ def main(n: int = 100) -> None:
         times, infeasible = [], []
         for seed in range(n):
             t0 = time.perf_counter()
-            p = sample_problem(env, seed)
+            p = sample_problem(env, seed, in_collision=configs_in_collision)
             times.append(time.perf_counter() - t0)
             traj = np.linspace(p.start_rad, p.goal_rad, 128)
             v = check(p, traj)

@@ -14,6 +14,8 @@ import warnings
 import polars as pl
 
 from fmlog.errors import RecordingError
+from fmlog.scene.types import SEEN_ENVS, UNSEEN_ENVS
+from fmlog.seed.registry import INITIALIZER_NAMES, INITIALIZERS
 
 # column -> dtype of an eval row (see fmlog.pipeline.eval.evaluate_problem)
 EVAL_SCHEMA: dict[str, pl.DataType] = {
@@ -25,15 +27,18 @@ EVAL_SCHEMA: dict[str, pl.DataType] = {
 KEY = ("problem_id", "init", "budget")
 SPLITS = ("seen", "unseen")
 
-# our initializer name -> the paper's method label
-PAPER_METHOD = {
-    "linear": "Linear Interpolation", "linear-batch": "Linear Interpolation-batch",
-    "transformer": "Transformer", "transformer-batch": "Transformer-batch",
-    "fm-1": "FM 1-step", "fm-2": "FM 2-step",
-}
-INITS = tuple(PAPER_METHOD)
-SEEN_GROUP, UNSEEN_GROUP = "Seen (Env 1-6)", "Unseen (Env 7)"
-GROUPS = tuple(f"Env {e}" for e in range(1, 7)) + (SEEN_GROUP, UNSEEN_GROUP)
+# our initializer name -> the paper's method label (from the registry, in the paper's order)
+PAPER_METHOD = {name: spec.paper_label for name, spec in INITIALIZERS.items()}
+INITS = INITIALIZER_NAMES
+
+
+def _envs_label(envs: tuple[int, ...]) -> str:
+    """(1, ..., 6) -> "Env 1-6"; (7,) -> "Env 7" (the paper's group labels)."""
+    return f"Env {envs[0]}" if len(envs) == 1 else f"Env {envs[0]}-{envs[-1]}"
+
+
+SEEN_GROUP, UNSEEN_GROUP = f"Seen ({_envs_label(SEEN_ENVS)})", f"Unseen ({_envs_label(UNSEEN_ENVS)})"
+GROUPS = tuple(f"Env {e}" for e in SEEN_ENVS) + (SEEN_GROUP, UNSEEN_GROUP)
 
 
 def load_eval(paths_or_dir, quiet_salvage: bool = False) -> pl.DataFrame:

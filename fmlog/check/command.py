@@ -38,9 +38,10 @@ def load_trajectory(path: Path) -> np.ndarray:
 
 
 def run(args: argparse.Namespace) -> int:
+    from fmlog.check import configs_in_collision
     from fmlog.scene.io import load_problem
 
-    problem = load_problem(args.problem)
+    problem = load_problem(args.problem, in_collision=configs_in_collision)
     traj = load_trajectory(args.trajectory)
     from fmlog.errors import ConfigError
 

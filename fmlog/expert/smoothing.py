@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 from scipy import interpolate
 
+from fmlog.scene.types import NUM_WAYPOINTS
+
 
 def _densify(path_rad: np.ndarray, step_rad: float) -> np.ndarray:
     out = [path_rad[:1]]
@@ -27,7 +29,7 @@ def min_jerk_profile(num_waypoints: int) -> np.ndarray:
 
 
 def smooth_path(
-    path_rad: np.ndarray, num_waypoints: int = 128, smoothing: float = 1e-3, densify_step_rad: float = 0.05
+    path_rad: np.ndarray, num_waypoints: int = NUM_WAYPOINTS, smoothing: float = 1e-3, densify_step_rad: float = 0.05
 ) -> np.ndarray:
     """Smooth a waypoint path.
 

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from fmlog.errors import RecordingError
-from fmlog.pipeline.expert_problem import EXPERT_TOPIC
 from fmlog.pipeline.presets import split_of
+from fmlog.record import topics as tp
 
 SPLITS = ("train", "val", "unseen")
 
@@ -92,7 +92,7 @@ def load_dataset(folder, val_fraction: float | None = None) -> ExpertDataset:
     seen, rows = set(), []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        for b in iter_bundles(mcap_paths(folder), EXPERT_TOPIC):
+        for b in iter_bundles(mcap_paths(folder), tp.DATASET_EXPERT):
             pid = b.attrs["problem_id"]
             if pid in seen:
                 continue
@@ -102,7 +102,7 @@ def load_dataset(folder, val_fraction: float | None = None) -> ExpertDataset:
         if "unfinished" not in str(w.message) and ".part" not in str(w.message):
             warnings.warn(w.message, stacklevel=2)
     if not rows:
-        raise RecordingError(f"{folder}: no {EXPERT_TOPIC} problems in its recordings; run `fmlog generate --out {folder}`")
+        raise RecordingError(f"{folder}: no {tp.DATASET_EXPERT} problems in its recordings; run `fmlog generate --out {folder}`")
     env = np.array([int(b.attrs["env"]) for b in rows])
     seed = np.array([int(b.attrs["seed"]) for b in rows])
     split = np.empty(len(rows), dtype=object)

@@ -27,9 +27,10 @@ def builtin_problem_path() -> Path:
 def run(args) -> int:
     from fmlog.pipeline.plan import PlanConfig
     from fmlog.pipeline.plan_command import plan_to_dir
+    from fmlog.check import configs_in_collision
     from fmlog.scene import load_problem
 
-    problem = load_problem(args.problem or builtin_problem_path())
+    problem = load_problem(args.problem or builtin_problem_path(), in_collision=configs_in_collision)
     out = Path(args.out)
     results = []
     for init in [x.strip() for x in args.inits.split(",") if x.strip()]:

@@ -25,15 +25,15 @@ from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
 from fmlog.pipeline.rng import StageSeeds
 from fmlog.pipeline.shards import run_sharded
 from fmlog.render import RenderConfig
+from fmlog.seed.registry import INITIALIZER_NAMES
+from fmlog.record import topics as tp
 
-INITS = ("linear", "linear-batch", "transformer", "transformer-batch", "fm-1", "fm-2")
-DONE_TOPIC = "/eval/problem"
 SPLIT_OF = {"seen": "val", "unseen": "unseen"}  # evaluation split -> dataset split
 
 
 @dataclass(frozen=True)
 class EvalConfig:
-    inits: tuple[str, ...] = INITS
+    inits: tuple[str, ...] = INITIALIZER_NAMES
     budgets: tuple[int, ...] = (0, 5, 25, 100)
     splits: tuple[str, ...] = ("seen", "unseen")
     num_seeds: int = 10
@@ -101,7 +101,7 @@ def finished(out_dir) -> set[str]:
         return set()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return {b.attrs["problem_id"] for b in iter_bundles(mcap_paths(out_dir), DONE_TOPIC)}
+        return {b.attrs["problem_id"] for b in iter_bundles(mcap_paths(out_dir), tp.EVAL_PROBLEM)}
 
 
 def load_initializers(config: EvalConfig) -> dict:
@@ -114,9 +114,10 @@ def load_initializers(config: EvalConfig) -> dict:
 
 def evaluate_problem(item: dict, rec, initializers: dict, config: EvalConfig) -> dict:
     """Perceive once, then every initializer at every budget; returns a summary for the progress bar."""
+    from fmlog.check import configs_in_collision
     from fmlog.scene import problem_from_dict
 
-    problem = problem_from_dict(item["problem"], where=item["problem_id"])
+    problem = problem_from_dict(item["problem"], where=item["problem_id"], in_collision=configs_in_collision)
     seeds = StageSeeds.derive(problem_seed(problem.env, problem.seed))
     base = {"env": item["env"], "seed": item["seed"], "split": item["split"], "problem_id": item["problem_id"]}
     solved = {}
@@ -134,7 +135,7 @@ def evaluate_problem(item: dict, rec, initializers: dict, config: EvalConfig) ->
                                      "planning_s": out.times_s["seed"] + bo.optimize_time_s,
                                      "perception_s": perceive_s})
             solved[name] = out.by_budget[max(config.budgets)].success
-        rec.arrays(DONE_TOPIC, {**base, "solved": solved}, done=np.ones(1, dtype=bool))
+        rec.arrays(tp.EVAL_PROBLEM, {**base, "solved": solved}, done=np.ones(1, dtype=bool))
         rec.flush()
     return {**base, **{f"solved_{k}": v for k, v in solved.items()}}
 

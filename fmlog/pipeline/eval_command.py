@@ -7,11 +7,14 @@ import sys
 
 
 def add_arguments(p) -> None:
-    from fmlog.pipeline.eval import INITS
+    from fmlog.scene.types import SEEN_ENVS, UNSEEN_ENVS
+    from fmlog.seed.registry import INITIALIZER_NAMES, NAMES_HELP
 
     p.add_argument("--data", required=True, help="dataset folder written by `fmlog generate`")
-    p.add_argument("--splits", default="seen,unseen", help="seen (val of envs 1-6) and/or unseen (env 7)")
-    p.add_argument("--inits", default=",".join(INITS), help=f"comma list (default {','.join(INITS)})")
+    p.add_argument("--splits", default="seen,unseen",
+                   help=f"seen (val of envs {','.join(map(str, SEEN_ENVS))}) and/or unseen (env {','.join(map(str, UNSEEN_ENVS))})")
+    p.add_argument("--inits", default=",".join(INITIALIZER_NAMES),
+                   help=f"comma list of {NAMES_HELP} (default {','.join(INITIALIZER_NAMES)})")
     p.add_argument("--iters", default="0,5,25,100", help="iteration budgets, read off one run (default 0,5,25,100)")
     p.add_argument("--seeds", type=int, default=10, help="seeds per batched initializer (default 10)")
     p.add_argument("--limit", type=int, default=0, help="at most this many problems per env and split (0 = all)")

@@ -24,9 +24,8 @@ from fmlog.render import render
 from fmlog.robot import load_ur5e
 from fmlog.scene import problem_to_dict, sample_problem
 from fmlog.segment import SegmentConfig, segment
+from fmlog.record import topics as tp
 
-EXPERT_TOPIC = "/dataset/expert"
-FAILURE_TOPIC = "/dataset/failure"
 
 
 def problem_seed(env: int, seed: int) -> int:
@@ -71,7 +70,7 @@ def solve_expert(problem, preset: GeneratePreset, rec):
         times["refine_s"] = out.time_s
         rec.metrics("refine", out.summary())
         q = out.trajectories_rad.detach().cpu().double().numpy()
-        rec.trajectories("/expert/refined", q.astype(np.float32), ee_paths(q))
+        rec.trajectories(tp.EXPERT_REFINED, q.astype(np.float32), ee_paths(q))
     with rec.stage("check"):
         t0 = time.perf_counter()
         order = np.argsort(out.cost.detach().cpu().numpy())
@@ -117,7 +116,7 @@ def observe(problem, preset: GeneratePreset, rec, rng: np.random.Generator):
 def generate_one(env: int, seed: int, preset: GeneratePreset, rec) -> dict:
     """Generate, record and return the summary of problem (env, seed)."""
     t0 = time.perf_counter()
-    problem = sample_problem(env, seed)
+    problem = sample_problem(env, seed, in_collision=configs_in_collision)
     with rec.set_problem(problem.problem_id):
         rec.scene(problem)
         traj, reason, times = solve_expert(problem, preset, rec)
@@ -132,9 +131,9 @@ def generate_one(env: int, seed: int, preset: GeneratePreset, rec) -> dict:
         attrs = {"env": env, "seed": seed, "problem_id": problem.problem_id, "reason": reason,
                  "problem": problem_to_dict(problem), **times}
         if clouds is None:
-            rec.arrays(FAILURE_TOPIC, attrs, start_rad=np.asarray(problem.start_rad), goal_rad=np.asarray(problem.goal_rad))
+            rec.arrays(tp.DATASET_FAILURE, attrs, start_rad=np.asarray(problem.start_rad), goal_rad=np.asarray(problem.goal_rad))
         else:
-            rec.arrays(EXPERT_TOPIC, attrs, trajectory_rad=traj.astype(np.float32),
+            rec.arrays(tp.DATASET_EXPERT, attrs, trajectory_rad=traj.astype(np.float32),
                        start_rad=np.asarray(problem.start_rad, dtype=np.float64),
                        goal_rad=np.asarray(problem.goal_rad, dtype=np.float64),
                        clouds=clouds, K=K, T_base_cam=T)

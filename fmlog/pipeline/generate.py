@@ -16,9 +16,10 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fmlog.pipeline.expert_problem import EXPERT_TOPIC, FAILURE_TOPIC, generate_one
+from fmlog.pipeline.expert_problem import generate_one
 from fmlog.pipeline.presets import GeneratePreset
 from fmlog.pipeline.shards import run_sharded
+from fmlog.record import topics as tp
 
 DATASET_FILE = "dataset.json"
 
@@ -50,7 +51,7 @@ def scan(out_dir) -> dict[tuple[int, int], bool]:
         return done
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # unfinished shards of a killed run are expected here
-        for topic, kept in ((EXPERT_TOPIC, True), (FAILURE_TOPIC, False)):
+        for topic, kept in ((tp.DATASET_EXPERT, True), (tp.DATASET_FAILURE, False)):
             for b in iter_bundles(paths, topic):
                 key = (int(b.attrs["env"]), int(b.attrs["seed"]))
                 done.setdefault(key, kept)

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from fmlog.errors import ConfigError
+from fmlog.scene.types import ENV_IDS
 
 
 def parse_envs(text: str) -> list[int]:
@@ -26,8 +27,8 @@ def parse_envs(text: str) -> list[int]:
         except ValueError:
             raise ConfigError(f"--env {text!r}: expected a family 1..7, a range like 1..7 or a list like 1,2,7") from None
         envs.update(range(lo, hi + 1))
-    if not envs or min(envs) < 1 or max(envs) > 7:
-        raise ConfigError(f"--env {text!r}: families are 1..7")
+    if not envs or not envs <= set(ENV_IDS):
+        raise ConfigError(f"--env {text!r}: families are {ENV_IDS[0]}..{ENV_IDS[-1]}")
     return sorted(envs)
 
 

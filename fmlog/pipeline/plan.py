@@ -22,9 +22,8 @@ from fmlog.render import RenderConfig, render
 from fmlog.scene.types import Problem
 from fmlog.seed import SeedCondition, make_initializer
 from fmlog.segment import SegmentConfig, segment
+from fmlog.record import topics as tp
 
-SDF_TOPIC = "/perception/sdf"
-INPUTS_TOPIC = "/plan/inputs"
 
 
 @dataclass(frozen=True)
@@ -119,16 +118,16 @@ def perceive(problem: Problem, config: PlanConfig, rec, seeds: StageSeeds, camer
         seg = segment(view.depth_m, view.segmentation, view.K, view.T_base_cam, problem.start_rad,
                       config.segment, seeds.numpy("segment"), camera=f"camera {config.camera}")
         times["segment"] = time.perf_counter() - t0
-        rec.points("/perception/points_full", seg.xyz_m, seg.labels, camera=config.camera)
-        rec.points("/perception/points", seg.points[:, :3], seg.points[:, 3].astype(np.int32))
+        rec.points(tp.PERCEPTION_POINTS_FULL, seg.xyz_m, seg.labels, camera=config.camera)
+        rec.points(tp.PERCEPTION_POINTS, seg.points[:, :3], seg.points[:, 3].astype(np.int32))
         rec.metrics("segment", seg.summary())
     with rec.stage("reconstruct"):
         t0 = time.perf_counter()
         rc = reconstruct(seg.obstacle_xyz_m, view.T_base_cam, config.reconstruct)
         times["reconstruct"] = time.perf_counter() - t0
         if len(rc.mesh_triangles):
-            rec.mesh("/perception/mesh", rc.mesh_vertices_m, rc.mesh_triangles)
-        rec.arrays(SDF_TOPIC, {"voxel_m": float(rc.sdf.voxel_m)}, origin_m=np.asarray(rc.sdf.origin_m, dtype=np.float64),
+            rec.mesh(tp.PERCEPTION_MESH, rc.mesh_vertices_m, rc.mesh_triangles)
+        rec.arrays(tp.PERCEPTION_SDF, {"voxel_m": float(rc.sdf.voxel_m)}, origin_m=np.asarray(rc.sdf.origin_m, dtype=np.float64),
                    sdf_m=np.asarray(rc.sdf.sdf_m, dtype=np.float32))
         rec.metrics("reconstruct", rc.summary())
     return Perception(points=seg.points.astype(np.float32), sdf=rc.sdf, times_s=times)
@@ -148,8 +147,8 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
         sr = init.sample(cond, config.num_seeds, seeds.torch("seed"))
         times["seed"] = sr.time_s
         q0 = sr.trajectories_rad.detach().cpu().float().numpy()
-        rec.trajectories("/seed/trajectories", q0, ee_paths(q0), init=config.init)
-        rec.arrays(INPUTS_TOPIC, {"init": config.init, "stage_seeds": seeds.as_dict()},
+        rec.trajectories(tp.SEED_TRAJECTORIES, q0, ee_paths(q0), init=config.init)
+        rec.arrays(tp.PLAN_INPUTS, {"init": config.init, "stage_seeds": seeds.as_dict()},
                    start_rad=np.asarray(problem.start_rad), goal_rad=np.asarray(problem.goal_rad),
                    points=perception.points, seeds_rad=q0)
         rec.metrics("seed", sr.summary())
@@ -170,7 +169,7 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
             rec.iterate(h.iteration, h.cost.detach().cpu().numpy(),
                         {k: v.detach().cpu().numpy() for k, v in h.terms.items()}, q)
         q1 = res.trajectories_rad.detach().cpu().float().numpy()
-        rec.trajectories("/optimize/result", q1, ee_paths(q1), init=config.init, best_seed=int(res.best_index))
+        rec.trajectories(tp.OPTIMIZE_RESULT, q1, ee_paths(q1), init=config.init, best_seed=int(res.best_index))
         rec.metrics("optimize", res.summary())
     by_budget = {}
     with rec.stage("check"):
@@ -188,7 +187,7 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
             cost = np.zeros(len(q)) if cost is None else cost.detach().cpu().numpy()
             best = int(np.flatnonzero(feasible)[np.argmin(cost[feasible])]) if feasible.any() else int(np.argmin(cost))
             by_budget[b] = BudgetOutcome(b, feasible, best, t_opt, verdicts)
-            rec.arrays("/check/verdict", {"init": config.init, "budget": b, "best_seed": best,
+            rec.arrays(tp.CHECK_VERDICT, {"init": config.init, "budget": b, "best_seed": best,
                                           "verdicts": [v.summary() for v in verdicts]}, feasible=feasible)
             rec.metrics("check", {"init": config.init, "budget": b, "success": bool(feasible.any()),
                                   "num_feasible": int(feasible.sum()), "seed_s": times["seed"], "optimize_s": t_opt,

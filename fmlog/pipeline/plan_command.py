@@ -8,12 +8,13 @@ from pathlib import Path
 
 from fmlog.pipeline.config_io import to_dict
 from fmlog.pipeline.run_dir import CONFIG_FILE, PROBLEM_FILE, RECORDING_NAME, write_json
+from fmlog.seed.registry import NAMES_HELP
 
 
 def add_arguments(p) -> None:
     p.add_argument("--problem", required=True, help="problem JSON (see docs/problem_format.md)")
     p.add_argument("--init", default="linear-batch",
-                   help="linear, linear-batch, transformer, transformer-batch, fm-1, fm-2 (default linear-batch)")
+                   help=f"{NAMES_HELP} (default linear-batch)")
     p.add_argument("--seeds", type=int, default=10, help="number of seeds S (default 10)")
     p.add_argument("--iters", type=int, default=25, help="optimizer iteration budget (default 25; 0 = seeds only)")
     p.add_argument("--out", required=True, help="run folder (e.g. recordings/<run>/)")
@@ -26,9 +27,10 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     from fmlog.pipeline.plan import PlanConfig
+    from fmlog.check import configs_in_collision
     from fmlog.scene import load_problem
 
-    problem = load_problem(args.problem)
+    problem = load_problem(args.problem, in_collision=configs_in_collision)
     config = PlanConfig(init=args.init, num_seeds=args.seeds, iterations=args.iters, camera=args.camera,
                         run_seed=args.seed, checkpoint_dir=args.checkpoints, device=args.device)
     result = plan_to_dir(problem, config, Path(args.out), record=not args.no_record)

@@ -11,13 +11,14 @@ from dataclasses import dataclass
 from fmlog.errors import ConfigError
 from fmlog.expert import ExpertConfig
 from fmlog.render import RenderConfig
+from fmlog.scene.types import UNSEEN_ENVS
 
 
 @dataclass(frozen=True)
 class GeneratePreset:
     name: str
-    seen_per_env: int  # kept problems per env 1..6 (train + val)
-    unseen: int  # kept problems of env 7
+    seen_per_env: int  # kept problems per seen env (SEEN_ENVS; train + val)
+    unseen: int  # kept problems per unseen env (UNSEEN_ENVS)
     render: RenderConfig
     expert: ExpertConfig
     refine_iterations: int = 50
@@ -31,7 +32,7 @@ class GeneratePreset:
     motion_step_rad: float = 0.05  # edge check resolution of the expert (the checker then uses 0.01)  # stop an env after this many attempts per wanted problem
 
     def wanted(self, env: int) -> int:
-        return self.unseen if env == 7 else self.seen_per_env
+        return self.unseen if env in UNSEEN_ENVS else self.seen_per_env
 
 
 GENERATE_PRESETS: dict[str, GeneratePreset] = {
@@ -56,7 +57,7 @@ def generate_preset(name: str) -> GeneratePreset:
 
 def split_of(env: int, rank: int, count: int, val_fraction: float) -> str:
     """Split of the problem ranked `rank` (by seed) among `count` kept problems of `env`."""
-    if env == 7:
+    if env in UNSEEN_ENVS:
         return "unseen"
     n_val = int(round(count * val_fraction))
     return "val" if rank >= count - n_val else "train"

@@ -16,8 +16,9 @@ import torch
 
 from fmlog.errors import RecordingError
 from fmlog.pipeline.config_io import from_dict
-from fmlog.pipeline.plan import INPUTS_TOPIC, SDF_TOPIC, PlanConfig
+from fmlog.pipeline.plan import PlanConfig
 from fmlog.pipeline.run_dir import CONFIG_FILE, recording_path
+from fmlog.record import topics as tp
 
 
 @dataclass
@@ -54,7 +55,7 @@ def replay(run_dir) -> ReplayResult:
     if not cfg_path.exists():
         raise RecordingError(f"{run_dir}: no {CONFIG_FILE}; expected the folder written by `fmlog plan --out`")
     config: PlanConfig = from_dict(PlanConfig, json.loads(cfg_path.read_text()), where=str(cfg_path))
-    inputs, sdf_b, result = _one(mcap, INPUTS_TOPIC), _one(mcap, SDF_TOPIC), _one(mcap, "/optimize/result")
+    inputs, sdf_b, result = _one(mcap, tp.PLAN_INPUTS), _one(mcap, tp.PERCEPTION_SDF), _one(mcap, tp.OPTIMIZE_RESULT)
     seeds = inputs.attrs["stage_seeds"]
     t0 = time.perf_counter()
     seeds_identical = None

@@ -19,6 +19,7 @@ import numpy as np
 
 from fmlog.errors import RecordingError
 from fmlog.record import schema as own
+from fmlog.record import topics as tp
 
 
 @dataclass
@@ -135,7 +136,7 @@ def read_metrics(paths):
 
     rows = []
     for path in mcap_paths(paths):
-        for _, channel, message in iter_raw(path, ["/metrics"]):
+        for _, channel, message in iter_raw(path, [tp.METRICS]):
             try:
                 run, pid, stage, values = own.decode_metrics(message.data)
             except Exception as err:  # noqa: BLE001 - see _to_bundle

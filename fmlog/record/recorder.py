@@ -134,14 +134,14 @@ class Recorder:
                  "problem_id": problem.problem_id,
                  "obstacles": [{"kind": o.kind, "size_m": list(o.size_m), "position_m": list(o.position_m),
                                 "quat_wxyz": list(o.quat_wxyz), "name": o.name} for o in problem.obstacles]}
-        self._bundle("/scene/problem", attrs, {"start_rad": np.asarray(problem.start_rad),
+        self._bundle(tp.SCENE_PROBLEM, attrs, {"start_rad": np.asarray(problem.start_rad),
                                                "goal_rad": np.asarray(problem.goal_rad)})
         if self._mcap is not None:
             t = self._now()
-            self._write("/scene/obstacles", "foxglove.SceneUpdate",
+            self._write(tp.SCENE_OBSTACLES, "foxglove.SceneUpdate",
                         fx.obstacles_update(problem.obstacles, t).SerializeToString(), t)
-            for topic, q, rgba in (("/scene/robot", problem.start_rad, (1.0, 0.55, 0.0, 1.0)),
-                                   ("/scene/goal", problem.goal_rad, (0.3, 0.85, 0.45, 0.4))):
+            for topic, q, rgba in ((tp.SCENE_ROBOT, problem.start_rad, (1.0, 0.55, 0.0, 1.0)),
+                                   (tp.SCENE_GOAL, problem.goal_rad, (0.3, 0.85, 0.45, 0.4))):
                 p0, p1, r, _ = robot_capsules(q)
                 up = fx.capsules_update(topic.rsplit("/", 1)[1], p0, p1, r, t, rgba,
                                         {"q_rad": np.asarray(q, dtype=float).tolist()})
@@ -219,14 +219,14 @@ class Recorder:
             arrays["q_rad"] = _shape("q_rad", q_rad, 3)
         if ee_path_m is not None:
             arrays["ee_path_m"] = _shape("ee_path_m", ee_path_m, 3, 3)
-        self._bundle("/optimize/iterate", {"iteration": int(iteration), "opt_iter": self._opt_iter,
+        self._bundle(tp.OPTIMIZE_ITERATE, {"iteration": int(iteration), "opt_iter": self._opt_iter,
                                            "optimization": self._opt_index, "stage": self._stage}, arrays)
         if self._rerun is not None:
             self._rerun.set_time(tp.TIMELINE_OPT_ITER, self._opt_iter)
             self._rerun.set_time(tp.TIMELINE_OPT_ITER_LOCAL, int(iteration))
             self._rerun.iterate(cost, terms)
             if q_rad is not None or ee_path_m is not None:
-                self._rerun.paths("/optimize/iterate/paths", q_rad, ee_path_m)
+                self._rerun.paths(f"{tp.OPTIMIZE_ITERATE}/paths", q_rad, ee_path_m)
 
     def arrays(self, topic: str, attrs: dict | None = None, **arrays) -> None:
         """A generic bundle of named numpy arrays + JSON-able attrs (MCAP only)."""
@@ -238,7 +238,7 @@ class Recorder:
         if bad:
             raise RecordingError(f"metrics of stage {stage!r} must be flat scalars; got {bad}")
         if self._mcap is not None:
-            self._write("/metrics", own.METRICS, own.encode_metrics(self.run, self.problem_id, stage, summary))
+            self._write(tp.METRICS, own.METRICS, own.encode_metrics(self.run, self.problem_id, stage, summary))
         if self._rerun is not None:
             self._rerun.metrics(stage, summary)
 
@@ -247,7 +247,7 @@ class Recorder:
 
         if self._mcap is not None:
             t = self._now()
-            self._write("/log", "foxglove.Log", fx.log(text, level, self.run, t).SerializeToString(), t)
+            self._write(tp.LOG, "foxglove.Log", fx.log(text, level, self.run, t).SerializeToString(), t)
         if self._rerun is not None:
             self._rerun.log(text, level)
 

@@ -23,25 +23,26 @@ ROBOT_RGBA = (255, 140, 0, 255)
 GOAL_RGBA = (80, 220, 120, 110)
 OBSTACLE_RGBA = (60, 160, 255, 200)
 TABLE_RGBA = (150, 130, 110, 255)
+# entity trees drawn in the 3-D view
+_SCENE_ROOTS = (tp.SCENE, tp.PERCEPTION_POINTS, tp.PERCEPTION_MESH, tp.SEED, tp.OPTIMIZE, tp.CAMERA)
 
 
 def blueprint(num_cameras: int) -> rrb.Blueprint:
     """3-D scene | (row of depth images over the cost plots, on the `opt_iter` timeline)."""
-    cams = [rrb.Spatial2DView(name=f"camera {i} depth", origin=f"/camera/{i}", contents=["$origin/depth"])
+    cams = [rrb.Spatial2DView(name=f"camera {i} depth", origin=f"{tp.CAMERA}/{i}", contents=["$origin/depth"])
             for i in range(num_cameras)]
     right = [rrb.Grid(*cams, name="depth", grid_columns=min(num_cameras, 3))] if cams else []
     right.append(rrb.Horizontal(
-        rrb.TimeSeriesView(name="cost per seed", origin="/optimize/iterate/cost",
+        rrb.TimeSeriesView(name="cost per seed", origin=f"{tp.OPTIMIZE_ITERATE}/cost",
                            plot_legend=rrb.PlotLegend(visible=False)),
-        rrb.TimeSeriesView(name="cost terms", origin="/optimize/iterate/terms",
+        rrb.TimeSeriesView(name="cost terms", origin=f"{tp.OPTIMIZE_ITERATE}/terms",
                            plot_legend=rrb.PlotLegend(visible=False))))
-    hidden = [f"- /camera/{i}/{kind}" for i in range(num_cameras) for kind in ("depth", "segmentation")]
+    hidden = [f"- {tp.camera_topic(i, kind)}" for i in range(num_cameras) for kind in ("depth", "segmentation")]
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(
                 name="scene", origin="/",
-                contents=["/scene/**", "/perception/points/**", "/perception/mesh/**", "/seed/**", "/optimize/**",
-                          "/camera/**", *hidden],
+                contents=[f"{t}/**" for t in _SCENE_ROOTS] + hidden,
                 eye_controls=rrb.archetypes.EyeControls3D(position=(2.2, -1.6, 1.5), look_target=(0.3, 0.0, 0.2),
                                                           eye_up=(0.0, 0.0, 1.0)),
             ),
@@ -70,12 +71,12 @@ class RerunStream:
         self.rec.send_recording_name(run)
         self.rec.send_property("fmlog", rr.AnyValues(**{k: v if isinstance(v, str) else json.dumps(v)
                                                          for k, v in metadata.items()}))
-        self.rec.log("/run/metadata", rr.TextDocument("```json\n" + json.dumps(metadata, indent=2) + "\n```",
+        self.rec.log(tp.RUN_METADATA, rr.TextDocument("```json\n" + json.dumps(metadata, indent=2) + "\n```",
                                                       media_type=rr.MediaType.MARKDOWN), static=True)
         self.rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self.set_time(tp.TIMELINE_OPT_ITER, 0)  # so pre-optimization data shows on the opt_iter timeline
-        self.rec.log("/camera", _classes(tp.SEGMENTATION_CLASSES), static=True)
-        self.rec.log("/perception", _classes(tp.POINT_CLASSES), static=True)
+        self.rec.log(tp.CAMERA, _classes(tp.SEGMENTATION_CLASSES), static=True)
+        self.rec.log(tp.PERCEPTION, _classes(tp.POINT_CLASSES), static=True)
 
     def set_time(self, timeline: str, value: int) -> None:
         self.rec.set_time(timeline, sequence=int(value))
@@ -90,7 +91,7 @@ class RerunStream:
             quats = [rr.Quaternion(xyzw=[*o.quat_wxyz[1:], o.quat_wxyz[0]]) for o in sel]
             colors = [TABLE_RGBA if o.name == "table" else OBSTACLE_RGBA for o in sel]
             labels = [o.name or f"{kind}{i}" for i, o in enumerate(sel)]
-            path = f"/scene/obstacles/{kind}es" if kind == "box" else f"/scene/obstacles/{kind}s"
+            path = f"{tp.SCENE_OBSTACLES}/{kind}es" if kind == "box" else f"{tp.SCENE_OBSTACLES}/{kind}s"
             if kind == "box":
                 arch = rr.Boxes3D(sizes=[o.size_m for o in sel], centers=centers, quaternions=quats,
                                   colors=colors, labels=labels, fill_mode="solid", show_labels=False)
@@ -102,10 +103,10 @@ class RerunStream:
                 arch = rr.Ellipsoids3D(radii=[[o.size_m[0]] * 3 for o in sel], centers=centers, colors=colors,
                                        labels=labels, fill_mode="solid", show_labels=False)
             self.rec.log(path, arch, static=True)
-        self._robot("/scene/robot", problem.start_rad, ROBOT_RGBA)
-        self._robot("/scene/goal", problem.goal_rad, GOAL_RGBA)
+        self._robot(tp.SCENE_ROBOT, problem.start_rad, ROBOT_RGBA)
+        self._robot(tp.SCENE_GOAL, problem.goal_rad, GOAL_RGBA)
         ee = ee_positions(problem.goal_rad)
-        self.rec.log("/scene/goal/ee", rr.Points3D([ee], radii=0.02, colors=[(40, 200, 80)], labels=["goal"]),
+        self.rec.log(f"{tp.SCENE_GOAL}/ee", rr.Points3D([ee], radii=0.02, colors=[(40, 200, 80)], labels=["goal"]),
                      static=True)
 
     def _robot(self, path: str, q_rad, rgba) -> None:
@@ -116,7 +117,7 @@ class RerunStream:
                                          colors=[rgba] * len(r), labels=names, show_labels=False), static=True)
 
     def camera(self, i: int, depth_m, segmentation, K, T_base_cam) -> None:
-        base = f"/camera/{int(i)}"
+        base = f"{tp.CAMERA}/{int(i)}"
         T = np.asarray(T_base_cam, dtype=np.float64)
         h, w = depth_m.shape
         self.rec.log(base, rr.Transform3D(translation=T[:3, 3], mat3x3=T[:3, :3]),
@@ -138,17 +139,17 @@ class RerunStream:
         self.rec.log(topic, rr.LineStrips3D(ee, radii=0.003))
 
     def iterate(self, cost, terms: dict) -> None:
-        self.rec.log("/optimize/iterate/cost", rr.Scalars(np.asarray(cost, dtype=np.float64)))
+        self.rec.log(f"{tp.OPTIMIZE_ITERATE}/cost", rr.Scalars(np.asarray(cost, dtype=np.float64)))
         for name, v in terms.items():
-            self.rec.log(f"/optimize/iterate/terms/{name}", rr.Scalars(np.asarray(v, dtype=np.float64)))
+            self.rec.log(f"{tp.OPTIMIZE_ITERATE}/terms/{name}", rr.Scalars(np.asarray(v, dtype=np.float64)))
 
     def metrics(self, stage: str, summary: dict) -> None:
         for k, v in summary.items():
             if isinstance(v, (bool, int, float, np.number)) and not isinstance(v, str):
-                self.rec.log(f"/metrics/{stage}/{k}", rr.Scalars(float(v)))
+                self.rec.log(f"{tp.METRICS}/{stage}/{k}", rr.Scalars(float(v)))
 
     def log(self, text: str, level: str) -> None:
-        self.rec.log("/log", rr.TextLog(text, level=level.upper()))
+        self.rec.log(tp.LOG, rr.TextLog(text, level=level.upper()))
 
     def _send_blueprint(self) -> None:
         """A blueprint with a view per camera seen so far, when that count changed (once per stage at most)."""

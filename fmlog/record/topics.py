@@ -7,31 +7,60 @@ topics below. Analysis (`fmlog.record.read`, Polars) and the viewers (Foxglove f
 
 from __future__ import annotations
 
+# The topic names, one constant each: code elsewhere in fmlog uses these, never a literal
+# (tests/record/test_topics.py fails on a literal topic string outside this file).
+RUN_METADATA = "/run/metadata"
+SCENE = "/scene"  # entity root (Rerun views draw its subtree)
+SCENE_PROBLEM = "/scene/problem"
+SCENE_OBSTACLES = "/scene/obstacles"
+SCENE_ROBOT = "/scene/robot"
+SCENE_GOAL = "/scene/goal"
+CAMERA = "/camera"  # entity root; camera_topic(i, kind) below
+PERCEPTION = "/perception"  # entity root
+PERCEPTION_POINTS = "/perception/points"
+PERCEPTION_POINTS_FULL = "/perception/points_full"
+PERCEPTION_MESH = "/perception/mesh"
+PERCEPTION_SDF = "/perception/sdf"
+SEED = "/seed"  # entity root
+SEED_TRAJECTORIES = "/seed/trajectories"
+OPTIMIZE = "/optimize"  # entity root
+OPTIMIZE_ITERATE = "/optimize/iterate"
+OPTIMIZE_RESULT = "/optimize/result"
+CHECK_VERDICT = "/check/verdict"
+PLAN_INPUTS = "/plan/inputs"
+EXPERT_REFINED = "/expert/refined"
+DATASET_EXPERT = "/dataset/expert"
+DATASET_FAILURE = "/dataset/failure"
+EVAL_PROBLEM = "/eval/problem"
+METRICS = "/metrics"
+LOG = "/log"
+
 # topic -> (MCAP schema, Rerun archetype(s), description)
 TOPICS: dict[str, tuple[str, str, str]] = {
-    "/scene/problem": ("fmlog.ArrayBundle", "TextDocument", "start/goal [rad] + problem JSON (env, seed, obstacles); static"),
-    "/scene/obstacles": ("foxglove.SceneUpdate", "Boxes3D, Cylinders3D, Ellipsoids3D", "true obstacle primitives; static"),
-    "/scene/robot": ("foxglove.SceneUpdate", "Capsules3D", "robot collision capsules at the start configuration; static"),
-    "/scene/goal": ("foxglove.SceneUpdate", "Capsules3D, Points3D", "robot at the goal configuration + end-effector marker; static"),
-    "/camera/<i>/depth": ("foxglove.RawImage (32FC1)", "DepthImage", "depth [m], (H, W) float32"),
-    "/camera/<i>/segmentation": ("foxglove.RawImage (32SC1)", "SegmentationImage", "class ids (H, W) int32, see SEGMENTATION_CLASSES"),
-    "/camera/<i>/calibration": ("foxglove.CameraCalibration", "Pinhole", "intrinsics K (3, 3), image size"),
-    "/camera/<i>/pose": ("foxglove.FrameTransform", "Transform3D", "T_base_cam (4, 4)"),
-    "/perception/points": ("foxglove.PointCloud", "Points3D", "segmented cloud xyz [m] + label (1 robot, 0 obstacle)"),
-    "/perception/points_full": ("foxglove.PointCloud", "Points3D", "full fused cloud xyz [m] + label"),
-    "/perception/mesh": ("foxglove.SceneUpdate (TriangleListPrimitive)", "Mesh3D", "reconstructed obstacle mesh [m]"),
-    "/perception/sdf": ("fmlog.ArrayBundle", "-", "voxel signed distance field + origin/voxel size"),
-    "/seed/trajectories": ("fmlog.ArrayBundle", "LineStrips3D", "initializer seeds q (S, T, D) [rad] + end-effector paths"),
-    "/optimize/iterate": ("fmlog.ArrayBundle", "Scalars, LineStrips3D", "per-iteration cost (S,), cost terms, optional q; timeline opt_iter"),
-    "/optimize/result": ("fmlog.ArrayBundle", "LineStrips3D", "optimized trajectories q (S, T, D) [rad]"),
-    "/check/verdict": ("fmlog.ArrayBundle", "-", "ground-truth feasibility per seed (+ budget, verdict details)"),
-    "/plan/inputs": ("fmlog.ArrayBundle", "-", "what replay needs: start, goal, cloud (N, 4), seeds, stage seeds"),
-    "/expert/refined": ("fmlog.ArrayBundle", "LineStrips3D", "expert trajectories after refinement on the true obstacles"),
-    "/dataset/expert": ("fmlog.ArrayBundle", "-", "one kept problem: expert trajectory (T, D), start, goal, 6 clouds (6, N, 4), K, T_base_cam"),
-    "/dataset/failure": ("fmlog.ArrayBundle", "-", "one discarded problem and why (expert failed / infeasible)"),
-    "/eval/problem": ("fmlog.ArrayBundle", "-", "an evaluated problem is complete (resume marker)"),
-    "/metrics": ("fmlog.Metrics", "Scalars", "one row per stage summary: run, stage, flat scalars"),
-    "/log": ("foxglove.Log", "TextLog", "human-readable log lines"),
+    RUN_METADATA: ("MCAP metadata record \"fmlog\"", "TextDocument", "run id, version, git revision, resolved config; static"),
+    SCENE_PROBLEM: ("fmlog.ArrayBundle", "TextDocument", "start/goal [rad] + problem JSON (env, seed, obstacles); static"),
+    SCENE_OBSTACLES: ("foxglove.SceneUpdate", "Boxes3D, Cylinders3D, Ellipsoids3D", "true obstacle primitives; static"),
+    SCENE_ROBOT: ("foxglove.SceneUpdate", "Capsules3D", "robot collision capsules at the start configuration; static"),
+    SCENE_GOAL: ("foxglove.SceneUpdate", "Capsules3D, Points3D", "robot at the goal configuration + end-effector marker; static"),
+    CAMERA + "/<i>/depth": ("foxglove.RawImage (32FC1)", "DepthImage", "depth [m], (H, W) float32"),
+    CAMERA + "/<i>/segmentation": ("foxglove.RawImage (32SC1)", "SegmentationImage", "class ids (H, W) int32, see SEGMENTATION_CLASSES"),
+    CAMERA + "/<i>/calibration": ("foxglove.CameraCalibration", "Pinhole", "intrinsics K (3, 3), image size"),
+    CAMERA + "/<i>/pose": ("foxglove.FrameTransform", "Transform3D", "T_base_cam (4, 4)"),
+    PERCEPTION_POINTS: ("foxglove.PointCloud", "Points3D", "segmented cloud xyz [m] + label (1 robot, 0 obstacle)"),
+    PERCEPTION_POINTS_FULL: ("foxglove.PointCloud", "Points3D", "full fused cloud xyz [m] + label"),
+    PERCEPTION_MESH: ("foxglove.SceneUpdate (TriangleListPrimitive)", "Mesh3D", "reconstructed obstacle mesh [m]"),
+    PERCEPTION_SDF: ("fmlog.ArrayBundle", "-", "voxel signed distance field + origin/voxel size"),
+    SEED_TRAJECTORIES: ("fmlog.ArrayBundle", "LineStrips3D", "initializer seeds q (S, T, D) [rad] + end-effector paths"),
+    OPTIMIZE_ITERATE: ("fmlog.ArrayBundle", "Scalars, LineStrips3D", "per-iteration cost (S,), cost terms, optional q; timeline opt_iter"),
+    OPTIMIZE_RESULT: ("fmlog.ArrayBundle", "LineStrips3D", "optimized trajectories q (S, T, D) [rad]"),
+    CHECK_VERDICT: ("fmlog.ArrayBundle", "-", "ground-truth feasibility per seed (+ budget, verdict details)"),
+    PLAN_INPUTS: ("fmlog.ArrayBundle", "-", "what replay needs: start, goal, cloud (N, 4), seeds, stage seeds"),
+    EXPERT_REFINED: ("fmlog.ArrayBundle", "LineStrips3D", "expert trajectories after refinement on the true obstacles"),
+    DATASET_EXPERT: ("fmlog.ArrayBundle", "-", "one kept problem: expert trajectory (T, D), start, goal, 6 clouds (6, N, 4), K, T_base_cam"),
+    DATASET_FAILURE: ("fmlog.ArrayBundle", "-", "one discarded problem and why (expert failed / infeasible)"),
+    EVAL_PROBLEM: ("fmlog.ArrayBundle", "-", "an evaluated problem is complete (resume marker)"),
+    METRICS: ("fmlog.Metrics", "Scalars", "one row per stage summary: run, stage, flat scalars"),
+    LOG: ("foxglove.Log", "TextLog", "human-readable log lines"),
 }
 
 # Class ids of `/camera/<i>/segmentation` images (Rerun AnnotationContext at /camera).
@@ -55,4 +84,4 @@ TIMELINE_PROBLEM = "problem"  # +1 per `Recorder.set_problem`
 
 def camera_topic(i: int, kind: str) -> str:
     """`/camera/<i>/<kind>`, kind in depth, segmentation, calibration, pose."""
-    return f"/camera/{int(i)}/{kind}"
+    return f"{CAMERA}/{int(i)}/{kind}"

@@ -1,10 +1,35 @@
 """Scene suite: seven procedural families of cluttered workspaces and their planning problems.
 
-First stage of the data flow. `sample_problem(env, seed)` builds one problem deterministically;
-`save_problem` / `load_problem` write and validate the JSON problem format (see `fmlog.scene.io`).
+First stage of the data flow. `sample_problem(env, seed, in_collision=...)` builds one problem
+deterministically; `save_problem` / `load_problem` write and validate the JSON problem format (see
+`fmlog.scene.io`). Whether a configuration is free is asked of a collision predicate the caller
+passes (the ground truth is `fmlog.check.configs_in_collision`): the first stage does not import
+the last, and `import fmlog.scene` does not load fcl. The names below are resolved on first use, so
+`fmlog.scene.types` (the constants: waypoints, env ids) stays as light as numpy.
 """
 
-from fmlog.scene.families import FAMILY_NAMES  # noqa: F401
-from fmlog.scene.io import load_problem, problem_from_dict, problem_to_dict, save_problem  # noqa: F401
-from fmlog.scene.sampler import SceneConfig, sample_problem  # noqa: F401
-from fmlog.scene.types import NUM_WAYPOINTS, TRAJECTORY_DT_S, Obstacle, Problem  # noqa: F401
+from __future__ import annotations
+
+import importlib
+
+_EXPORTS = {
+    "FAMILY_NAMES": "fmlog.scene.families",
+    "load_problem": "fmlog.scene.io", "problem_from_dict": "fmlog.scene.io",
+    "problem_to_dict": "fmlog.scene.io", "save_problem": "fmlog.scene.io",
+    "SceneConfig": "fmlog.scene.sampler", "sample_problem": "fmlog.scene.sampler",
+    **{n: "fmlog.scene.types" for n in ("ENV_IDS", "NUM_WAYPOINTS", "SEEN_ENVS", "TRAJECTORY_DT_S", "UNSEEN_ENVS",
+                                        "CollisionPredicate", "Obstacle", "Problem")},
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str):
+    if name not in _EXPORTS:
+        raise AttributeError(f"module 'fmlog.scene' has no attribute {name!r}")
+    value = getattr(importlib.import_module(_EXPORTS[name]), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return __all__

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from fmlog.check import configs_in_collision
 from fmlog.errors import ProblemError
 from fmlog.scene.io import save_problem
 from fmlog.scene.sampler import sample_problem
@@ -17,7 +18,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    problem = sample_problem(args.env, args.seed)
+    problem = sample_problem(args.env, args.seed, in_collision=configs_in_collision)
     if not args.out.parent.is_dir():
         raise ProblemError(f"{args.out}: folder {args.out.parent} does not exist")
     save_problem(problem, args.out)

@@ -5,7 +5,7 @@ them through `load_problem`. A file is one JSON object with exactly these fields
 
     {
       "format_version": 1,                 # int, must equal fmlog.scene.types.FORMAT_VERSION
-      "env": 3,                            # int, scene family 1..7 (7 = held out, "unseen")
+      "env": 3,                            # int, scene family, one of ENV_IDS (7 = held out, "unseen")
       "seed": 42,                          # int >= 0, the sampling seed
       "start_rad": [q1, ..., q6],          # 6 finite numbers [rad], inside the joint limits
       "goal_rad":  [q1, ..., q6],          # 6 finite numbers [rad], inside the joint limits
@@ -21,7 +21,9 @@ them through `load_problem`. A file is one JSON object with exactly these fields
     }
 
 Units are metres and radians; the base frame is `base_link` (z up, table top at z = 0). Start
-and goal must also be free of obstacle and self contact (checked with `fmlog.check`). Any
+and goal must also be free of obstacle and self contact, by the collision predicate the caller
+passes (the commands pass `fmlog.check.configs_in_collision`; `in_collision=None` checks the
+structure only). Any
 violation raises `ProblemError` naming the file and the field. Floats are written with Python's
 shortest round-trip repr, keys in the order above, so the same problem gives byte-identical files.
 """
@@ -36,7 +38,7 @@ import numpy as np
 
 from fmlog.errors import ProblemError
 from fmlog.robot import load_ur5e
-from fmlog.scene.types import FORMAT_VERSION, OBSTACLE_KINDS, Obstacle, Problem
+from fmlog.scene.types import ENV_IDS, FORMAT_VERSION, OBSTACLE_KINDS, CollisionPredicate, Obstacle, Problem
 
 _FIELDS = ("format_version", "env", "seed", "start_rad", "goal_rad", "obstacles")
 _OBSTACLE_FIELDS = ("name", "kind", "size_m", "position_m", "quat_wxyz")
@@ -123,8 +125,11 @@ def _obstacle(where: str, i: int, d) -> Obstacle:
     return Obstacle(d["kind"], tuple(size.tolist()), tuple(pos.tolist()), tuple(quat.tolist()), d["name"])
 
 
-def problem_from_dict(d, where: str = "problem") -> Problem:
-    """Validate a parsed problem dict; `where` names the source in error messages."""
+def problem_from_dict(d, where: str = "problem", *, in_collision: CollisionPredicate | None) -> Problem:
+    """Validate a parsed problem dict; `where` names the source in error messages.
+
+    in_collision: (obstacles, q (M, 6) [rad]) -> (M,) bool, asked about start and goal; None: structure only.
+    """
     if not isinstance(d, dict):
         raise ProblemError(f"{where}: top level must be a JSON object with fields {', '.join(_FIELDS)}")
     unknown = sorted(set(d) - set(_FIELDS))
@@ -135,8 +140,8 @@ def problem_from_dict(d, where: str = "problem") -> Problem:
             raise _err(where, k, "missing")
     if d["format_version"] != FORMAT_VERSION or not _is_int(d["format_version"]):
         raise _err(where, "format_version", f"{json.dumps(d['format_version'])} is not supported (expected {FORMAT_VERSION})")
-    if not _is_int(d["env"]) or not 1 <= d["env"] <= 7:
-        raise _err(where, "env", f"{json.dumps(d['env'])} must be an integer 1..7")
+    if not _is_int(d["env"]) or d["env"] not in ENV_IDS:
+        raise _err(where, "env", f"{json.dumps(d['env'])} must be an integer {ENV_IDS[0]}..{ENV_IDS[-1]}")
     if not _is_int(d["seed"]) or d["seed"] < 0:
         raise _err(where, "seed", f"{json.dumps(d['seed'])} must be an integer >= 0")
     start = _joints(where, "start_rad", d["start_rad"])
@@ -149,17 +154,18 @@ def problem_from_dict(d, where: str = "problem") -> Problem:
     if dup is not None:
         raise _err(where, "obstacles", f"name {json.dumps(dup)} is used twice; names must be unique")
     problem = Problem(d["env"], d["seed"], obstacles, start, goal, d["format_version"])
-    from fmlog.check import check_configuration  # ground truth for "in collision"
-
-    for field, q in (("start_rad", start), ("goal_rad", goal)):
-        v = check_configuration(obstacles, q)
-        if not v.collision_free:
-            raise _err(where, field, f"configuration is in collision ({v.reason})")
+    if in_collision is not None:
+        hit = np.asarray(in_collision(obstacles, np.stack([start, goal])), dtype=bool)  # (2,)
+        for field, bad in zip(("start_rad", "goal_rad"), hit):
+            if bad:
+                raise _err(where, field, "configuration is in collision (obstacle or self contact)")
     return problem
 
 
-def load_problem(path) -> Problem:
-    """Read and validate a problem file; any defect raises ProblemError naming the file and field."""
+def load_problem(path, *, in_collision: CollisionPredicate | None) -> Problem:
+    """Read and validate a problem file; any defect raises ProblemError naming the file and field.
+
+    in_collision: see `problem_from_dict` (None: structure only)."""
     path = Path(path)
     where = path.name
     try:
@@ -172,4 +178,4 @@ def load_problem(path) -> Problem:
         d = json.loads(text)
     except json.JSONDecodeError as e:
         raise ProblemError(f"{where}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
-    return problem_from_dict(d, where)
+    return problem_from_dict(d, where, in_collision=in_collision)

@@ -2,8 +2,9 @@
 
 Start of the data flow. A scene is built (`families.build_scene`), then a goal and a start
 configuration are rejection-sampled so that tool0 lies in two different target regions of the
-scene, both within joint limits and free of obstacle and self contact (ground truth,
-`fmlog.check.configs_in_collision`). Sampling is batched: the arm's pose with the pan joint at 0
+scene, both within joint limits and free of obstacle and self contact (by the collision predicate
+the caller passes: the pipeline and the commands pass the ground truth,
+`fmlog.check.configs_in_collision`; the scene never imports `check`). Sampling is batched: the arm's pose with the pan joint at 0
 is computed for a batch of random joint vectors, then the pan angle is chosen to turn tool0
 towards a random point of the region (the pan joint turns everything about the base axis).
 """
@@ -18,7 +19,7 @@ import numpy as np
 from fmlog.errors import ConfigError, ProblemError
 from fmlog.robot import load_ur5e
 from fmlog.scene.families import BUILDERS, Region, build_scene
-from fmlog.scene.types import Problem
+from fmlog.scene.types import CollisionPredicate, Problem
 
 # Joint ranges sampled (a subset of the limits) [rad]: the shoulder lifts the arm above the table.
 _SAMPLE_LOW = np.array([-math.pi, -math.pi, -math.pi, -math.pi, -math.pi, -math.pi])
@@ -41,10 +42,9 @@ class SceneConfig:
                 raise ConfigError(f"SceneConfig.{name} = {v!r}: must be an integer >= 1")
 
 
-def sample_in_region(obstacles, region: Region, rng: np.random.Generator, config: SceneConfig) -> np.ndarray | None:
+def sample_in_region(obstacles, region: Region, rng: np.random.Generator, config: SceneConfig,
+                     in_collision: CollisionPredicate) -> np.ndarray | None:
     """A free configuration (6,) [rad] with tool0 in `region`, or None after config.rounds rounds."""
-    from fmlog.check import configs_in_collision  # the ground truth decides what is free
-
     robot = load_ur5e()
     for _ in range(config.rounds):
         q = rng.uniform(_SAMPLE_LOW, _SAMPLE_HIGH, (config.batch, 6))
@@ -58,14 +58,18 @@ def sample_in_region(obstacles, region: Region, rng: np.random.Generator, config
         cand = q[region.contains(p)]
         for lo in range(0, len(cand), 32):
             chunk = cand[lo : lo + 32]
-            bad = configs_in_collision(obstacles, chunk)
+            bad = np.asarray(in_collision(obstacles, chunk), dtype=bool)
             if not bad.all():
                 return chunk[int(np.flatnonzero(~bad)[0])]
     return None
 
 
-def sample_problem(env: int, seed: int, config: SceneConfig = SceneConfig()) -> Problem:
-    """One problem of family `env` (1..7), deterministic in (env, seed)."""
+def sample_problem(env: int, seed: int, *, in_collision: CollisionPredicate,
+                   config: SceneConfig = SceneConfig()) -> Problem:
+    """One problem of family `env` (one of ENV_IDS), deterministic in (env, seed).
+
+    in_collision: (obstacles, q (M, 6) [rad]) -> (M,) bool; start and goal are drawn where it is False.
+    """
     if env not in BUILDERS:
         raise ConfigError(f"env = {env!r}: must be one of {sorted(BUILDERS)}")
     if not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -76,14 +80,14 @@ def sample_problem(env: int, seed: int, config: SceneConfig = SceneConfig()) -> 
         order = rng.permutation(len(regions))
         goal = start = None
         for gi in order:
-            goal = sample_in_region(obstacles, regions[gi], rng, config)
+            goal = sample_in_region(obstacles, regions[gi], rng, config, in_collision)
             if goal is not None:
                 break
         if goal is None:
             continue
         for si in order:
             if si != gi:
-                start = sample_in_region(obstacles, regions[si], rng, config)
+                start = sample_in_region(obstacles, regions[si], rng, config, in_collision)
                 if start is not None:
                     break
         if start is not None:

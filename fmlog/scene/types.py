@@ -9,6 +9,7 @@ box obstacle whose top face is at z = 0 (named "table").
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -16,6 +17,9 @@ FORMAT_VERSION = 1
 OBSTACLE_KINDS = ("box", "cylinder", "sphere")
 NUM_WAYPOINTS = 128  # T: waypoints of every project trajectory, start and goal included
 TRAJECTORY_DT_S = 0.05  # time between waypoints [s]; a trajectory lasts (T - 1) * dt = 6.35 s
+ENV_IDS = (1, 2, 3, 4, 5, 6, 7)  # scene families (names: fmlog.scene.families.FAMILY_NAMES)
+UNSEEN_ENVS = (7,)  # held out of training entirely ("unseen"); the others are "seen"
+SEEN_ENVS = tuple(e for e in ENV_IDS if e not in UNSEEN_ENVS)
 
 
 @dataclass(frozen=True)
@@ -47,7 +51,7 @@ class Obstacle:
 class Problem:
     """A planning problem: obstacles (true primitives), start and goal joint configurations."""
 
-    env: int  # scene family 1..7 (7 = held out, "unseen")
+    env: int  # scene family, one of ENV_IDS (UNSEEN_ENVS are held out)
     seed: int
     obstacles: tuple[Obstacle, ...]
     start_rad: np.ndarray = field(repr=False)  # (6,)
@@ -58,3 +62,9 @@ class Problem:
     def problem_id(self) -> str:
         """Stable identifier: env and seed."""
         return f"env{self.env}-seed{self.seed}"
+
+
+# The scene asks whether configurations are free through a predicate it is given (the pipeline and
+# the commands pass `fmlog.check.configs_in_collision`, the ground truth), so `scene` never imports
+# `check`: (obstacles, q_rad (M, 6) [rad]) -> (M,) bool, True = obstacle or self contact.
+CollisionPredicate = Callable[[Sequence[Obstacle], np.ndarray], np.ndarray]

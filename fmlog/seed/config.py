@@ -9,8 +9,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 
 from fmlog.errors import ConfigError
+from fmlog.scene.types import NUM_WAYPOINTS
 
-HORIZON = 128  # T waypoints
 DOF = 6  # D joints
 
 
@@ -52,7 +52,7 @@ class ModelConfig:
     sa_mlp: tuple[tuple[int, ...], tuple[int, ...], tuple[int, ...]] = ((32, 32, 64), (64, 64, 128), (128, 256))
     tf_encoder_layers: int = 2
     tf_decoder_layers: int = 3
-    horizon: int = HORIZON
+    horizon: int = NUM_WAYPOINTS
     dof: int = DOF
     representation: str = "waypoints"
     residual: bool = False

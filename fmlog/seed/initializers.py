@@ -12,14 +12,14 @@ import torch
 
 from fmlog.errors import PlanningError
 from fmlog.robot.geometry import JOINT_LIMITS_RAD
+from fmlog.scene.types import NUM_WAYPOINTS
 from fmlog.seed.cloud import strided_subsample
-from fmlog.seed.config import HORIZON
 from fmlog.seed.interface import SeedCondition, SeedResult, check_num_seeds
 from fmlog.seed.normalizer import JointNormalizer
 from fmlog.seed.solver import euler_sample
 
 
-def linear_trajectory(start_rad: torch.Tensor, goal_rad: torch.Tensor, horizon: int = HORIZON) -> torch.Tensor:
+def linear_trajectory(start_rad: torch.Tensor, goal_rad: torch.Tensor, horizon: int = NUM_WAYPOINTS) -> torch.Tensor:
     """start_rad, goal_rad: (D,) [rad] -> (T, D) [rad], evenly spaced from start to goal."""
     s = torch.linspace(0.0, 1.0, horizon, dtype=torch.float64).unsqueeze(-1)  # (T, 1)
     q = (1 - s) * start_rad.double() + s * goal_rad.double()

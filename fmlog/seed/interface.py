@@ -1,14 +1,13 @@
 """The initializer contract: `SeedCondition` in, `SeedResult` out, `make_initializer(name)` to get one.
 
 Sits between perception (a labelled cloud in the robot base frame, start and goal) and the
-batched optimizer, which takes the seeds (S, T, D) [rad]. Names: `linear`, `linear-batch`,
-`transformer`, `transformer-batch`, `fm-K` (Flow Matching with K Euler steps; `fm-1`, `fm-2` as in
-the paper). Learned ones read their checkpoint folder (default: inside this package).
+batched optimizer, which takes the seeds (S, T, D) [rad]. The names and how each is built are in
+`fmlog.seed.registry` (`linear`, `linear-batch`, `transformer`, `transformer-batch`, `fm-K`).
+Learned ones read their checkpoint folder (default: inside this package).
 """
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol, runtime_checkable
@@ -19,7 +18,6 @@ import torch
 from fmlog.errors import ConfigError, PlanningError
 
 CHECKPOINT_ROOT = Path(__file__).parent / "checkpoints"
-VALID_NAMES = ("linear", "linear-batch", "transformer", "transformer-batch", "fm-1", "fm-2", "fm-K (any K >= 1)")
 
 
 def _as_tensor(name: str, value, shape_tail: tuple[int, ...], ndim: int) -> torch.Tensor:
@@ -110,19 +108,14 @@ def checkpoint_folder(kind: str, checkpoint_dir: str | Path | None) -> Path:
 
 def make_initializer(name: str, checkpoint_dir: str | Path | None = None, device: str = "cpu") -> Initializer:
     """The initializer called `name`; ConfigError listing valid names, CheckpointError if weights are missing."""
-    from fmlog.seed.initializers import LearnedInitializer, LinearInitializer
     from fmlog.seed.checkpoint import load_checkpoint
+    from fmlog.seed.initializers import LearnedInitializer, LinearInitializer
+    from fmlog.seed.registry import initializer_spec
 
+    spec = initializer_spec(name)
     dev = resolve_device(device)
-    if name in ("linear", "linear-batch"):
-        return LinearInitializer(name, replicate=name == "linear-batch")
-    match = re.fullmatch(r"fm-(\d+)", name) if isinstance(name, str) else None
-    if match and int(match.group(1)) >= 1:
-        ckpt = load_checkpoint(checkpoint_folder("fm", checkpoint_dir), expect_kind="fm", device=str(dev))
-        return LearnedInitializer(name, ckpt.model, ckpt.normalizer, num_steps=int(match.group(1)), replicate=True,
-                                  codec=ckpt.codec)
-    if name in ("transformer", "transformer-batch"):
-        ckpt = load_checkpoint(checkpoint_folder("transformer", checkpoint_dir), expect_kind="transformer", device=str(dev))
-        return LearnedInitializer(name, ckpt.model, ckpt.normalizer, num_steps=None, replicate=name == "transformer-batch",
-                                  codec=ckpt.codec)
-    raise ConfigError(f"unknown initializer {name!r}; valid: {', '.join(VALID_NAMES)}")
+    if spec.checkpoint is None:
+        return LinearInitializer(spec.name, replicate=spec.replicate)
+    ckpt = load_checkpoint(checkpoint_folder(spec.checkpoint, checkpoint_dir), expect_kind=spec.checkpoint, device=str(dev))
+    return LearnedInitializer(spec.name, ckpt.model, ckpt.normalizer, num_steps=spec.num_steps, replicate=spec.replicate,
+                              codec=ckpt.codec)

@@ -19,9 +19,10 @@ import torch
 from tqdm import tqdm
 
 from fmlog.errors import CheckpointError, ConfigError
+from fmlog.scene.types import NUM_WAYPOINTS
 from fmlog.seed.checkpoint import META_FILE, build_network, load_checkpoint, save_checkpoint
 from fmlog.seed.cloud import random_subsample, strided_subsample
-from fmlog.seed.config import DOF, HORIZON, model_preset
+from fmlog.seed.config import DOF, model_preset
 from fmlog.seed.loss import fm_loss, regression_loss
 from fmlog.seed.normalizer import JointNormalizer
 from fmlog.seed.representation import TrajectoryCodec
@@ -107,7 +108,7 @@ class TrainingSet:
 
     def __post_init__(self):
         m = self.trajectories_rad.shape[0]
-        want = {"trajectories_rad": (m, HORIZON, DOF), "start_rad": (m, DOF), "goal_rad": (m, DOF), "env": (m,)}
+        want = {"trajectories_rad": (m, NUM_WAYPOINTS, DOF), "start_rad": (m, DOF), "goal_rad": (m, DOF), "env": (m,)}
         for name, shape in want.items():
             if tuple(getattr(self, name).shape) != shape:
                 raise ConfigError(f"TrainingSet.{name} has shape {tuple(getattr(self, name).shape)}; expected {shape}")

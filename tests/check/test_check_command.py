@@ -6,6 +6,7 @@ import sys
 
 import numpy as np
 
+from fmlog.check import configs_in_collision
 from fmlog.scene.io import save_problem
 from fmlog.scene.sampler import sample_problem
 
@@ -15,7 +16,7 @@ def run(*args):
 
 
 def test_check_command_exit_codes(tmp_path):
-    prob = sample_problem(1, 0)
+    prob = sample_problem(1, 0, in_collision=configs_in_collision)
     pfile = save_problem(prob, tmp_path / "p.json")
     straight = tmp_path / "straight.npy"
     np.save(straight, np.linspace(prob.start_rad, prob.goal_rad, 128))

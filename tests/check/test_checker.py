@@ -131,7 +131,7 @@ def _brute_force(obstacles, q):
 
 @pytest.mark.parametrize("env", [1, 4])
 def test_batched_matches_brute_force_fcl(env):
-    obstacles = sample_problem(env, 0).obstacles
+    obstacles = sample_problem(env, 0, in_collision=configs_in_collision).obstacles
     rng = np.random.default_rng(env)
     q = rng.uniform([-math.pi, -math.pi, -math.pi, -math.pi, -math.pi, -math.pi], [math.pi, 0, math.pi, math.pi, math.pi, math.pi], (250, 6))
     ours = configs_in_collision(obstacles, q)

@@ -11,7 +11,7 @@ from fmlog.scene.types import Obstacle, Problem
 
 
 def test_full_sphere_validity_is_conservative_against_fcl():
-    problem = sample_problem(1, 3)
+    problem = sample_problem(1, 3, in_collision=configs_in_collision)
     v = SphereValidity(problem.obstacles, margin_m=0.0)  # spheres cover the capsules
     q = np.random.default_rng(0).uniform(-np.pi, np.pi, (1500, 6))
     ok = v.valid(q)

@@ -5,7 +5,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from fmlog.record.example import write_example
+from record_example import write_example
 from fmlog.record.repair import rerun_cli
 
 

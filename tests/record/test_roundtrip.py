@@ -8,7 +8,7 @@ import pytest
 
 from fmlog.errors import RecordingError
 from fmlog.record import NullRecorder, Recorder, TOPICS
-from fmlog.record.example import example_problem
+from record_example import example_problem
 from fmlog.record.read import read_arrays, read_metadata, read_metrics, read_table
 
 

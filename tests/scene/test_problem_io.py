@@ -9,18 +9,19 @@ import sys
 import numpy as np
 import pytest
 
+from fmlog.check import configs_in_collision
 from fmlog.errors import ProblemError
 from fmlog.scene import load_problem, problem_to_dict, sample_problem, save_problem
 
 
 @pytest.fixture(scope="module")
 def problem():
-    return sample_problem(2, 7)
+    return sample_problem(2, 7, in_collision=configs_in_collision)
 
 
 def test_round_trip(problem, tmp_path):
     path = save_problem(problem, tmp_path / "p.json")
-    back = load_problem(path)
+    back = load_problem(path, in_collision=configs_in_collision)
     assert back.obstacles == problem.obstacles
     assert np.array_equal(back.start_rad, problem.start_rad) and np.array_equal(back.goal_rad, problem.goal_rad)
     assert (back.env, back.seed, back.version) == (problem.env, problem.seed, problem.version)
@@ -33,9 +34,9 @@ def test_scene_command_byte_identical(tmp_path):
     r = subprocess.run([sys.executable, "-m", "fmlog.cli", "scene", "--env", "5", "--seed", "11", "--out", str(tmp_path / "a.json")],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
-    here = save_problem(sample_problem(5, 11), tmp_path / "b.json")
+    here = save_problem(sample_problem(5, 11, in_collision=configs_in_collision), tmp_path / "b.json")
     assert (tmp_path / "a.json").read_bytes() == here.read_bytes()
-    assert load_problem(tmp_path / "a.json").problem_id == "env5-seed11"
+    assert load_problem(tmp_path / "a.json", in_collision=configs_in_collision).problem_id == "env5-seed11"
 
 
 def _edit(d, fn):
@@ -81,7 +82,7 @@ def test_each_validation_error(problem, tmp_path):
         path = tmp_path / f"bad{i}.json"
         path.write_text(json.dumps(_edit(base, fn)))
         with pytest.raises(ProblemError) as info:
-            load_problem(path)
+            load_problem(path, in_collision=configs_in_collision)
         msg = str(info.value)
         assert msg.startswith(f"bad{i}.json: "), msg
         assert needle in msg, (needle, msg)
@@ -89,10 +90,10 @@ def test_each_validation_error(problem, tmp_path):
 
 def test_file_errors(tmp_path):
     with pytest.raises(ProblemError, match="no such file"):
-        load_problem(tmp_path / "missing.json")
+        load_problem(tmp_path / "missing.json", in_collision=configs_in_collision)
     (tmp_path / "broken.json").write_text('{"env": 1,')
     with pytest.raises(ProblemError, match="broken.json: malformed JSON at line 1"):
-        load_problem(tmp_path / "broken.json")
+        load_problem(tmp_path / "broken.json", in_collision=configs_in_collision)
     (tmp_path / "list.json").write_text("[]")
     with pytest.raises(ProblemError, match="top level"):
-        load_problem(tmp_path / "list.json")
+        load_problem(tmp_path / "list.json", in_collision=configs_in_collision)

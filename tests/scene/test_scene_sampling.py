@@ -1,14 +1,16 @@
 """Scene families: determinism in (env, seed), valid starts/goals, clearance around the base."""
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
-from fmlog.check import check, check_configuration
-from fmlog.errors import ConfigError
+from fmlog.check import check, check_configuration, configs_in_collision
+from fmlog.errors import ConfigError, ProblemError
 from fmlog.robot import load_ur5e
-from fmlog.scene import sample_problem
+from fmlog.scene import SceneConfig, sample_problem
 from fmlog.scene.families import BASE_CLEARANCE_M, FAMILY_NAMES
 
 ENVS = sorted(FAMILY_NAMES)
@@ -35,7 +37,7 @@ def _axis_distance(o, z):
 @pytest.mark.parametrize("env", ENVS)
 def test_family_problem_is_valid_and_deterministic(env):
     robot = load_ur5e()
-    a, b, c = sample_problem(env, 3), sample_problem(env, 3), sample_problem(env, 4)
+    a, b, c = (sample_problem(env, s, in_collision=configs_in_collision) for s in (3, 3, 4))
     assert _same(a, b)
     assert not _same(a, c)
     assert a.problem_id == f"env{env}-seed3"
@@ -57,13 +59,35 @@ def test_straight_lines_mostly_collide():
     hits = []
     for env in ENVS:
         for seed in range(3):
-            p = sample_problem(env, seed)
+            p = sample_problem(env, seed, in_collision=configs_in_collision)
             hits.append(not check(p, np.linspace(p.start_rad, p.goal_rad, 128)).collision_free)
     assert np.mean(hits) >= 0.5
 
 
 def test_bad_env_and_seed():
     with pytest.raises(ConfigError, match="env"):
-        sample_problem(8, 0)
+        sample_problem(8, 0, in_collision=configs_in_collision)
     with pytest.raises(ConfigError, match="seed"):
-        sample_problem(1, -1)
+        sample_problem(1, -1, in_collision=configs_in_collision)
+
+
+def test_scene_works_without_loading_fcl_or_the_checker():
+    code = ("import sys, numpy as np, fmlog.scene as sc\n"
+            "p = sc.sample_problem(2, 0, in_collision=lambda obs, q: np.zeros(len(q), bool))\n"
+            "sc.problem_from_dict(sc.problem_to_dict(p), in_collision=None)\n"
+            "bad = [m for m in ('fcl', 'fmlog.check', 'pybullet') if m in sys.modules]\n"
+            "print(bad); sys.exit(1 if bad else 0)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_the_scene_asks_the_predicate_it_is_given():
+    calls = []
+
+    def nothing_is_free(obstacles, q):
+        calls.append(q.shape)
+        return np.ones(len(q), dtype=bool)
+
+    with pytest.raises(ProblemError, match="no free start and goal"):
+        sample_problem(1, 0, in_collision=nothing_is_free, config=SceneConfig(batch=64, rounds=1, scene_attempts=1))
+    assert calls and all(s[1] == 6 for s in calls)

@@ -1,7 +1,8 @@
-"""A small, self-contained example recording: boxes on a table, three ray-cast cameras, seeds,
-optimizer iterations and metrics. Used to look at the viewer layout and by the tests.
+"""Test fixture: a small, self-contained example recording (boxes on a table, three ray-cast
+cameras, seeds, optimizer iterations and metrics), for the recorder's tests and for looking at the
+viewer layout.
 
-`python -m fmlog.record.example OUT_DIR` writes OUT_DIR/example.{mcap,rrd}.
+`python tests/record/record_example.py OUT_DIR` writes OUT_DIR/example.{mcap,rrd}.
 """
 
 from __future__ import annotations
@@ -11,8 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
+from fmlog.record import topics as tp
 from fmlog.robot import load_ur5e
-from fmlog.scene.types import Obstacle, Problem
+from fmlog.scene.types import NUM_WAYPOINTS, Obstacle, Problem
 
 
 def example_problem() -> Problem:
@@ -93,21 +95,21 @@ def write_example(out_dir, name: str = "example", rerun: bool = True, seed: int 
         with rec.stage("segment"):
             xyz, lab = np.concatenate(clouds).astype(np.float32), np.concatenate(labels)
             keep = (xyz[:, 2] > 0.005)  # drop the table top
-            rec.points("/perception/points_full", xyz, lab)
+            rec.points(tp.PERCEPTION_POINTS_FULL, xyz, lab)
             idx = rng.choice(np.flatnonzero(keep), 1024, replace=False)
-            rec.points("/perception/points", xyz[idx], lab[idx])
+            rec.points(tp.PERCEPTION_POINTS, xyz[idx], lab[idx])
         with rec.stage("seed"):
-            s = np.linspace(0, 1, 128)[None, :, None]
+            s = np.linspace(0, 1, NUM_WAYPOINTS)[None, :, None]
             q = problem.start_rad + s * (problem.goal_rad - problem.start_rad)  # (1, T, D)
             bump = np.sin(np.pi * s) * rng.normal(0, 0.4, (8, 1, 6))
             seeds = (q + bump).astype(np.float32)  # (S, T, D)
-            rec.trajectories("/seed/trajectories", seeds, None, initializer="example")
+            rec.trajectories(tp.SEED_TRAJECTORIES, seeds, None, initializer="example")
         with rec.stage("optimize"):
             for it in range(30):
                 cost = np.exp(-it / 8) * (1 + rng.random(8)) + 0.05 * rng.random(8)
                 rec.iterate(it, cost, {"collision": cost * 0.6, "smooth": cost * 0.4})
             result = (q + bump * 0.3).astype(np.float32)
-            rec.trajectories("/optimize/result", result, np.asarray(robot.fk(result))[..., :3, 3])
+            rec.trajectories(tp.OPTIMIZE_RESULT, result, np.asarray(robot.fk(result))[..., :3, 3])
             rec.metrics("optimize", {"iterations": 30, "final_cost": float(cost.min()), "converged": True})
         rec.log("example recording written")
         return rec.paths
