@@ -16,7 +16,7 @@ from pathlib import Path
 
 from fmlog.check import configs_in_collision
 from fmlog.pipeline.plan import PlanConfig
-from fmlog.pipeline.plan_command import plan_to_dir
+from fmlog.pipeline.plan_run import plan_to_dir
 from fmlog.render import RenderConfig
 from fmlog.scene import sample_problem
 

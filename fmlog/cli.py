@@ -39,6 +39,13 @@ def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def flag_of(module, err: FmlogError) -> str:
+    """"--seeds: " when `err` is a ConfigError about a config field the command maps to a flag
+    (the command module's `FLAGS`: {"PlanConfig.num_seeds": "--seeds", ...}), else ""."""
+    flag = getattr(module, "FLAGS", {}).get(getattr(err, "field", None))
+    return f"{flag}: " if flag else ""
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     selected = next((a for a in argv if not a.startswith("-")), None)
@@ -48,10 +55,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    module = importlib.import_module(COMMANDS[args.command][0])
     try:
-        return int(importlib.import_module(COMMANDS[args.command][0]).run(args) or 0)
+        return int(module.run(args) or 0)
     except FmlogError as err:
-        print(f"fmlog {args.command}: error: {err}", file=sys.stderr)
+        print(f"fmlog {args.command}: error: {flag_of(module, err)}{err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"fmlog {args.command}: interrupted", file=sys.stderr)

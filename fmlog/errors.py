@@ -10,7 +10,15 @@ class FmlogError(Exception):
 
 
 class ConfigError(FmlogError):
-    """A configuration value is out of its allowed range or of the wrong kind."""
+    """A configuration value is out of its allowed range or of the wrong kind.
+
+    field: the config field at fault ("PlanConfig.num_seeds"), when one is; a command that maps
+    config fields to its flags (`FLAGS` of the command module) then names the flag as well.
+    """
+
+    def __init__(self, message: str, field: str | None = None):
+        super().__init__(message)
+        self.field = field
 
 
 class ProblemError(FmlogError):

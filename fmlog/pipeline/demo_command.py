@@ -26,7 +26,7 @@ def builtin_problem_path() -> Path:
 
 def run(args) -> int:
     from fmlog.pipeline.plan import PlanConfig
-    from fmlog.pipeline.plan_command import plan_to_dir
+    from fmlog.pipeline.plan_run import plan_to_dir
     from fmlog.check import configs_in_collision
     from fmlog.scene import load_problem
 

@@ -25,7 +25,7 @@ from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
 from fmlog.pipeline.rng import StageSeeds
 from fmlog.pipeline.shards import run_sharded
 from fmlog.render import RenderConfig
-from fmlog.seed.registry import INITIALIZER_NAMES
+from fmlog.seed.registry import INITIALIZER_NAMES, initializer_spec
 from fmlog.record import topics as tp
 
 SPLIT_OF = {"seen": "val", "unseen": "unseen"}  # evaluation split -> dataset split
@@ -46,14 +46,26 @@ class EvalConfig:
 
     def __post_init__(self):
         bad = [s for s in self.splits if s not in SPLIT_OF]
-        if bad:
-            raise ConfigError(f"--splits {','.join(self.splits)}: unknown {bad}; allowed {sorted(SPLIT_OF)}")
+        if bad or not self.splits:
+            raise ConfigError(f"EvalConfig.splits = {self.splits}: unknown {bad}; allowed {sorted(SPLIT_OF)}",
+                              field="EvalConfig.splits")
         if not self.budgets or min(self.budgets) < 0:
-            raise ConfigError(f"--iters {self.budgets}: need non-negative iteration counts")
+            raise ConfigError(f"EvalConfig.budgets = {self.budgets}: need non-negative iteration counts",
+                              field="EvalConfig.budgets")
         if not self.inits:
-            raise ConfigError("--inits: name at least one initializer")
-        if self.max_per_split < 0 or self.limit_per_env < 0:
-            raise ConfigError(f"--max-per-split {self.max_per_split} / --limit {self.limit_per_env}: need >= 0 (0 = all)")
+            raise ConfigError("EvalConfig.inits is empty: name at least one initializer", field="EvalConfig.inits")
+        for name in self.inits:
+            try:
+                initializer_spec(name)
+            except ConfigError as err:
+                raise ConfigError(f"EvalConfig.inits: {err}", field="EvalConfig.inits") from None
+        if not isinstance(self.num_seeds, int) or self.num_seeds < 1:
+            raise ConfigError(f"EvalConfig.num_seeds = {self.num_seeds!r}: must be an integer >= 1",
+                              field="EvalConfig.num_seeds")
+        for name in ("max_per_split", "limit_per_env"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"EvalConfig.{name} = {getattr(self, name)}: need >= 0 (0 = all)",
+                                  field=f"EvalConfig.{name}")
 
     def plan_config(self, init: str) -> PlanConfig:
         return PlanConfig(init=init, num_seeds=self.num_seeds, iterations=max(self.budgets), camera=0,

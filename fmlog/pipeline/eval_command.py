@@ -6,6 +6,12 @@ import json
 import sys
 
 
+# EvalConfig field -> the flag that sets it (the CLI names the flag in a ConfigError about the field)
+FLAGS = {"EvalConfig.splits": "--splits", "EvalConfig.budgets": "--iters", "EvalConfig.inits": "--inits",
+         "EvalConfig.num_seeds": "--seeds", "EvalConfig.max_per_split": "--max-per-split",
+         "EvalConfig.limit_per_env": "--limit"}
+
+
 def add_arguments(p) -> None:
     from fmlog.scene.types import SEEN_ENVS, UNSEEN_ENVS
     from fmlog.seed.registry import INITIALIZER_NAMES, NAMES_HELP

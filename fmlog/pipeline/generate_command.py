@@ -11,6 +11,10 @@ from fmlog.errors import ConfigError
 from fmlog.scene.types import ENV_IDS
 
 
+# config field -> the flag that sets it (the CLI names the flag in a ConfigError about the field)
+FLAGS = {"GeneratePreset.name": "--preset"}
+
+
 def parse_envs(text: str) -> list[int]:
     """"3", "1..7", "1-6", "1,2,7" -> sorted env ids; each must be in 1..7."""
     envs: set[int] = set()

@@ -15,15 +15,16 @@ import numpy as np
 import torch
 
 from fmlog.check import CheckConfig, check
+from fmlog.errors import ConfigError, PlanningError
 from fmlog.optimize import OptimizeConfig, optimize
 from fmlog.pipeline.rng import StageSeeds
 from fmlog.reconstruct import ReconstructConfig, reconstruct
 from fmlog.render import RenderConfig, render
 from fmlog.scene.types import Problem
-from fmlog.seed import SeedCondition, make_initializer
-from fmlog.segment import SegmentConfig, segment
 from fmlog.record import topics as tp
-
+from fmlog.seed import SeedCondition, make_initializer
+from fmlog.seed.registry import initializer_spec
+from fmlog.segment import SegmentConfig, segment
 
 
 @dataclass(frozen=True)
@@ -44,11 +45,33 @@ class PlanConfig:
     optimize: OptimizeConfig = OptimizeConfig()
     check: CheckConfig = CheckConfig()
 
+    def __post_init__(self):
+        try:
+            initializer_spec(self.init)
+        except ConfigError as err:
+            raise ConfigError(f"PlanConfig.init: {err}", field="PlanConfig.init") from None
+        _need_int(self, "num_seeds", 1)
+        _need_int(self, "iterations", 0)
+        _need_int(self, "run_seed", 0)
+        _need_int(self, "record_stride", 1)
+        _need_int(self, "camera", 0)
+        if self.camera >= self.render.num_cameras:
+            raise ConfigError(f"PlanConfig.camera = {self.camera}: allowed 0..{self.render.num_cameras - 1} "
+                              f"(render.num_cameras = {self.render.num_cameras})", field="PlanConfig.camera")
+
     def optimizer_config(self, snapshot_iterations: tuple[int, ...] = ()) -> OptimizeConfig:
         """The optimizer config a plan runs (and a replay re-runs): the run's budget and device, every
         iteration kept in the history; snapshots do not change the result."""
         return dataclasses.replace(self.optimize, iterations=self.iterations, record_stride=1,
                                    snapshot_iterations=snapshot_iterations, device=self.device)
+
+
+def _need_int(config, name: str, low: int) -> None:
+    """ConfigError naming `<Config>.<name>` unless that field is an int >= low."""
+    v = getattr(config, name)
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+        field = f"{type(config).__name__}.{name}"
+        raise ConfigError(f"{field} = {v!r}: must be an integer >= {low}", field=field)
 
 
 @dataclass
@@ -154,7 +177,7 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
         rec.metrics("seed", sr.summary())
     budgets = sorted(set(budgets or ()) | {config.iterations})
     if budgets[0] < 0 or budgets[-1] != config.iterations:
-        raise ValueError(f"budgets {budgets} must lie in 0..{config.iterations}")
+        raise PlanningError(f"budgets {budgets}: each must lie in 0..{config.iterations} (PlanConfig.iterations)")
     snaps = tuple(b for b in budgets if 0 < b < config.iterations)
     opt_cfg = config.optimizer_config(snaps)
     with rec.stage("optimize"):

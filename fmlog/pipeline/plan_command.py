@@ -6,9 +6,11 @@ import json
 import sys
 from pathlib import Path
 
-from fmlog.pipeline.config_io import to_dict
-from fmlog.pipeline.run_dir import CONFIG_FILE, PROBLEM_FILE, RECORDING_NAME, write_json
 from fmlog.seed.registry import NAMES_HELP
+
+# PlanConfig field -> the flag that sets it (the CLI names the flag in a ConfigError about the field)
+FLAGS = {"PlanConfig.init": "--init", "PlanConfig.num_seeds": "--seeds", "PlanConfig.iterations": "--iters",
+         "PlanConfig.camera": "--camera", "PlanConfig.run_seed": "--seed"}
 
 
 def add_arguments(p) -> None:
@@ -26,55 +28,15 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from fmlog.pipeline.plan import PlanConfig
     from fmlog.check import configs_in_collision
+    from fmlog.pipeline.plan import PlanConfig
+    from fmlog.pipeline.plan_run import plan_to_dir
     from fmlog.scene import load_problem
 
-    problem = load_problem(args.problem, in_collision=configs_in_collision)
     config = PlanConfig(init=args.init, num_seeds=args.seeds, iterations=args.iters, camera=args.camera,
                         run_seed=args.seed, checkpoint_dir=args.checkpoints, device=args.device)
+    problem = load_problem(args.problem, in_collision=configs_in_collision)
     result = plan_to_dir(problem, config, Path(args.out), record=not args.no_record)
     json.dump(result, sys.stdout, indent=2)
     print()
     return 0
-
-
-def plan_to_dir(problem, config, out: Path, record: bool = True) -> dict:
-    """Plan `problem` into run folder `out` (problem.json, config.json, run.mcap, run.rrd); the JSON result."""
-    from fmlog.pipeline.plan import perceive, seed_and_optimize
-    from fmlog.pipeline.rng import StageSeeds
-    from fmlog.record import NullRecorder, Recorder
-    from fmlog.scene import save_problem
-
-    _validate(config)
-    seeds = StageSeeds.derive(config.run_seed)
-    out.mkdir(parents=True, exist_ok=True)
-    save_problem(problem, out / PROBLEM_FILE)
-    write_json(out / CONFIG_FILE, to_dict(config))
-    meta = {"command": "plan", "config": to_dict(config), "seeds": seeds.as_dict(), "problem_id": problem.problem_id}
-    if record:
-        for old in (out / f"{RECORDING_NAME}.mcap", out / f"{RECORDING_NAME}.rrd"):
-            old.unlink(missing_ok=True)  # a re-plan into the same folder replaces its recording
-    rec = Recorder(out, name=RECORDING_NAME, metadata=meta) if record else NullRecorder()
-    with rec:
-        with rec.set_problem(problem.problem_id):
-            rec.scene(problem)
-            perception = perceive(problem, config, rec, seeds)
-            outcome = seed_and_optimize(problem, perception, config, rec, seeds)
-    best = outcome.verdicts[outcome.best_seed]
-    return {"problem_id": problem.problem_id, "init": config.init, "success": outcome.success,
-            "best_seed": outcome.best_seed, "num_feasible": int(outcome.feasible.sum()),
-            "num_seeds": int(len(outcome.feasible)), "best_verdict": best.reason,
-            "times_s": {k: round(v, 6) for k, v in outcome.times_s.items()},
-            "recordings": [str(out / f"{RECORDING_NAME}{s}") for s in (".mcap", ".rrd")] if record else []}
-
-
-def _validate(config) -> None:
-    from fmlog.errors import ConfigError
-
-    if config.num_seeds < 1:
-        raise ConfigError(f"--seeds {config.num_seeds}: need >= 1")
-    if config.iterations < 0:
-        raise ConfigError(f"--iters {config.iterations}: need >= 0")
-    if not 0 <= config.camera < config.render.num_cameras:
-        raise ConfigError(f"--camera {config.camera}: allowed 0..{config.render.num_cameras - 1}")

@@ -51,7 +51,7 @@ GENERATE_PRESETS: dict[str, GeneratePreset] = {
 
 def generate_preset(name: str) -> GeneratePreset:
     if name not in GENERATE_PRESETS:
-        raise ConfigError(f"--preset {name!r}: allowed {sorted(GENERATE_PRESETS)}")
+        raise ConfigError(f"generate preset {name!r}: allowed {sorted(GENERATE_PRESETS)}", field="GeneratePreset.name")
     return GENERATE_PRESETS[name]
 
 

@@ -1,0 +1,48 @@
+"""`plan_to_dir`: one problem planned into a run folder (problem.json, config.json, run.mcap, run.rrd).
+
+The library half of `fmlog plan` (and of `fmlog demo` and the planning benchmark): it wires the
+recorder around `plan.perceive` / `plan.seed_and_optimize` and lays out the folder that `fmlog
+replay` reads back. The commands only parse flags and print.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fmlog.pipeline.config_io import to_dict
+from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
+from fmlog.pipeline.rng import StageSeeds
+from fmlog.pipeline.run_dir import CONFIG_FILE, PROBLEM_FILE, RECORDING_NAME, write_json
+from fmlog.scene.types import Problem
+
+
+def plan_to_dir(problem: Problem, config: PlanConfig, out: Path, record: bool = True) -> dict:
+    """Plan `problem` into run folder `out`; returns the JSON-able result (verdict, times, recordings).
+
+    A re-plan into the same folder replaces its recording. record=False runs with a NullRecorder
+    (for overhead measurements); problem.json and config.json are written either way.
+    """
+    from fmlog.record import NullRecorder, Recorder
+    from fmlog.scene import save_problem
+
+    out = Path(out)
+    seeds = StageSeeds.derive(config.run_seed)
+    out.mkdir(parents=True, exist_ok=True)
+    save_problem(problem, out / PROBLEM_FILE)
+    write_json(out / CONFIG_FILE, to_dict(config))
+    meta = {"command": "plan", "config": to_dict(config), "seeds": seeds.as_dict(), "problem_id": problem.problem_id}
+    if record:
+        for old in (out / f"{RECORDING_NAME}.mcap", out / f"{RECORDING_NAME}.rrd"):
+            old.unlink(missing_ok=True)
+    rec = Recorder(out, name=RECORDING_NAME, metadata=meta) if record else NullRecorder()
+    with rec:
+        with rec.set_problem(problem.problem_id):
+            rec.scene(problem)
+            perception = perceive(problem, config, rec, seeds)
+            outcome = seed_and_optimize(problem, perception, config, rec, seeds)
+    best = outcome.verdicts[outcome.best_seed]
+    return {"problem_id": problem.problem_id, "init": config.init, "success": outcome.success,
+            "best_seed": outcome.best_seed, "num_feasible": int(outcome.feasible.sum()),
+            "num_seeds": int(len(outcome.feasible)), "best_verdict": best.reason,
+            "times_s": {k: round(v, 6) for k, v in outcome.times_s.items()},
+            "recordings": [str(out / f"{RECORDING_NAME}{s}") for s in (".mcap", ".rrd")] if record else []}
