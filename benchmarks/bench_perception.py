@@ -47,7 +47,7 @@ def main() -> None:
             rng = np.random.default_rng(seed)
             res = render(problem, rcfg, rng)
             st["image_s"] += res.image_s
-            st["tries"].append(res.summary()["render_tries"] / len(res.views))
+            st["tries"].append(res.summary()["tries"] / len(res.views))
             for v in res.views[: args.views]:
                 for m in args.margins:
                     s = segment(v.depth_m, v.segmentation, v.K, v.T_base_cam, problem.start_rad,

@@ -14,15 +14,14 @@ import warnings
 import polars as pl
 
 from fmlog.errors import RecordingError
+from fmlog.pipeline.rows import EvalRow, polars_schema
 from fmlog.scene.types import SEEN_ENVS, UNSEEN_ENVS
 from fmlog.seed.registry import INITIALIZER_NAMES, INITIALIZERS
 
-# column -> dtype of an eval row (see fmlog.pipeline.eval.evaluate_problem)
+# column -> dtype of an eval row: the /metrics columns + the fields of the typed row the pipeline records
 EVAL_SCHEMA: dict[str, pl.DataType] = {
     "run": pl.String, "stage": pl.String, "problem_id": pl.String, "log_time_ns": pl.Int64,
-    "env": pl.Int64, "seed": pl.Int64, "split": pl.String, "init": pl.String, "budget": pl.Int64,
-    "success": pl.Boolean, "num_feasible": pl.Int64, "num_seeds": pl.Int64,
-    "seed_s": pl.Float64, "optimize_s": pl.Float64, "planning_s": pl.Float64, "perception_s": pl.Float64,
+    **polars_schema(EvalRow),
 }
 KEY = ("problem_id", "init", "budget")
 SPLITS = ("seen", "unseen")
@@ -53,7 +52,7 @@ def load_eval(paths_or_dir, quiet_salvage: bool = False) -> pl.DataFrame:
         if quiet_salvage:
             warnings.simplefilter("ignore")
         df = read_metrics(paths_or_dir)
-    df = df.filter(pl.col("stage") == "eval")
+    df = df.filter(pl.col("stage") == EvalRow.STAGE)
     where = _where(paths_or_dir)
     if df.height == 0:
         raise RecordingError(f"{where}: no evaluation rows (stage 'eval' in /metrics); "

@@ -23,6 +23,7 @@ from fmlog.errors import ConfigError
 from fmlog.pipeline.expert_problem import problem_seed
 from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
 from fmlog.pipeline.rng import StageSeeds
+from fmlog.pipeline.rows import EvalRow
 from fmlog.pipeline.shards import run_sharded
 from fmlog.render import RenderConfig
 from fmlog.seed.registry import INITIALIZER_NAMES, initializer_spec
@@ -141,11 +142,11 @@ def evaluate_problem(item: dict, rec, initializers: dict, config: EvalConfig) ->
             out = seed_and_optimize(problem, perception, config.plan_config(name), rec, seeds,
                                     initializer=initializers[name], budgets=config.budgets)
             for b, bo in sorted(out.by_budget.items()):
-                rec.metrics("eval", {**base, "init": name, "budget": b, "success": bo.success,
-                                     "num_feasible": int(bo.feasible.sum()), "num_seeds": int(len(bo.feasible)),
-                                     "seed_s": out.times_s["seed"], "optimize_s": bo.optimize_time_s,
-                                     "planning_s": out.times_s["seed"] + bo.optimize_time_s,
-                                     "perception_s": perceive_s})
+                row = EvalRow(**base, init=name, budget=b, success=bo.success, num_feasible=int(bo.feasible.sum()),
+                              num_seeds=int(len(bo.feasible)), seed_s=out.times_s["seed"],
+                              optimize_s=bo.optimize_time_s, planning_s=out.times_s["seed"] + bo.optimize_time_s,
+                              perception_s=perceive_s)
+                rec.metrics(row.STAGE, row.summary())
             solved[name] = out.by_budget[max(config.budgets)].success
         rec.arrays(tp.EVAL_PROBLEM, {**base, "solved": solved}, done=np.ones(1, dtype=bool))
         rec.flush()

@@ -18,6 +18,7 @@ from fmlog.check import CheckConfig, check
 from fmlog.errors import ConfigError, PlanningError
 from fmlog.optimize import OptimizeConfig, optimize
 from fmlog.pipeline.rng import StageSeeds
+from fmlog.pipeline.rows import CheckRow, PlanRow
 from fmlog.reconstruct import ReconstructConfig, reconstruct
 from fmlog.render import RenderConfig, render
 from fmlog.scene.types import Problem
@@ -111,10 +112,13 @@ class PlanOutcome:
     optimize_result: object = None
     by_budget: dict[int, BudgetOutcome] = field(default_factory=dict)
 
+    def row(self) -> PlanRow:
+        t = self.times_s
+        return PlanRow(self.init, self.success, self.best_seed, int(len(self.feasible)), int(self.feasible.sum()),
+                       t["render"], t["segment"], t["reconstruct"], t["seed"], t["optimize"], t["check"])
+
     def summary(self) -> dict:
-        return {"init": self.init, "success": self.success, "best_seed": self.best_seed,
-                "num_seeds": int(len(self.feasible)), "num_feasible": int(self.feasible.sum()),
-                **{f"{k}_s": v for k, v in self.times_s.items()}}
+        return self.row().summary()
 
 
 def ee_paths(q_rad: np.ndarray) -> np.ndarray:
@@ -129,25 +133,22 @@ def perceive(problem: Problem, config: PlanConfig, rec, seeds: StageSeeds, camer
     times = {}
     rcfg = config.render if cameras is None else dataclasses.replace(config.render, num_cameras=cameras)
     with rec.stage("render"):
-        t0 = time.perf_counter()
         rendered = render(problem, rcfg, seeds.numpy("render"))
-        times["render"] = time.perf_counter() - t0
+        times["render"] = rendered.time_s
         for i, v in enumerate(rendered.views):
             rec.camera(i, v.depth_m, v.segmentation, v.K, v.T_base_cam)
         rec.metrics("render", rendered.summary())
     view = rendered.views[config.camera]
     with rec.stage("segment"):
-        t0 = time.perf_counter()
         seg = segment(view.depth_m, view.segmentation, view.K, view.T_base_cam, problem.start_rad,
                       config.segment, seeds.numpy("segment"), camera=f"camera {config.camera}")
-        times["segment"] = time.perf_counter() - t0
+        times["segment"] = seg.time_s
         rec.points(tp.PERCEPTION_POINTS_FULL, seg.xyz_m, seg.labels, camera=config.camera)
         rec.points(tp.PERCEPTION_POINTS, seg.points[:, :3], seg.points[:, 3].astype(np.int32))
         rec.metrics("segment", seg.summary())
     with rec.stage("reconstruct"):
-        t0 = time.perf_counter()
         rc = reconstruct(seg.obstacle_xyz_m, view.T_base_cam, config.reconstruct)
-        times["reconstruct"] = time.perf_counter() - t0
+        times["reconstruct"] = rc.time_s
         if len(rc.mesh_triangles):
             rec.mesh(tp.PERCEPTION_MESH, rc.mesh_vertices_m, rc.mesh_triangles)
         rec.arrays(tp.PERCEPTION_SDF, {"voxel_m": float(rc.sdf.voxel_m)}, origin_m=np.asarray(rc.sdf.origin_m, dtype=np.float64),
@@ -212,12 +213,12 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
             by_budget[b] = BudgetOutcome(b, feasible, best, t_opt, verdicts)
             rec.arrays(tp.CHECK_VERDICT, {"init": config.init, "budget": b, "best_seed": best,
                                           "verdicts": [v.summary() for v in verdicts]}, feasible=feasible)
-            rec.metrics("check", {"init": config.init, "budget": b, "success": bool(feasible.any()),
-                                  "num_feasible": int(feasible.sum()), "seed_s": times["seed"], "optimize_s": t_opt,
-                                  "planning_s": times["seed"] + t_opt})
+            row = CheckRow(config.init, b, bool(feasible.any()), int(feasible.sum()), times["seed"], t_opt,
+                           times["seed"] + t_opt)
+            rec.metrics(row.STAGE, row.summary())
         times["check"] = time.perf_counter() - t0
     final = by_budget[config.iterations]
     outcome = PlanOutcome(config.init, final.success, final.best_seed, q0, q1, final.feasible, final.verdicts, times,
                           res, by_budget)
-    rec.metrics("plan", outcome.summary())
+    rec.metrics(PlanRow.STAGE, outcome.summary())
     return outcome

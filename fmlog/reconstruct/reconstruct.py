@@ -35,13 +35,13 @@ class ReconstructResult:
 
     def summary(self) -> dict[str, float | int | bool | str]:
         return {
-            "reconstruct_time_s": self.time_s,
-            "reconstruct_occupancy_s": self.occupancy_s,
-            "reconstruct_mesh_s": self.mesh_s,
-            "reconstruct_sdf_s": self.sdf_s,
-            "reconstruct_points_in_grid": self.num_points_in_grid,
-            "reconstruct_occupied_voxels": int(self.occupancy.sum()),
-            "reconstruct_triangles": int(len(self.mesh_triangles)),
+            "time_s": self.time_s,
+            "occupancy_s": self.occupancy_s,
+            "mesh_s": self.mesh_s,
+            "sdf_s": self.sdf_s,
+            "points_in_grid": self.num_points_in_grid,
+            "occupied_voxels": int(self.occupancy.sum()),
+            "triangles": int(len(self.mesh_triangles)),
         }
 
 

@@ -123,6 +123,22 @@ def read_metadata(path) -> dict:
     return {k: _maybe_json(v) for k, v in values.items()}
 
 
+def _prefixed(stage: str, *keys: str) -> dict[str, str]:
+    return {f"{stage}_{k}": k for k in keys}
+
+
+# Keys of /metrics rows recorded before the one key style (no stage prefix, `init` for the initializer;
+# see fmlog.pipeline.rows): stage -> {old key: new key}. `read_metrics` renames them on read.
+LEGACY_KEYS: dict[str, dict[str, str]] = {
+    "render": _prefixed("render", "time_s", "setup_s", "images", "image_mean_s", "cameras", "tries", "robot_share_min"),
+    "segment": _prefixed("segment", "time_s", "valid_pixels", "points", "robot_points", "obstacle_points", "agreement",
+                         "robot_iou"),
+    "reconstruct": _prefixed("reconstruct", "time_s", "occupancy_s", "mesh_s", "sdf_s", "points_in_grid",
+                             "occupied_voxels", "triangles"),
+    "seed": {"initializer": "init", "seed_spread_rad": "spread_rad"},
+}
+
+
 def _maybe_json(v: str):
     try:
         return json.loads(v)
@@ -131,7 +147,9 @@ def _maybe_json(v: str):
 
 
 def read_metrics(paths):
-    """/metrics of every file -> pl.DataFrame: run, stage, problem_id, log_time_ns + one column per key."""
+    """/metrics of every file -> pl.DataFrame: run, stage, problem_id, log_time_ns + one column per key.
+
+    Keys of older recordings are renamed to the current style on read (`LEGACY_KEYS`)."""
     import polars as pl
 
     rows = []
@@ -141,6 +159,9 @@ def read_metrics(paths):
                 run, pid, stage, values = own.decode_metrics(message.data)
             except Exception as err:  # noqa: BLE001 - see _to_bundle
                 raise RecordingError(f"{path}: a /metrics message does not parse ({type(err).__name__})") from err
+            renames = LEGACY_KEYS.get(stage)
+            if renames:
+                values = {renames.get(k, k): v for k, v in values.items()}
             rows.append({"run": run, "stage": stage, "problem_id": pid, "log_time_ns": message.log_time, **values})
     base = {"run": pl.String, "stage": pl.String, "problem_id": pl.String, "log_time_ns": pl.Int64}
     if not rows:

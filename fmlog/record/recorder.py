@@ -62,6 +62,7 @@ class Recorder:
                          "created": _dt.datetime.now(_dt.timezone.utc).isoformat(), **meta}
         self.problem_id = ""
         self._stage_index, self._stage = 0, ""
+        self._stage_t0, self._stage_rows = 0.0, 0
         self._opt_iter, self._opt_index, self._last_local = 0, 0, None
         self._problem_index = 0
         self._last_t = 0
@@ -104,17 +105,23 @@ class Recorder:
     # ---- API ----------------------------------------------------------------------------------
     @contextlib.contextmanager
     def stage(self, name: str):
-        """Advance the `stage` timeline; on exit record `wall_time_s` to /metrics and flush."""
+        """Advance the `stage` timeline; time the stage once, then flush.
+
+        A /metrics row of stage `name` written inside carries the stage's `wall_time_s` (so far) and
+        `stage_index`; a stage that writes no row of its own gets one with just those two."""
         self._stage_index += 1
         prev, self._stage = self._stage, name
+        outer = (self._stage_t0, self._stage_rows)
+        self._stage_t0, self._stage_rows = time.perf_counter(), 0
         if self._rerun is not None:
             self._rerun.set_time(tp.TIMELINE_STAGE, self._stage_index)
-        t0 = time.perf_counter()
         try:
             yield self
         finally:
-            self.metrics(name, {"wall_time_s": time.perf_counter() - t0, "stage_index": self._stage_index})
+            if self._stage_rows == 0:
+                self.metrics(name, {})
             self._stage = prev
+            self._stage_t0, self._stage_rows = outer
             self.flush()
 
     def set_problem(self, problem_id: str):
@@ -237,6 +244,9 @@ class Recorder:
         bad = {k: type(v).__name__ for k, v in summary.items() if not isinstance(v, (bool, int, float, str, np.number))}
         if bad:
             raise RecordingError(f"metrics of stage {stage!r} must be flat scalars; got {bad}")
+        if stage == self._stage:
+            self._stage_rows += 1
+            summary = {**summary, "wall_time_s": time.perf_counter() - self._stage_t0, "stage_index": self._stage_index}
         if self._mcap is not None:
             self._write(tp.METRICS, own.METRICS, own.encode_metrics(self.run, self.problem_id, stage, summary))
         if self._rerun is not None:

@@ -45,13 +45,13 @@ class RenderResult:
 
     def summary(self) -> dict[str, float | int | bool | str]:
         return {
-            "render_time_s": self.time_s,
-            "render_setup_s": self.setup_s,
-            "render_images": len(self.image_s),
-            "render_image_mean_s": float(np.mean(self.image_s)) if self.image_s else 0.0,
-            "render_cameras": len(self.views),
-            "render_tries": int(sum(v.tries for v in self.views)),
-            "render_robot_share_min": float(min(v.robot_pixel_share for v in self.views)),
+            "time_s": self.time_s,
+            "setup_s": self.setup_s,
+            "images": len(self.image_s),
+            "image_mean_s": float(np.mean(self.image_s)) if self.image_s else 0.0,
+            "cameras": len(self.views),
+            "tries": int(sum(v.tries for v in self.views)),
+            "robot_share_min": float(min(v.robot_pixel_share for v in self.views)),
         }
 
 

@@ -69,8 +69,8 @@ class SeedResult:
     def summary(self) -> dict[str, float | int | bool | str]:
         q = self.trajectories_rad
         spread = float(q.std(dim=0).mean()) if q.shape[0] > 1 else 0.0
-        return {"initializer": self.name, "num_seeds": int(q.shape[0]), "horizon": int(q.shape[1]),
-                "time_s": float(self.time_s), "seed_spread_rad": spread}
+        return {"init": self.name, "num_seeds": int(q.shape[0]), "horizon": int(q.shape[1]),
+                "time_s": float(self.time_s), "spread_rad": spread}
 
 
 @runtime_checkable

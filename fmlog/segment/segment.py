@@ -39,13 +39,13 @@ class SegmentResult:
 
     def summary(self) -> dict[str, float | int | bool | str]:
         return {
-            "segment_time_s": self.time_s,
-            "segment_valid_pixels": self.num_valid_pixels,
-            "segment_points": int(len(self.xyz_m)),
-            "segment_robot_points": int(self.labels.sum()),
-            "segment_obstacle_points": int(len(self.obstacle_xyz_m)),
-            "segment_agreement": self.agreement,
-            "segment_robot_iou": self.robot_iou,
+            "time_s": self.time_s,
+            "valid_pixels": self.num_valid_pixels,
+            "points": int(len(self.xyz_m)),
+            "robot_points": int(self.labels.sum()),
+            "obstacle_points": int(len(self.obstacle_xyz_m)),
+            "agreement": self.agreement,
+            "robot_iou": self.robot_iou,
         }
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import pytest
 
+from fmlog.pipeline.rows import EvalRow
 from fmlog.record import Recorder
 
 INITS = ("linear", "linear-batch", "transformer", "transformer-batch", "fm-1", "fm-2")
@@ -36,10 +37,10 @@ def row(item: dict, init: str, budget: int, success: bool | None = None) -> dict
     seed_s = 0.01 * (k + 1)
     optimize_s = 0.001 * budget * (k + 1) * (1 + item["p"])
     ok = solved(item, init, budget) if success is None else success
-    return {"env": item["env"], "seed": item["seed"], "split": item["split"], "problem_id": item["problem_id"],
-            "init": init, "budget": budget, "success": ok, "num_feasible": int(ok) * num_seeds,
-            "num_seeds": num_seeds, "seed_s": seed_s, "optimize_s": optimize_s, "planning_s": seed_s + optimize_s,
-            "perception_s": 0.2 + 0.01 * item["p"]}
+    return EvalRow(env=item["env"], seed=item["seed"], split=item["split"], problem_id=item["problem_id"],
+                   init=init, budget=budget, success=ok, num_feasible=int(ok) * num_seeds, num_seeds=num_seeds,
+                   seed_s=seed_s, optimize_s=optimize_s, planning_s=seed_s + optimize_s,
+                   perception_s=0.2 + 0.01 * item["p"]).summary()
 
 
 def write_rows(rec, items, rows_of):

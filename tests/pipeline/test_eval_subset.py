@@ -45,5 +45,5 @@ def test_subset_is_the_first_n_by_sha256_whatever_the_order():
 
 
 def test_subset_rejects_negative():
-    with pytest.raises(ConfigError, match="max-per-split"):
+    with pytest.raises(ConfigError, match="EvalConfig.max_per_split"):  # the command maps it to --max-per-split
         EvalConfig(max_per_split=-1)

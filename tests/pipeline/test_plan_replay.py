@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import json
 
+import polars as pl
+
+from fmlog.pipeline.rows import CheckRow, PlanRow, polars_schema
 from fmlog.record.read import read_arrays, read_metrics
 
 from pipeline_cli import fmlog
@@ -19,8 +22,15 @@ def test_plan_records_every_stage_and_replays_identically(tmp_path, smoke_checkp
     result = json.loads(proc.stdout)
     assert isinstance(result["success"], bool) and 0 <= result["best_seed"] < 3
     assert set(result["times_s"]) >= {"render", "segment", "reconstruct", "seed", "optimize", "check"}
-    stages = set(read_metrics(run / "run.mcap")["stage"].to_list())
-    assert {"render", "segment", "reconstruct", "seed", "optimize", "check", "plan"} <= stages
+    df = read_metrics(run / "run.mcap")
+    stages = df["stage"].to_list()
+    for stage in ("render", "segment", "reconstruct", "seed", "optimize", "plan"):
+        assert stages.count(stage) == 1, stage  # one row per stage: its summary, timed once
+    assert stages.count("check") == 1  # one CheckRow per budget; `fmlog plan` checks its one budget
+    for row_type in (CheckRow, PlanRow):
+        rows = df.filter(pl.col("stage") == row_type.STAGE)
+        for col, dtype in polars_schema(row_type).items():
+            assert rows.schema[col] == dtype and rows[col].null_count() == 0, col
     assert len(read_arrays(run / "run.mcap", "/optimize/iterate")) == 5  # iterations 0..4
     replay = json.loads(fmlog("replay", run).stdout)
     assert replay["identical"] is True and replay["seeds_identical"] is True

@@ -153,3 +153,32 @@ def test_null_recorder_accepts_the_same_calls():
 def test_topics_table_covers_the_writer():
     for topic, (schema, archetype, desc) in TOPICS.items():
         assert topic.startswith("/") and schema and archetype and desc
+
+
+def test_a_stage_is_timed_once(tmp_path):
+    with Recorder(tmp_path, rerun=False) as rec:
+        with rec.stage("render"):
+            rec.metrics("render", {"time_s": 0.25})  # the stage's own summary
+        with rec.stage("check"):
+            for b in (0, 5):
+                rec.metrics("check", {"budget": b})
+        with rec.stage("quiet"):
+            pass
+        rec.metrics("plan", {"success": True})
+    df = read_metrics(tmp_path)
+    assert df["stage"].to_list() == ["render", "check", "check", "quiet", "plan"]  # no extra timing rows
+    timed = df.filter(pl.col("stage") != "plan")
+    assert timed["wall_time_s"].is_not_null().all() and timed["stage_index"].to_list() == [1, 2, 2, 3]
+    assert df.filter(pl.col("stage") == "plan")["wall_time_s"].to_list() == [None]
+
+
+def test_old_key_names_are_migrated_on_read(tmp_path):
+    with Recorder(tmp_path, rerun=False) as rec:
+        rec.metrics("render", {"render_time_s": 0.1, "render_cameras": 6})
+        rec.metrics("seed", {"initializer": "fm-2", "seed_spread_rad": 0.3, "time_s": 0.01})
+        rec.metrics("check", {"init": "fm-2", "render_time_s": 1.0})  # only the listed stages are renamed
+    df = read_metrics(tmp_path)
+    render, seed, check = df.row(0, named=True), df.row(1, named=True), df.row(2, named=True)
+    assert render["time_s"] == 0.1 and render["cameras"] == 6
+    assert seed["init"] == "fm-2" and seed["spread_rad"] == 0.3 and "initializer" not in df.columns
+    assert check["render_time_s"] == 1.0

@@ -85,7 +85,7 @@ def test_every_view_contains_the_robot(problem):
         u, w = (v.K @ p[:3])[:2] / p[2]
         assert p[2] > 0 and 0 <= u < 80 and 0 <= w < 60
     s = res.summary()
-    assert s["render_cameras"] == 6 and s["render_images"] >= 6
+    assert s["cameras"] == 6 and s["images"] >= 6
 
 
 def test_render_is_deterministic(problem):

@@ -51,7 +51,7 @@ def test_linear_batch_replicates():
     single = make_initializer("linear").sample(c, 1).trajectories_rad
     assert res.trajectories_rad.shape == (7, 128, 6) and torch.equal(res.trajectories_rad, single.expand(7, -1, -1))
     s = res.summary()
-    assert s["initializer"] == "linear-batch" and s["num_seeds"] == 7 and s["seed_spread_rad"] == 0.0
+    assert s["init"] == "linear-batch" and s["num_seeds"] == 7 and s["spread_rad"] == 0.0
     assert isinstance(make_initializer("linear"), Initializer)
 
 

@@ -1,0 +1,86 @@
+"""The typed `/metrics` rows that analysis depends on: one dataclass per row kind, one key style.
+
+The pipeline builds these and records `row.summary()` under `row.STAGE`; `fmlog.analyze` derives
+its Polars schema from the same dataclasses (`polars_schema`), so a column is named and typed in
+one place. Key style (every stage): no stage prefix (the `stage` column says it), `init` for the
+initializer name, durations `<what>_s`. Recordings written before this style are renamed on read
+(`fmlog.record.read.LEGACY_KEYS`). Light on purpose: no torch, no polars at import.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from dataclasses import dataclass
+from typing import ClassVar
+
+
+@dataclass(frozen=True)
+class Row:
+    """Base of the typed rows: `summary()` is the flat scalars recorded to /metrics."""
+
+    STAGE: ClassVar[str] = ""
+
+    def summary(self) -> dict[str, float | int | bool | str]:
+        return dataclasses.asdict(self)
+
+
+@dataclass(frozen=True)
+class CheckRow(Row):
+    """Ground truth of one plan's seeds after `budget` optimizer iterations (0 = the seeds themselves)."""
+
+    STAGE: ClassVar[str] = "check"
+    init: str
+    budget: int
+    success: bool
+    num_feasible: int
+    seed_s: float
+    optimize_s: float
+    planning_s: float  # seed_s + optimize_s
+
+
+@dataclass(frozen=True)
+class EvalRow(Row):
+    """One problem x initializer x budget of `fmlog eval` (what the paper's tables count)."""
+
+    STAGE: ClassVar[str] = "eval"
+    env: int
+    seed: int
+    split: str  # "seen" | "unseen"
+    problem_id: str
+    init: str
+    budget: int
+    success: bool
+    num_feasible: int
+    num_seeds: int
+    seed_s: float
+    optimize_s: float
+    planning_s: float  # seed_s + optimize_s
+    perception_s: float  # render + segment + reconstruct of the problem (shared by its initializers)
+
+
+@dataclass(frozen=True)
+class PlanRow(Row):
+    """One whole plan: the final verdict and the time of every stage."""
+
+    STAGE: ClassVar[str] = "plan"
+    init: str
+    success: bool
+    best_seed: int
+    num_seeds: int
+    num_feasible: int
+    render_s: float
+    segment_s: float
+    reconstruct_s: float
+    seed_s: float
+    optimize_s: float
+    check_s: float
+
+
+def polars_schema(row_type: type[Row]) -> dict:
+    """{column: polars dtype} of a row dataclass (str -> String, int -> Int64, float -> Float64, bool -> Boolean)."""
+    import polars as pl
+
+    dtypes = {str: pl.String, int: pl.Int64, float: pl.Float64, bool: pl.Boolean}
+    hints = typing.get_type_hints(row_type)
+    return {f.name: dtypes[hints[f.name]] for f in dataclasses.fields(row_type)}
