@@ -4,8 +4,8 @@ Start of the data flow. A scene is built (`families.build_scene`), then a goal a
 configuration are rejection-sampled so that tool0 lies in two different target regions of the
 scene, both within joint limits and free of obstacle and self contact (by the collision predicate
 the caller passes: the pipeline and the commands pass the ground truth,
-`fmlog.check.configs_in_collision`; the scene never imports `check`). Sampling is batched: the arm's pose with the pan joint at 0
-is computed for a batch of random joint vectors, then the pan angle is chosen to turn tool0
+`fmlog.check.configs_in_collision`; the scene never imports `check`). Sampling is batched: the
+arm's pose with the pan joint at 0 is computed for a batch of random joint vectors, then the pan angle is chosen to turn tool0
 towards a random point of the region (the pan joint turns everything about the base axis).
 """
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from fmlog.record import Recorder
-from fmlog.record.example import example_problem
+from record_example import example_problem
 
 
 def write_small_run(d, name="run"):
