@@ -24,7 +24,7 @@ def test_fm_seeds_shape_start_limits_diversity(name, fm_run, cond):
     assert bool(((q >= lim[:, 0]) & (q <= lim[:, 1])).all())
     pairwise = torch.cdist(q.flatten(1), q.flatten(1))  # (S, S)
     assert float(pairwise[~torch.eye(10, dtype=torch.bool)].min()) > 1e-3
-    assert res.summary()["seed_spread_rad"] > 1e-3 and res.summary()["time_s"] > 0
+    assert res.summary()["spread_rad"] > 1e-3 and res.summary()["time_s"] > 0
 
 
 def test_fm_is_deterministic_given_the_generator(fm_run, cond):
