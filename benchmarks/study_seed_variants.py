@@ -1,11 +1,11 @@
 """Side-by-side study of seed-network variants evaluated on the same problems and budgets.
 
 Each argument is LABEL=EVAL_DIR, an `fmlog eval` folder made with that variant's checkpoints (same
-dataset, splits and budgets). The learned initializers' rows are relabelled `fm-1 [LABEL]`, ...;
-baselines (linear, linear-batch) are taken from the first folder. Prints Markdown: success rate
-with Wilson 95 % intervals per split and budget, mean seeding time, and exact McNemar tests of
-every variant against the reference (first) variant and against Transformer-batch of the
-first folder.
+dataset, splits and budgets). FM rows are relabelled `fm-1 [LABEL]`, `fm-2 [LABEL]`; every other
+initializer (linear-batch, transformer-batch, ...) keeps its name, taken from the first folder that
+holds it. Prints Markdown: success rate with Wilson 95 % intervals per split and budget, mean
+seeding time, and exact McNemar tests of every variant against the reference (first FM) variant
+and against Transformer-batch.
 
     .venv/bin/python benchmarks/study_seed_variants.py waypoints=recordings/eval/v-wp bspline=recordings/eval/v-bs
 """
@@ -20,18 +20,19 @@ from fmlog.analyze import load_eval, paired_test
 from fmlog.analyze.provenance import eval_provenance
 from fmlog.analyze.stats import wilson_interval
 
-LEARNED = ("fm-1", "fm-2", "transformer", "transformer-batch")
-
-
-def combined(pairs: list[tuple[str, str]]) -> pl.DataFrame:
-    frames = []
-    for k, (label, path) in enumerate(pairs):
+def combined(pairs: list[tuple[str, str]]) -> tuple[pl.DataFrame, list[str]]:
+    """-> (all rows, labels of the folders that hold FM rows, in argument order)."""
+    frames, fm_labels, seen = [], [], set()
+    for label, path in pairs:
         df = load_eval(path, quiet_salvage=True)
-        learned = df.filter(pl.col("init").is_in(LEARNED)).with_columns(init=pl.format("{} [{}]", "init", pl.lit(label)))
-        frames.append(learned)
-        if k == 0:
-            frames.append(df.filter(~pl.col("init").is_in(LEARNED)))
-    return pl.concat(frames, how="vertical_relaxed")
+        fm = pl.col("init").str.starts_with("fm-")
+        if df.filter(fm).height:
+            fm_labels.append(label)
+            frames.append(df.filter(fm).with_columns(init=pl.format("{} [{}]", "init", pl.lit(label))))
+        other = df.filter(~fm & ~pl.col("init").is_in(sorted(seen)))
+        seen |= set(other["init"].unique().to_list())
+        frames.append(other)
+    return pl.concat(frames, how="vertical_relaxed"), fm_labels
 
 
 def rate_table(df: pl.DataFrame) -> list[str]:
@@ -57,7 +58,7 @@ def paired_table(df: pl.DataFrame, labels: list[str]) -> list[str]:
     for label in labels:
         for k in (1, 2):
             left = f"fm-{k} [{label}]"
-            rights = [f"transformer-batch [{ref}]"] + ([f"fm-{k} [{ref}]"] if label != ref else [])
+            rights = ["transformer-batch", "linear-batch"] + ([f"fm-{k} [{ref}]"] if label != ref else [])
             for right in rights:
                 t = paired_test(df, left, right)
                 for r in t.iter_rows(named=True):
@@ -74,14 +75,14 @@ def main() -> None:
     pairs = [tuple(a.split("=", 1)) for a in args.runs]
     if any(len(p) != 2 for p in pairs):
         raise SystemExit("each argument is LABEL=EVAL_DIR")
-    df = combined(pairs)
+    df, fm_labels = combined(pairs)
     lines = ["## Seed-network variants, side by side", ""]
     for label, path in pairs:
         prov = eval_provenance(path)
         ck = {k: v[0].get("path") for k, v in prov["checkpoints"].items()}
         lines.append(f"- `{label}`: `{path}`, dataset {prov['datasets']}, checkpoints {ck}")
     lines += ["", "### Success rate [Wilson 95 %]", ""] + rate_table(df)
-    lines += ["", "### Paired exact McNemar", ""] + paired_table(df, [p[0] for p in pairs])
+    lines += ["", "### Paired exact McNemar", ""] + paired_table(df, fm_labels)
     print("\n".join(lines))
 
 
