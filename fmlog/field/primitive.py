@@ -15,7 +15,7 @@ import torch
 
 from fmlog.errors import ConfigError
 from fmlog.field.analytic_grad import AnalyticField
-from fmlog.scene.types import OBSTACLE_KINDS, Obstacle
+from fmlog.scene.types import OBSTACLE_KINDS, UNIT_QUATERNION_TOL, Obstacle, is_unit_quaternion
 
 _TINY = 1e-30  # keeps sqrt differentiable at 0 without moving any distance measurably
 
@@ -29,9 +29,9 @@ class PrimitiveSdf(AnalyticField):
         for i, ob in enumerate(self.obstacles):
             if ob.kind not in groups:
                 raise ConfigError(f"obstacle {i} ({ob.name!r}) has kind {ob.kind!r}; allowed: {OBSTACLE_KINDS}")
-            q = np.asarray(ob.quat_wxyz, dtype=np.float64)
-            if not np.isclose(np.linalg.norm(q), 1.0, atol=1e-3):
-                raise ConfigError(f"obstacle {i} ({ob.name!r}) quat_wxyz {ob.quat_wxyz} is not a unit quaternion")
+            if not is_unit_quaternion(ob.quat_wxyz):
+                raise ConfigError(f"obstacle {i} ({ob.name!r}) quat_wxyz {ob.quat_wxyz} is not a unit quaternion "
+                                  f"(|q| must be within {UNIT_QUATERNION_TOL} of 1)")
             groups[ob.kind].append(ob)
         self._arrays = {}
         for kind, obs in groups.items():

@@ -52,11 +52,6 @@ class OptimizeResult:
         """(S,) bool: the optimizer's own estimate (sphere model, limits, goal tolerance)."""
         return self.feasibility["feasible"]
 
-    @property
-    def best_trajectory_rad(self) -> torch.Tensor:
-        """(T, D) [rad] the lowest-cost feasible seed (lowest cost overall when none is feasible)."""
-        return self.trajectories_rad[self.best_index]
-
     def summary(self) -> dict[str, float | int | bool | str]:
         b = self.best_index
         out: dict[str, float | int | bool | str] = {

@@ -20,6 +20,7 @@ from fmlog.optimize import OptimizeConfig, optimize
 from fmlog.pipeline.rng import StageSeeds
 from fmlog.pipeline.rows import CheckRow, PlanRow
 from fmlog.reconstruct import ReconstructConfig, reconstruct
+from fmlog.robot import load_ur5e
 from fmlog.render import RenderConfig, render
 from fmlog.scene.types import Problem
 from fmlog.record import topics as tp
@@ -122,10 +123,8 @@ class PlanOutcome:
 
 
 def ee_paths(q_rad: np.ndarray) -> np.ndarray:
-    """(S, T, D) [rad] -> (S, T, 3) tool0 positions [m]."""
-    from fmlog.robot import load_ur5e
-
-    return load_ur5e().fk(np.asarray(q_rad, dtype=np.float64))[..., :3, 3].astype(np.float32)
+    """(S, T, D) [rad] -> (S, T, 3) float32 tool0 positions [m], as recorded beside trajectories."""
+    return load_ur5e().tool_positions(q_rad).astype(np.float32)
 
 
 def perceive(problem: Problem, config: PlanConfig, rec, seeds: StageSeeds, cameras: int | None = None) -> Perception:

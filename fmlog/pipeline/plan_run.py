@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fmlog.pipeline.config_io import to_dict
+from fmlog.configs import to_dict
 from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
 from fmlog.pipeline.rng import StageSeeds
 from fmlog.pipeline.run_dir import CONFIG_FILE, PROBLEM_FILE, RECORDING_NAME, write_json

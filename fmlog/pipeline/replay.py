@@ -14,8 +14,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from fmlog.errors import RecordingError
-from fmlog.pipeline.config_io import from_dict
+from fmlog.errors import CheckpointError, RecordingError
+from fmlog.configs import from_dict
 from fmlog.pipeline.plan import PlanConfig
 from fmlog.pipeline.run_dir import CONFIG_FILE, recording_path
 from fmlog.record import topics as tp
@@ -24,15 +24,17 @@ from fmlog.record import topics as tp
 @dataclass
 class ReplayResult:
     identical: bool
-    seeds_identical: bool | None  # None when the initializer could not be rebuilt here
+    seeds_identical: bool | None  # None when the initializer's checkpoint is not here (see seeds_note)
     trajectories_identical: bool
     max_abs_diff_rad: float
     time_s: float
+    seeds_note: str = ""  # why the seeds were not compared, when they were not
 
     def summary(self) -> dict:
-        return {"identical": self.identical, "seeds_identical": self.seeds_identical,
-                "trajectories_identical": self.trajectories_identical,
-                "max_abs_diff_rad": self.max_abs_diff_rad, "time_s": self.time_s}
+        out = {"identical": self.identical, "seeds_identical": self.seeds_identical,
+               "trajectories_identical": self.trajectories_identical,
+               "max_abs_diff_rad": self.max_abs_diff_rad, "time_s": self.time_s}
+        return {**out, "seeds_note": self.seeds_note} if self.seeds_note else out
 
 
 def _one(path: Path, topic: str):
@@ -58,18 +60,16 @@ def replay(run_dir) -> ReplayResult:
     inputs, sdf_b, result = _one(mcap, tp.PLAN_INPUTS), _one(mcap, tp.PERCEPTION_SDF), _one(mcap, tp.OPTIMIZE_RESULT)
     seeds = inputs.attrs["stage_seeds"]
     t0 = time.perf_counter()
-    seeds_identical = None
+    seeds_identical, seeds_note = None, ""
     try:
         init = make_initializer(config.init, checkpoint_dir=config.checkpoint_dir, device=config.device)
+    except CheckpointError as err:  # the weights are not here: the optimizer is still replayed
+        init, seeds_note = None, f"seeds not compared: {err}"
+    if init is not None:
         cond = SeedCondition(inputs.arrays["start_rad"], inputs.arrays["goal_rad"], inputs.arrays["points"])
         again = init.sample(cond, config.num_seeds, torch.Generator().manual_seed(int(seeds["seed"])))
         seeds_identical = bool(np.array_equal(again.trajectories_rad.detach().cpu().float().numpy(),
                                               inputs.arrays["seeds_rad"]))
-    except Exception as err:  # noqa: BLE001 - a missing checkpoint only skips the seed comparison
-        from fmlog.errors import FmlogError
-
-        if not isinstance(err, FmlogError):
-            raise
     field = VoxelSdf(np.asarray(sdf_b.arrays["origin_m"]), float(sdf_b.attrs["voxel_m"]), sdf_b.arrays["sdf_m"])
     opt_cfg = config.optimizer_config()
     arrays = {k: torch.tensor(inputs.arrays[k], dtype=torch.float32) for k in ("seeds_rad", "start_rad", "goal_rad")}
@@ -80,4 +80,4 @@ def replay(run_dir) -> ReplayResult:
     same = bool(q.shape == recorded.shape and np.array_equal(q, recorded))
     diff = float(np.max(np.abs(q - recorded))) if q.shape == recorded.shape else float("inf")
     identical = same and seeds_identical is not False
-    return ReplayResult(identical, seeds_identical, same, diff, time.perf_counter() - t0)
+    return ReplayResult(identical, seeds_identical, same, diff, time.perf_counter() - t0, seeds_note)

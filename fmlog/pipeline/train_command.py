@@ -48,7 +48,7 @@ def run(args) -> int:
     from fmlog.errors import ConfigError
     from fmlog.pipeline.dataset import content_hash, dataset_info, load_dataset
     from fmlog.record import Recorder
-    from fmlog.record.recorder import git_revision
+    from fmlog.revision import git_revision
     from fmlog.seed.train import TRAIN_PRESETS, train
 
     if args.preset not in TRAIN_PRESETS:

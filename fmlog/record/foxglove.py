@@ -18,7 +18,8 @@ from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
-from fmlog.record.geometry import matrix_from_quat_wxyz, quat_wxyz_from_matrix, quat_wxyz_from_z_to
+from fmlog.record.geometry import quat_wxyz_from_matrix, quat_wxyz_from_z_to
+from fmlog.scene.types import rotation_from_quat_wxyz
 
 BASE_FRAME = "base_link"
 CLASSES = {c.DESCRIPTOR.full_name: c for c in
@@ -198,7 +199,7 @@ def _dec_calibration(msg: CameraCalibration):
 def _dec_transform(msg: FrameTransform):
     T = np.eye(4)
     r = msg.rotation
-    T[:3, :3] = matrix_from_quat_wxyz(np.array([r.w, r.x, r.y, r.z]))
+    T[:3, :3] = rotation_from_quat_wxyz(np.array([r.w, r.x, r.y, r.z]))
     T[:3, 3] = msg.translation.x, msg.translation.y, msg.translation.z
     return {"T": T}, {"parent": msg.parent_frame_id, "child": msg.child_frame_id}
 

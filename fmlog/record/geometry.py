@@ -20,11 +20,6 @@ def robot_capsules(q_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return p0, p1, r, [c.name for c in robot.capsules]
 
 
-def ee_positions(q_rad: np.ndarray) -> np.ndarray:
-    """Tool0 positions. q (..., 6) [rad] -> (..., 3) [m]."""
-    return np.asarray(load_ur5e().fk(np.asarray(q_rad, dtype=np.float64)))[..., :3, 3]
-
-
 def quat_wxyz_from_z_to(v: np.ndarray) -> np.ndarray:
     """Unit quaternions wxyz rotating +z onto directions v (C, 3) -> (C, 4)."""
     v = np.asarray(v, dtype=np.float64)
@@ -56,12 +51,3 @@ def quat_wxyz_from_matrix(R: np.ndarray) -> np.ndarray:
     q = np.array(q)
     return q / np.linalg.norm(q) * (1.0 if q[0] >= 0 else -1.0)
 
-
-def matrix_from_quat_wxyz(q: np.ndarray) -> np.ndarray:
-    """Unit quaternion wxyz (4,) -> rotation matrix (3, 3)."""
-    w, x, y, z = np.asarray(q, dtype=np.float64)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])

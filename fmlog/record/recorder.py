@@ -10,9 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import datetime as _dt
-import functools
 import json
-import subprocess
 import time
 import uuid
 from pathlib import Path
@@ -23,17 +21,7 @@ import fmlog
 from fmlog.errors import RecordingError
 from fmlog.record import schema as own
 from fmlog.record import topics as tp
-
-
-@functools.lru_cache(maxsize=1)
-def git_revision() -> str:
-    """`git rev-parse HEAD` of the fmlog checkout, or "unknown" (asked once per process: a subprocess costs ms)."""
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(fmlog.__file__).parent, capture_output=True,
-                             text=True, timeout=5)
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return out.stdout.strip() if out.returncode == 0 and out.stdout.strip() else "unknown"
+from fmlog.revision import git_revision
 
 
 def _shape(name: str, arr, ndim: int, last: int | None = None) -> np.ndarray:

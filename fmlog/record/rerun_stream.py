@@ -17,7 +17,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from fmlog.record import topics as tp
-from fmlog.record.geometry import ee_positions, quat_wxyz_from_z_to, robot_capsules
+from fmlog.record.geometry import quat_wxyz_from_z_to, robot_capsules
+from fmlog.robot import load_ur5e
 
 ROBOT_RGBA = (255, 140, 0, 255)
 GOAL_RGBA = (80, 220, 120, 110)
@@ -105,7 +106,7 @@ class RerunStream:
             self.rec.log(path, arch, static=True)
         self._robot(tp.SCENE_ROBOT, problem.start_rad, ROBOT_RGBA)
         self._robot(tp.SCENE_GOAL, problem.goal_rad, GOAL_RGBA)
-        ee = ee_positions(problem.goal_rad)
+        ee = load_ur5e().tool_positions(problem.goal_rad)
         self.rec.log(f"{tp.SCENE_GOAL}/ee", rr.Points3D([ee], radii=0.02, colors=[(40, 200, 80)], labels=["goal"]),
                      static=True)
 
@@ -135,7 +136,7 @@ class RerunStream:
                                       albedo_factor=(80, 230, 130, 160)))
 
     def paths(self, topic: str, q_rad, ee_path_m) -> None:
-        ee = ee_positions(q_rad) if ee_path_m is None else np.asarray(ee_path_m)  # (S, T, 3)
+        ee = load_ur5e().tool_positions(q_rad) if ee_path_m is None else np.asarray(ee_path_m)  # (S, T, 3)
         self.rec.log(topic, rr.LineStrips3D(ee, radii=0.003))
 
     def iterate(self, cost, terms: dict) -> None:

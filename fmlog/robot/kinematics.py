@@ -47,11 +47,6 @@ def _homogeneous(T_3x4: torch.Tensor) -> torch.Tensor:
     return torch.cat([T_3x4, bottom.expand(*T_3x4.shape[:-2], 1, 4)], dim=-2)
 
 
-def dh_link_transforms(q: torch.Tensor) -> torch.Tensor:
-    """Per-joint DH transforms. q: (..., 6) [rad] -> (..., 6, 4, 4): T_{i-1,i}."""
-    return _homogeneous(dh_link_transforms_3x4(q))
-
-
 def frames_3x4(q: torch.Tensor) -> torch.Tensor:
     """T_base_link without the constant last row. q: (..., 6) [rad] -> (..., 7, 3, 4), index 0 = base_link."""
     eye = torch.eye(3, 4, dtype=q.dtype, device=q.device).expand(*q.shape[:-1], 3, 4)

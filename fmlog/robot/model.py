@@ -67,6 +67,10 @@ class UR5e:
         """T_base_tool0. q: (..., 6) [rad] -> (..., 4, 4)."""
         return self.link_poses(q)[..., 6, :, :]
 
+    def tool_positions(self, q):
+        """tool0 positions (end-effector paths). q: (..., 6) [rad] -> (..., 3) [m]; numpy in float64."""
+        return self.fk(q if isinstance(q, torch.Tensor) else np.asarray(q, dtype=np.float64))[..., :3, 3]
+
     def spheres(self, q):
         """Sphere model in the base frame. q: (..., 6) [rad] -> (..., K, 4): centre xyz [m], radius [m]."""
         qt, back = _to_torch(q)

@@ -16,7 +16,7 @@ them through `load_problem`. A file is one JSON object with exactly these fields
                                            # (axis = local z); sphere: [radius, 0, 0]; used
                                            # entries > 0, unused entries 0
          "position_m": [x, y, z],          # centre [m]
-         "quat_wxyz": [w, x, y, z]}        # unit quaternion (|q| within 1e-6 of 1), wxyz
+         "quat_wxyz": [w, x, y, z]}        # unit quaternion (|q| within UNIT_QUATERNION_TOL = 1e-6 of 1), wxyz
       ]
     }
 
@@ -38,7 +38,15 @@ import numpy as np
 
 from fmlog.errors import ProblemError
 from fmlog.robot import load_ur5e
-from fmlog.scene.types import ENV_IDS, FORMAT_VERSION, OBSTACLE_KINDS, CollisionPredicate, Obstacle, Problem
+from fmlog.scene.types import (
+    ENV_IDS,
+    FORMAT_VERSION,
+    OBSTACLE_KINDS,
+    CollisionPredicate,
+    Obstacle,
+    Problem,
+    is_unit_quaternion,
+)
 
 _FIELDS = ("format_version", "env", "seed", "start_rad", "goal_rad", "obstacles")
 _OBSTACLE_FIELDS = ("name", "kind", "size_m", "position_m", "quat_wxyz")
@@ -120,7 +128,7 @@ def _obstacle(where: str, i: int, d) -> Obstacle:
         raise _err(where, f"{field}.size_m", f"{d['kind']} needs {used} positive entries then zeros, got {size.tolist()}")
     pos = _vector(where, f"{field}.position_m", d["position_m"], 3)
     quat = _vector(where, f"{field}.quat_wxyz", d["quat_wxyz"], 4)
-    if abs(np.linalg.norm(quat) - 1.0) > 1e-6:
+    if not is_unit_quaternion(quat):
         raise _err(where, f"{field}.quat_wxyz", f"norm {np.linalg.norm(quat):.6g} is not 1 (unit quaternion, wxyz)")
     return Obstacle(d["kind"], tuple(size.tolist()), tuple(pos.tolist()), tuple(quat.tolist()), d["name"])
 

@@ -22,6 +22,25 @@ UNSEEN_ENVS = (7,)  # held out of training entirely ("unseen"); the others are "
 SEEN_ENVS = tuple(e for e in ENV_IDS if e not in UNSEEN_ENVS)
 
 
+UNIT_QUATERNION_TOL = 1e-6  # allowed | |q| - 1 | of a quat_wxyz (problem files and collision fields alike)
+
+
+def is_unit_quaternion(q_wxyz) -> bool:
+    """|q| within UNIT_QUATERNION_TOL of 1 (and finite)."""
+    n = float(np.linalg.norm(np.asarray(q_wxyz, dtype=np.float64)))
+    return bool(np.isfinite(n) and abs(n - 1.0) <= UNIT_QUATERNION_TOL)
+
+
+def rotation_from_quat_wxyz(q_wxyz) -> np.ndarray:
+    """Unit quaternion wxyz (4,) -> rotation matrix R (3, 3) (the one conversion of the project)."""
+    w, x, y, z = np.asarray(q_wxyz, dtype=np.float64)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
 @dataclass(frozen=True)
 class Obstacle:
     """One primitive obstacle."""
@@ -34,16 +53,8 @@ class Obstacle:
 
     def T_base_obstacle(self) -> np.ndarray:
         """(4, 4) pose of the obstacle in the base frame."""
-        w, x, y, z = self.quat_wxyz
-        R = np.array(
-            [
-                [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-            ]
-        )
         T = np.eye(4)
-        T[:3, :3], T[:3, 3] = R, self.position_m
+        T[:3, :3], T[:3, 3] = rotation_from_quat_wxyz(self.quat_wxyz), self.position_m
         return T
 
 

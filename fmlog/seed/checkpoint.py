@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import os
-import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -20,6 +19,7 @@ from safetensors.torch import load_file, save_file
 
 import fmlog
 from fmlog.errors import CheckpointError
+from fmlog.revision import git_revision
 from fmlog.seed.config import ModelConfig
 from fmlog.seed.fm_model import FlowMatchingNet
 from fmlog.seed.normalizer import JointNormalizer
@@ -54,14 +54,6 @@ class Checkpoint:
         from fmlog.seed.representation import TrajectoryCodec
 
         return TrajectoryCodec(self.model.cfg, self.target_normalizer or self.normalizer)
-
-
-def _git_rev() -> str:
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True, text=True, timeout=5)
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return out.stdout.strip() if out.returncode == 0 else "unknown"
 
 
 def _optim_to_tensors(state: dict) -> tuple[dict[str, torch.Tensor], list]:
@@ -104,7 +96,7 @@ def save_checkpoint(out_dir: str | Path, model: torch.nn.Module, normalizer: Joi
         "schema_version": SCHEMA_VERSION, "model_kind": model.kind, "model_config": model.cfg.to_dict(),
         "train_config": train_config, "normalizer": normalizer.to_dict(), "epoch": epoch, "history": history,
         "optimizer_param_groups": groups, "weights_dtype": weights_dtype,
-        "fmlog_version": fmlog.__version__, "git_rev": _git_rev(), "provenance": dict(provenance or {}),
+        "fmlog_version": fmlog.__version__, "git_revision": git_revision(), "provenance": dict(provenance or {}),
     }
     if target_normalizer is not None:
         meta["target_normalizer"] = target_normalizer.to_dict()
@@ -130,7 +122,7 @@ def checkpoint_provenance(path: str | Path) -> dict:
         except (json.JSONDecodeError, UnicodeDecodeError) as err:
             raise CheckpointError(f"{side}: not valid JSON ({err})") from err
     out = {"path": str(path), "model_kind": meta.get("model_kind"), "epoch": meta.get("epoch"),
-           "git_revision": prov.get("git_revision", meta.get("git_rev"))}
+           "git_revision": prov.get("git_revision", meta.get("git_revision", meta.get("git_rev")))}  # git_rev: before 0.1
     for k in ("dataset", "dataset_hash", "shipped_epoch", "selection", "command", "representation"):
         if k in prov:
             out[k] = prov[k]

@@ -6,8 +6,9 @@ and `make_initializer` rebuilds the same network from the stored copy.
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 
+from fmlog.configs import from_dict
 from fmlog.errors import ConfigError
 from fmlog.scene.types import NUM_WAYPOINTS
 
@@ -108,16 +109,8 @@ class ModelConfig:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, d: dict) -> "ModelConfig":
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(d) - known)
-        if unknown:
-            raise ConfigError(f"ModelConfig got unknown fields {unknown}; known: {sorted(known)}")
-
-        def tup(v):
-            return tuple(tup(x) for x in v) if isinstance(v, (list, tuple)) else v
-
-        return cls(**{k: tup(v) for k, v in d.items()})
+    def from_dict(cls, d: dict, where: str = "model_config") -> "ModelConfig":
+        return from_dict(cls, d, where)
 
 
 MODEL_PRESETS: dict[str, ModelConfig] = {

@@ -10,11 +10,13 @@ from typing import Any, Callable
 
 import torch
 
+from fmlog.errors import ConfigError
+
 
 def euler_sample(velocity: Callable[..., torch.Tensor], x0: torch.Tensor, num_steps: int, cond: Any = None) -> torch.Tensor:
     """x0: (B, T, D) at t=0 -> x at t=1 after `num_steps` uniform Euler steps (B, T, D)."""
-    if num_steps < 1:
-        raise ValueError(f"num_steps={num_steps}; must be >= 1")
+    if isinstance(num_steps, bool) or not isinstance(num_steps, int) or num_steps < 1:
+        raise ConfigError(f"num_steps = {num_steps!r}: the Euler step count must be an integer >= 1")
     x, dt = x0, 1.0 / num_steps
     for k in range(num_steps):
         t = torch.full((x.shape[0],), k * dt, dtype=x.dtype, device=x.device)

@@ -37,7 +37,7 @@ def test_round_trip_is_bit_identical(kind, tmp_path):
             a, b = net(cond=net.encode(pts, s, g)), ck.model(cond=ck.model.encode(pts, s, g))
     assert torch.equal(a, b) and a.abs().sum() > 0
     assert torch.equal(ck.normalizer.mean_rad, norm.mean_rad) and ck.meta["epoch"] == 3
-    assert ModelConfig.from_dict(ck.meta["model_config"]) == MODEL_PRESETS["tiny"] and ck.meta["git_rev"]
+    assert ModelConfig.from_dict(ck.meta["model_config"]) == MODEL_PRESETS["tiny"] and ck.meta["git_revision"]
 
 
 def test_fp16_shipping_halves_weights_and_stays_close(tmp_path):

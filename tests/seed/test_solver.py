@@ -5,6 +5,7 @@ import math
 import pytest
 import torch
 
+from fmlog.errors import ConfigError
 from fmlog.seed.solver import euler_sample
 
 
@@ -42,6 +43,7 @@ def test_first_order_convergence_on_exponential_field():
     assert 1.8 < errs[0] / errs[1] < 2.2 and 1.8 < errs[1] / errs[2] < 2.2
 
 
-def test_rejects_zero_steps():
-    with pytest.raises(ValueError):
-        euler_sample(lambda x, t, cond: x, torch.zeros(1, 2, 2), 0)
+@pytest.mark.parametrize("steps", [0, -1, 1.5, True])
+def test_rejects_bad_step_counts_naming_the_value(steps):
+    with pytest.raises(ConfigError, match=f"num_steps = {steps!r}"):
+        euler_sample(lambda x, t, cond: x, torch.zeros(1, 2, 2), steps)

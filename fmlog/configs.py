@@ -1,4 +1,8 @@
-"""Pipeline configs to and from JSON-able dicts (recorded with every run, read back by replay)."""
+"""Frozen dataclass configs to and from JSON-able dicts: the one converter.
+
+Recorded with every run (`config.json`, read back by replay) and stored in every checkpoint
+(`ModelConfig`); nested dataclass fields and tuples (JSON lists) come back as they were.
+"""
 
 from __future__ import annotations
 
