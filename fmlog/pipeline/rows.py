@@ -40,22 +40,16 @@ class CheckRow(Row):
 
 
 @dataclass(frozen=True)
-class EvalRow(Row):
-    """One problem x initializer x budget of `fmlog eval` (what the paper's tables count)."""
+class EvalRow(CheckRow):
+    """One problem x initializer x budget of `fmlog eval` (what the paper's tables count): the check
+    row of that plan, with the problem it belongs to and the perception time it shared."""
 
     STAGE: ClassVar[str] = "eval"
     env: int
     seed: int
     split: str  # "seen" | "unseen"
     problem_id: str
-    init: str
-    budget: int
-    success: bool
-    num_feasible: int
     num_seeds: int
-    seed_s: float
-    optimize_s: float
-    planning_s: float  # seed_s + optimize_s
     perception_s: float  # render + segment + reconstruct of the problem (shared by its initializers)
 
 

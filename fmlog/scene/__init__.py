@@ -10,7 +10,7 @@ the last, and `import fmlog.scene` does not load fcl. The names below are resolv
 
 from __future__ import annotations
 
-import importlib
+from fmlog.lazy import lazy_exports
 
 _EXPORTS = {
     "FAMILY_NAMES": "fmlog.scene.families",
@@ -21,15 +21,4 @@ _EXPORTS = {
                                         "CollisionPredicate", "Obstacle", "Problem")},
 }
 __all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str):
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'fmlog.scene' has no attribute {name!r}")
-    value = getattr(importlib.import_module(_EXPORTS[name]), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -9,7 +9,7 @@ checkpoints live in sibling modules. The names below are resolved on first use, 
 
 from __future__ import annotations
 
-import importlib
+from fmlog.lazy import lazy_exports
 
 _EXPORTS = {
     **{n: "fmlog.seed.interface" for n in ("CHECKPOINT_ROOT", "Initializer", "SeedCondition", "SeedResult",
@@ -17,15 +17,4 @@ _EXPORTS = {
     **{n: "fmlog.seed.registry" for n in ("INITIALIZERS", "INITIALIZER_NAMES", "InitializerSpec", "initializer_spec")},
 }
 __all__ = sorted(_EXPORTS)
-
-
-def __getattr__(name: str):
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'fmlog.seed' has no attribute {name!r}")
-    value = getattr(importlib.import_module(_EXPORTS[name]), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)
