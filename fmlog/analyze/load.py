@@ -105,16 +105,13 @@ def init_order(inits) -> list[str]:
 
 def paper_sorted(df: pl.DataFrame) -> pl.DataFrame:
     """Sort by the paper's group and initializer order, then budget."""
-    cols = df.columns
     keys, exprs = [], []
-    if "group" in cols:
-        g = group_order(df["group"].unique().to_list())
-        exprs.append(pl.col("group").replace_strict(g, list(range(len(g))), return_dtype=pl.Int32).alias("_g"))
-        keys.append("_g")
-    if "init" in cols:
-        i = init_order(df["init"].unique().to_list())
-        exprs.append(pl.col("init").replace_strict(i, list(range(len(i))), return_dtype=pl.Int32).alias("_i"))
-        keys.append("_i")
-    if "budget" in cols:
+    for col, order in (("group", group_order), ("init", init_order)):
+        if col in df.columns:
+            values = order(df[col].unique().to_list())
+            rank = pl.col(col).replace_strict(values, list(range(len(values))), return_dtype=pl.Int32)
+            exprs.append(rank.alias(f"_{col}"))
+            keys.append(f"_{col}")
+    if "budget" in df.columns:
         keys.append("budget")
     return df.with_columns(exprs).sort(keys).drop([k for k in keys if k.startswith("_")])
