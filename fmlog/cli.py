@@ -1,8 +1,10 @@
 """`fmlog <command>`: the console entry point.
 
 Each command lives in the stage (or pipeline) module that owns it, as a module exposing
-`add_arguments(parser)` and `run(args) -> int`. This file only dispatches, imports lazily (so
-`fmlog --help` stays fast), and turns an `FmlogError` into one clear line and exit code 2.
+`add_arguments(parser)` and `run(args) -> int` (and, optionally, `FLAGS`: config field -> flag, so
+an error about `PlanConfig.num_seeds` also names `--seeds`). This file only dispatches, imports
+lazily (so `fmlog --help` stays fast), and turns an `FmlogError` into one clear line and exit code 2.
+`python -m fmlog` runs the same `main` (fmlog/__main__.py).
 """
 
 from __future__ import annotations
