@@ -27,6 +27,9 @@ def test_plan_records_every_stage_and_replays_identically(tmp_path, smoke_checkp
     for stage in ("render", "segment", "reconstruct", "seed", "optimize", "plan"):
         assert stages.count(stage) == 1, stage  # one row per stage: its summary, timed once
     assert stages.count("check") == 1  # one CheckRow per budget; `fmlog plan` checks its one budget
+    for stage, row in zip(stages, df.iter_rows(named=True)):  # one key style: no stage prefix, `init`
+        keys = [k for k, v in row.items() if v is not None]
+        assert not [k for k in keys if k.startswith(f"{stage}_")] and "initializer" not in keys, (stage, keys)
     for row_type in (CheckRow, PlanRow):
         rows = df.filter(pl.col("stage") == row_type.STAGE)
         for col, dtype in polars_schema(row_type).items():
