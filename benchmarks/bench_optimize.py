@@ -7,8 +7,8 @@
    autograd via `total(q).backward()`, and the optimizer's own call on the free control points),
    PrimitiveSdf and VoxelSdf 64^3, with the default settings and with "dense" collision sampling
    (every 2nd waypoint, self-collision at each of them: the defaults before the speed work);
-2. optimize() wall time at 5 / 25 / 100 iterations, median of --repeats runs, with no bookkeeping
-   and with the planner's (history every iteration, snapshots at 5 and 25);
+2. optimize() wall time at 5 / 25 / 100 iterations, median of --repeats runs, with no bookkeeping and with the planner's (history every iteration, snapshots at 5 and 25), runs
+   alternated, and the bookkeeping's share (target <= +10 % at 25 iterations);
 3. batched L-BFGS (per-seed adaptive line search) vs torch.optim.LBFGS (one strong-Wolfe search for
    all), from 10 differently bent seeds, no particle phase.
 """
@@ -81,19 +81,30 @@ def bench_cost(device):
               f"via autograd {t_auto * 1e3:6.2f} ms   cost only {t_cost * 1e3:6.2f} ms")
 
 
-def bench_iterations(device, repeats):
+def bench_iterations(device, repeats, budgets=(5, 25, 100), labels=("default", "dense")):
+    """Bare vs bookkept (the planner's history every iteration + snapshot at 5), runs alternated so both
+    see the same machine load; the ratio is the bookkeeping's cost."""
     field = fields()[1][1]
-    for (label, kw), book in itertools.product((("default", {}), ("dense", DENSE)), (False, True)):
-        extra = {} if book else dict(snapshot_iterations=(), record_stride=10**6)
-        for it in (0, 5, 25, 100):
-            cfg = OptimizeConfig(iterations=it, device=device, **kw, **extra)
-            runs = [optimize(seeds(device=device), START, GOAL, field, cfg, torch.Generator().manual_seed(0))
-                    for _ in range(repeats)]
-            s = runs[-1].summary()
-            t = statistics.median(r.time_s for r in runs)
-            print(f"optimize {label:7s} {'bookkept' if book else 'bare':8s} {it:3d} it: {t * 1e3:7.1f} ms  "
-                  f"(particle {s['particle_time_s'] * 1e3:5.1f}, L-BFGS {s['lbfgs_time_s'] * 1e3:6.1f})  evals {s['evaluations']:3d}  "
-                  f"feasible {s['num_feasible']:2d}/10  best cost {s['best_cost']:.4f}")
+    for label, kw in (("default", {}), ("dense", DENSE)):
+        if label not in labels:
+            continue
+        for it in budgets:
+            cfgs = {"bare": OptimizeConfig(iterations=it, device=device, snapshot_iterations=(), record_stride=10**6, **kw),
+                    "bookkept": OptimizeConfig(iterations=it, device=device, snapshot_iterations=(5, 25), **kw)}
+            runs = {k: [] for k in cfgs}
+            for r in range(repeats + 1):  # the first round warms up
+                for name in (cfgs if r % 2 == 0 else reversed(cfgs)):
+                    res = optimize(seeds(device=device), START, GOAL, field, cfgs[name], torch.Generator().manual_seed(0))
+                    if r:
+                        runs[name].append(res)
+            t = {k: statistics.median(r.time_s for r in v) for k, v in runs.items()}
+            s = runs["bookkept"][-1].summary()
+            book = statistics.median(getattr(r, "bookkeeping_time_s", float("nan")) for r in runs["bookkept"])
+            print(f"optimize {label:7s} {it:3d} it: bare {t['bare'] * 1e3:7.1f} ms  bookkept {t['bookkept'] * 1e3:7.1f} ms "
+                  f"({100 * (t['bookkept'] / t['bare'] - 1):+5.1f} %; own bookkeeping clock {book * 1e3:5.1f} ms)  "
+                  f"(particle {s['particle_time_s'] * 1e3:5.1f}, L-BFGS {s['lbfgs_time_s'] * 1e3:6.1f})  "
+                  f"evals {s['evaluations']:3d}  feasible {s['num_feasible']:2d}/10  best cost {s['best_cost']:.4f}",
+                  flush=True)
 
 
 def spread_seeds(S=10, T=128):
@@ -141,12 +152,18 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--only", choices=("cost", "iterations", "lbfgs"), default=None)
+    ap.add_argument("--budgets", default="5,25,100", help="iteration budgets of the bare/bookkept comparison")
+    ap.add_argument("--labels", default="default,dense", help="collision sampling settings compared")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     print(f"torch {torch.__version__}, device {args.device}, {torch.get_num_threads()} threads")
-    bench_cost(args.device)
-    bench_iterations(args.device, args.repeats)
-    if args.device == "cpu":
+    if args.only in (None, "cost"):
+        bench_cost(args.device)
+    if args.only in (None, "iterations"):
+        bench_iterations(args.device, args.repeats, tuple(int(b) for b in args.budgets.split(",")),
+                         tuple(args.labels.split(",")))
+    if args.device == "cpu" and args.only in (None, "lbfgs"):
         bench_torch_lbfgs()
 
 

@@ -18,7 +18,7 @@ from fmlog.optimize.basis import bspline_basis, fit_free_points
 from fmlog.optimize.config import OptimizeConfig
 from fmlog.optimize.cost import TrajectoryCost
 from fmlog.optimize.particle import noise_map, particle_step
-from fmlog.optimize.result import IterRecord, OptimizeResult, Snapshot
+from fmlog.optimize.result import History, IterRecord, OptimizeResult, Snapshot
 from fmlog.robot import load_ur5e
 
 
@@ -78,6 +78,102 @@ def _sync(device: torch.device):
         torch.cuda.synchronize(device)
 
 
+class _Book:
+    """The history and snapshots of one run, kept as device tensors: no sync, no copy, little extra work.
+
+    A cost the optimizer computes anyway is reused (an L-BFGS iterate's, the L-BFGS start's evaluation
+    for the last particle iteration); the others (the seeds, particle iterations) are evaluated in one
+    batch at the end. A snapshot is evaluated when taken, as the final state of a run with that budget
+    is, so it equals that run. `seconds` is the wall time spent here.
+    """
+
+    def __init__(self, prob: _Problem, cfg: OptimizeConfig, device: torch.device, t_start: float):
+        self.prob, self.cfg, self.device, self.t_start = prob, cfg, device, t_start
+        self.rows: dict[int, IterRecord] = {}
+        self.pending: dict[int, tuple[str, torch.Tensor]] = {}  # iteration -> (phase, q): cost not known yet
+        self.snapshots: dict[int, Snapshot] = {}
+        self.snap_at = {i for i in cfg.snapshot_iterations if i <= cfg.iterations}
+        self.seconds = 0.0
+
+    def elapsed_s(self) -> float:
+        """Optimizer wall time so far, bookkeeping excluded (syncs a GPU: only at snapshots and the end)."""
+        _sync(self.device)
+        return time.perf_counter() - self.t_start - self.seconds
+
+    def keep(self, it: int, phase: str, q: torch.Tensor, cost=None, terms=None, final: dict | None = None) -> None:
+        """The state after iteration `it`: q (S, T, D), its cost (S,) and terms if known. `final`: the run's
+        feasibility, given at its last iteration."""
+        rec, snap = it % self.cfg.record_stride == 0, it in self.snap_at
+        if not (rec or snap):
+            return
+        t0 = time.perf_counter()
+        if snap:
+            elapsed, t0 = self.elapsed_s(), time.perf_counter()
+            if cost is None:
+                cost, terms = self.prob.evaluate(q)
+            feasible = (final or self.prob.cost.feasibility(q))["feasible"]
+            self.snapshots[it] = Snapshot(it, q, cost, terms, feasible, elapsed)
+        if rec and cost is None:
+            self.pending[it] = (phase, q)
+        elif rec:
+            self.rows[it] = IterRecord(it, phase, cost, terms, q if self.cfg.record_trajectories else None)
+        self.seconds += time.perf_counter() - t0
+
+    def provide(self, it: int, cost: torch.Tensor, terms: dict) -> None:
+        """The cost of a pending iteration, computed by the optimizer for its own use."""
+        if it in self.pending:
+            phase, q = self.pending.pop(it)
+            self.keep(it, phase, q, cost, terms)
+
+    def history(self) -> History:
+        """Evaluate what is pending in one batch and stack the rows."""
+        t0 = time.perf_counter()
+        if self.pending:
+            its = sorted(self.pending)
+            S = self.pending[its[0]][1].shape[0]
+            cost, terms = self.prob.evaluate(torch.cat([self.pending[i][1] for i in its]))  # (n*S,)
+            for j, it in enumerate(its):
+                phase, q = self.pending.pop(it)
+                part = slice(j * S, (j + 1) * S)
+                self.rows[it] = IterRecord(it, phase, cost[part], {k: v[part] for k, v in terms.items()},
+                                           q if self.cfg.record_trajectories else None)
+        out = History.stack(self.rows)
+        self.seconds += time.perf_counter() - t0
+        return out
+
+
+def _iterate(prob: _Problem, x: torch.Tensor, cfg: OptimizeConfig, generator, book: _Book):
+    """Run the particle then the L-BFGS iterations from free points x (S, C-2, D).
+
+    -> (x, L-BFGS state or None, cost evaluations, particle seconds, L-BFGS seconds)."""
+    S, device = x.shape[0], x.device
+    state, evaluations = None, 1
+    t0 = time.perf_counter()
+    n_particle = min(cfg.iterations, cfg.particle_iterations)
+    for it in range(1, n_particle + 1):
+        x = particle_step(x, prob.particle_cost, cfg, prob.noise_W, generator)
+        evaluations += 1
+        if it < cfg.iterations:  # the last iteration is kept by `optimize`, with the final cost
+            book.keep(it, "particle", prob.to_q(x))
+    _sync(device)
+    t1 = time.perf_counter()
+    if cfg.iterations > n_particle:
+        xf = x.reshape(S, -1)
+        f, g, terms = prob.value_and_grad(xf, torch.arange(S, device=device))
+        if n_particle:
+            book.provide(n_particle, f, terms)  # the L-BFGS start is the last particle iterate
+        state = lbfgs.init_state(xf, f, g, terms, cfg.lbfgs_history)
+        state.evaluations = 1
+    for it in range(n_particle + 1, cfg.iterations + 1):
+        state = lbfgs.step(state, prob.value_and_grad, cfg)
+        x = state.x.reshape(S, *prob.shape)
+        if it < cfg.iterations:
+            book.keep(it, "lbfgs", prob.to_q(x), state.f, state.terms)
+    _sync(device)
+    evaluations += 0 if state is None else state.evaluations
+    return x, state, evaluations, t1 - t0, time.perf_counter() - t1
+
+
 def optimize(seeds_rad: torch.Tensor, start_rad, goal_rad, field, config: OptimizeConfig = OptimizeConfig(),
              generator: torch.Generator | None = None) -> OptimizeResult:
     """Optimize every seed.
@@ -95,61 +191,23 @@ def optimize(seeds_rad: torch.Tensor, start_rad, goal_rad, field, config: Optimi
     seeds = seeds_rad.detach().to(device, dtype)
     start = torch.as_tensor(start_rad).to(device, dtype)
     goal = torch.as_tensor(goal_rad).to(device, dtype)
-    S, T, _ = seeds.shape
-    cost = TrajectoryCost(load_ur5e(), field, start, goal, cfg, T, device, dtype)
-    prob = _Problem(cost, cfg, T)
-    history, snapshots = [], {}
+    cost = TrajectoryCost(load_ur5e(), field, start, goal, cfg, seeds.shape[1], device, dtype)
+    prob = _Problem(cost, cfg, seeds.shape[1])
     _sync(device)
-    t_start = time.perf_counter()
-
-    bookkeeping = [0.0]
-
-    def keep(it: int, phase: str, q: torch.Tensor, c=None, terms=None):
-        rec, snap = it % cfg.record_stride == 0, it in cfg.snapshot_iterations
-        if not (rec or snap):
-            return
-        _sync(device)
-        t_keep = time.perf_counter()
-        elapsed_s = t_keep - t_start - bookkeeping[0]
-        if c is None or snap:
-            c, terms = prob.evaluate(q)
-        if rec:
-            history.append(IterRecord(it, phase, c, terms, q.clone() if cfg.record_trajectories else None))
-        if snap:
-            snapshots[it] = Snapshot(it, q.clone(), c, terms, cost.feasibility(q)["feasible"], elapsed_s)
-        _sync(device)
-        bookkeeping[0] += time.perf_counter() - t_keep
-
-    keep(0, "seed", seeds)
-    x = prob.from_q(seeds)  # (S, C-1, D)
-    state, evaluations, t_particle, t_lbfgs = None, 1, 0.0, 0.0
-    for it in range(1, cfg.iterations + 1):
-        t0 = time.perf_counter()
-        if it <= cfg.particle_iterations:
-            x = particle_step(x, prob.particle_cost, cfg, prob.noise_W, generator)
-            evaluations += 1
-            keep(it, "particle", prob.to_q(x))
-            _sync(device)
-            t_particle += time.perf_counter() - t0
-            continue
-        if state is None:
-            xf = x.reshape(S, -1)
-            f, g, terms = prob.value_and_grad(xf, torch.arange(S, device=device))
-            state = lbfgs.init_state(xf, f, g, terms, cfg.lbfgs_history)
-            state.evaluations = 1
-        state = lbfgs.step(state, prob.value_and_grad, cfg)
-        x = state.x.reshape(S, *prob.shape)
-        keep(it, "lbfgs", prob.to_q(x), state.f, state.terms)
-        _sync(device)
-        t_lbfgs += time.perf_counter() - t0
-    if state is not None:
-        evaluations += state.evaluations
-    final_q = seeds if cfg.iterations == 0 else prob.to_q(x).detach()
-    total, terms = prob.evaluate(final_q)
+    book = _Book(prob, cfg, device, time.perf_counter())
+    if cfg.iterations > 0:
+        book.keep(0, "seed", seeds)
+    x, state, evaluations, t_particle, t_lbfgs = _iterate(prob, prob.from_q(seeds), cfg, generator, book)
+    if state is not None:  # the last iterate's cost is the L-BFGS state's
+        final_q, total, terms = prob.to_q(x), state.f, state.terms
+    else:
+        final_q = seeds if cfg.iterations == 0 else prob.to_q(x)
+        total, terms = prob.evaluate(final_q)
     feas = cost.feasibility(final_q)
-    _sync(device)
-    elapsed = time.perf_counter() - t_start
-    ok = feas["feasible"]
-    ranked = torch.where(ok, total, total + torch.finfo(total.dtype).max / 4)
+    phase = "seed" if cfg.iterations == 0 else ("lbfgs" if state is not None else "particle")
+    book.keep(cfg.iterations, phase, final_q, total, terms, final=feas)
+    history = book.history()
+    elapsed = book.elapsed_s() + book.seconds
+    ranked = torch.where(feas["feasible"], total, total + torch.finfo(total.dtype).max / 4)
     return OptimizeResult(final_q, total, terms, feas, int(torch.argmin(ranked)), cfg.iterations, evaluations,
-                          elapsed, t_particle, t_lbfgs, history, snapshots)
+                          elapsed, t_particle, t_lbfgs, history, book.snapshots, book.seconds)

@@ -19,6 +19,53 @@ class IterRecord:
 
 
 @dataclass
+class History:
+    """The kept iterations, stacked: I rows of S seeds, on the optimizer's device until `cpu()`.
+
+    iterations (I,) and phases (I,) ("seed", "particle", "lbfgs"); cost (I, S); terms name -> (I, S);
+    q (I, S, T, D) [rad] or None (kept with `record_trajectories`). Iterating gives one `IterRecord`
+    per row; `cpu()` copies everything to the host in one go (a recorder's single transfer).
+    """
+
+    iterations: list[int] = field(default_factory=list)
+    phases: list[str] = field(default_factory=list)
+    cost: torch.Tensor | None = None
+    terms: dict[str, torch.Tensor] = field(default_factory=dict)
+    q: torch.Tensor | None = None
+
+    @classmethod
+    def stack(cls, rows: dict[int, IterRecord]) -> History:
+        """Rows keyed by iteration (any order) -> one History in iteration order."""
+        if not rows:
+            return cls()
+        recs = [rows[i] for i in sorted(rows)]
+        qs = [r.q for r in recs]
+        return cls([r.iteration for r in recs], [r.phase for r in recs], torch.stack([r.cost for r in recs]),
+                   {k: torch.stack([r.terms[k] for r in recs]) for k in recs[0].terms},
+                   torch.stack(qs) if all(q is not None for q in qs) else None)
+
+    def cpu(self) -> History:
+        """The same history with every tensor on the host (one copy per array, not per iteration)."""
+        return History(list(self.iterations), list(self.phases), None if self.cost is None else self.cost.cpu(),
+                       {k: v.cpu() for k, v in self.terms.items()}, None if self.q is None else self.q.cpu())
+
+    def __len__(self) -> int:
+        return len(self.iterations)
+
+    def _row(self, i: int) -> IterRecord:
+        return IterRecord(self.iterations[i], self.phases[i], self.cost[i], {k: v[i] for k, v in self.terms.items()},
+                          None if self.q is None else self.q[i])
+
+    def __getitem__(self, index):
+        if isinstance(index, slice):
+            return [self._row(i) for i in range(len(self))[index]]
+        return self._row(range(len(self))[index])
+
+    def __iter__(self):
+        return (self._row(i) for i in range(len(self)))
+
+
+@dataclass
 class Snapshot:
     """Full state at a chosen iteration, identical to the final state of a run with that budget."""
 
@@ -41,11 +88,12 @@ class OptimizeResult:
     best_index: int
     iterations: int
     evaluations: int  # batched cost evaluations (line-search retries on a subset count as one)
-    time_s: float
+    time_s: float  # wall time of the whole call, bookkeeping included
     particle_time_s: float
     lbfgs_time_s: float
-    history: list[IterRecord] = field(default_factory=list)
+    history: History = field(default_factory=History)
     snapshots: dict[int, Snapshot] = field(default_factory=dict)
+    bookkeeping_time_s: float = 0.0  # part of time_s spent keeping the history and snapshots
 
     @property
     def feasible(self) -> torch.Tensor:
@@ -61,6 +109,7 @@ class OptimizeResult:
             "time_s": self.time_s,
             "particle_time_s": self.particle_time_s,
             "lbfgs_time_s": self.lbfgs_time_s,
+            "bookkeeping_time_s": self.bookkeeping_time_s,
             "best_index": b,
             "best_cost": float(self.cost[b]),
             "best_feasible": bool(self.feasible[b]),

@@ -185,12 +185,11 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
                        torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32), perception.sdf, opt_cfg,
                        seeds.torch("optimize"))
         times["optimize"] = res.time_s
-        for h in res.history:
+        for h in res.history.cpu():  # one host copy of the whole history
             q = None
             if h.q is not None and h.iteration % max(1, config.record_stride) == 0:
-                q = h.q.detach().cpu().float().numpy()
-            rec.iterate(h.iteration, h.cost.detach().cpu().numpy(),
-                        {k: v.detach().cpu().numpy() for k, v in h.terms.items()}, q)
+                q = h.q.float().numpy()
+            rec.iterate(h.iteration, h.cost.numpy(), {k: v.numpy() for k, v in h.terms.items()}, q)
         q1 = res.trajectories_rad.detach().cpu().float().numpy()
         rec.trajectories(tp.OPTIMIZE_RESULT, q1, ee_paths(q1), init=config.init, best_seed=int(res.best_index))
         rec.metrics("optimize", res.summary())

@@ -114,6 +114,27 @@ def test_deterministic_and_snapshots_equal_shorter_budgets():
     assert [r.iteration for r in a.history] == list(range(9))
 
 
+def test_history_costs_are_the_costs_of_the_kept_trajectories_and_change_nothing():
+    """Reused and batch-evaluated history costs equal a fresh evaluation of each kept q; bookkeeping leaves
+    the result bit-identical to a bare run."""
+    seeds = linear(3) + 0.02 * torch.sin(torch.linspace(0, torch.pi, 128))[:, None]
+    seeds[:, 0] = START
+    kept = OptimizeConfig(iterations=9, particle_iterations=3, record_trajectories=True, snapshot_iterations=(3, 6, 9))
+    bare = OptimizeConfig(iterations=9, particle_iterations=3, snapshot_iterations=(), record_stride=10**6)
+    a = optimize(seeds, START, GOAL, FIELD, kept, torch.Generator().manual_seed(1))
+    b = optimize(seeds, START, GOAL, FIELD, bare, torch.Generator().manual_seed(1))
+    assert torch.equal(a.trajectories_rad, b.trajectories_rad) and torch.equal(a.cost, b.cost)
+    assert a.history.phases == ["seed"] + ["particle"] * 3 + ["lbfgs"] * 6 and len(b.history) == 1
+    cost = TrajectoryCost(load_ur5e(), FIELD, START, GOAL, kept, 128, torch.device("cpu"), torch.float32)
+    for h in a.history:
+        ev = cost.evaluate(h.q)
+        assert torch.allclose(h.cost, ev.total, rtol=1e-5, atol=1e-7), h.iteration
+        assert all(torch.allclose(h.terms[k], ev.terms[k], rtol=1e-5, atol=1e-7) for k in ev.terms)
+    assert a.history.cost.shape == (10, 3) and a.history.q.shape == (10, 3, 128, 6)
+    assert torch.equal(a.snapshots[9].cost, a.cost) and torch.equal(a.snapshots[9].trajectories_rad, a.trajectories_rad)
+    assert 0 < a.snapshots[3].elapsed_s <= a.snapshots[6].elapsed_s <= a.time_s
+
+
 def test_lbfgs_never_raises_a_seeds_cost_and_evaluates_once_per_iteration():
     """Per-seed line search: each seed's cost is non-increasing over L-BFGS; one batched evaluation per iteration."""
     bump = torch.sin(torch.linspace(0, torch.pi, 64))[:, None]

@@ -1,0 +1,96 @@
+"""Planning time (seed + optimize) of FM-1 + 25 iterations beside Linear-batch + 25, on this CPU.
+
+    OMP_NUM_THREADS=2 .venv/bin/python benchmarks/bench_planning_time.py [--per-family 15] [--threads 2]
+        [--cache recordings/bench_perception]
+
+For `--per-family` problems of every family (`sample_problem(env, seed)` from `--first-seed`, off the
+training seeds: 15 x 7 = 105 by default), the planner's perception runs once (one camera at 160x120:
+the labelled cloud FM-1 is conditioned on and the reconstructed field), cached as .npz with `--cache`.
+Then each initializer samples 10 seeds and the optimizer runs 25 iterations with the planner's
+bookkeeping (history every iteration), and without it ("bare"). Printed: medians over the problems of
+seed time, optimize time and their sum (the paper's planning time; its GPU figure for FM-1 is 114 ms),
+the initializers alternated per problem so both see the same machine load. Not a test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from fmlog.field import VoxelSdf
+from fmlog.optimize import optimize
+from fmlog.pipeline.plan import PlanConfig
+from fmlog.scene import sample_problem
+from fmlog.seed import SeedCondition, make_initializer
+
+
+def perception(problem, cache: Path | None):
+    """(points (N, 4) float32, VoxelSdf) of the planner's one-camera perception, cached when asked."""
+    path = cache / f"env{problem.env}_seed{problem.seed}.npz" if cache else None
+    if path is not None and path.exists():
+        z = np.load(path)
+        return z["points"], VoxelSdf(z["origin_m"], float(z["voxel_m"]), z["sdf_m"])
+    from fmlog.pipeline.plan import perceive
+    from fmlog.pipeline.rng import StageSeeds
+    from fmlog.record import NullRecorder
+    from fmlog.render import RenderConfig
+
+    cfg = PlanConfig(render=RenderConfig(width=160, height=120, num_cameras=1))
+    p = perceive(problem, cfg, NullRecorder(), StageSeeds.derive(0))
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(path, points=p.points, origin_m=p.sdf.origin_m, voxel_m=p.sdf.voxel_m, sdf_m=p.sdf.sdf_m)
+    return p.points, p.sdf
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--per-family", type=int, default=15)
+    ap.add_argument("--first-seed", type=int, default=100)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--iters", type=int, default=25)
+    ap.add_argument("--inits", default="fm-1,linear-batch")
+    ap.add_argument("--cache", type=Path, default=None, help="folder caching the perceived cloud and field (.npz)")
+    ap.add_argument("--checkpoints", default=None)
+    args = ap.parse_args(argv)
+    torch.set_num_threads(args.threads)
+    inits = args.inits.split(",")
+    plan = PlanConfig(iterations=args.iters)
+    cfg = {"planner": plan.optimizer_config(()),
+           "bare": dataclasses.replace(plan.optimizer_config(()), record_stride=10**6)}
+    made = {name: make_initializer(name, checkpoint_dir=args.checkpoints) for name in inits}
+    times = {(i, k): [] for i in inits for k in ("seed", "planner", "bare")}
+    n = 0
+    for seed in range(args.first_seed, args.first_seed + args.per_family):
+        for env in range(1, 8):
+            problem = sample_problem(env, seed)
+            points, field = perception(problem, args.cache)
+            start = torch.as_tensor(np.asarray(problem.start_rad), dtype=torch.float32)
+            goal = torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32)
+            cond = SeedCondition(start.numpy(), goal.numpy(), points)
+            for name in (inits if n % 2 == 0 else inits[::-1]):
+                sr = made[name].sample(cond, plan.num_seeds, torch.Generator().manual_seed(n))
+                times[(name, "seed")].append(sr.time_s)
+                for kind in (("planner", "bare") if n % 2 == 0 else ("bare", "planner")):
+                    res = optimize(sr.trajectories_rad.float(), start, goal, field, cfg[kind], torch.Generator().manual_seed(n))
+                    times[(name, kind)].append(res.time_s)
+            n += 1
+    print(f"{n} problems ({args.per_family} per family), {args.iters} iterations, 10 seeds, "
+          f"{torch.get_num_threads()} torch threads; medians [ms]")
+    print(f"{'initializer':14s} {'seed':>7s} {'optimize':>9s} {'seed+opt':>9s} {'opt bare':>9s} {'seed+bare':>9s}")
+    for name in inits:
+        s = np.array(times[(name, "seed")])
+        o, b = np.array(times[(name, "planner")]), np.array(times[(name, "bare")])
+        print(f"{name:14s} {1e3 * np.median(s):7.1f} {1e3 * np.median(o):9.1f} {1e3 * np.median(s + o):9.1f} "
+              f"{1e3 * np.median(b):9.1f} {1e3 * np.median(s + b):9.1f}")
+    print(f"target: {inits[0]} + {args.iters} (seed+opt, planner's bookkeeping) <= 100 ms median")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
