@@ -86,6 +86,21 @@ class SphereValidity:
         ok &= np.all(gap > 0.0, axis=1)
         return ok
 
+    def obstacle_slack(self, q: np.ndarray) -> np.ndarray:
+        """(M, 6) [rad] -> (M,) the largest extra margin [m] at which each configuration still clears the
+        obstacles and the table (negative: it needs a smaller margin than the current one)."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        c = self.spheres(q)
+        slack = np.full(len(q), np.inf)
+        idx = self.obstacle_spheres
+        if self._kinds:
+            clear = self.clearance(c[:, idx].reshape(-1, 3)).reshape(len(q), len(idx))
+            slack = np.minimum(slack, (clear - self.radius[idx]).min(axis=1))
+        if self.table_z_m is not None:
+            j = self.above_table
+            slack = np.minimum(slack, (c[:, j, 2] - self.radius[j] - self.table_z_m).min(axis=1))
+        return slack
+
     def __call__(self, q: np.ndarray) -> bool:
         return bool(self.valid(np.asarray(q, dtype=float)[None])[0])
 
@@ -93,4 +108,9 @@ class SphereValidity:
         """Every configuration on the segment q0 -> q1 at <= step_rad per joint is valid."""
         n = max(1, int(np.ceil(np.max(np.abs(q1 - q0)) / step_rad)))
         t = np.linspace(0.0, 1.0, n + 1)[1:, None]
-        return bool(np.all(self.valid(q0 + t * (q1 - q0))))
+        q = q0 + t * (q1 - q0)
+        if n > 8:  # every 4th configuration first: a blocked edge is usually rejected at a quarter of the cost
+            coarse = np.zeros(n, dtype=bool)
+            coarse[3::4] = True
+            return bool(np.all(self.valid(q[coarse]))) and bool(np.all(self.valid(q[~coarse])))
+        return bool(np.all(self.valid(q)))

@@ -158,7 +158,7 @@ def _work(item, rec, state, config: EvalConfig) -> dict:
 
 
 def evaluate(ds, config: EvalConfig, out_dir, workers: int = 1, progress: bool = True,
-             metadata: dict | None = None) -> dict:
+             metadata: dict | None = None, backend: str = "local", address: str | None = None) -> dict:
     """Evaluate the unfinished problems of `ds` into `out_dir`; returns counts and time."""
     import functools
 
@@ -168,6 +168,7 @@ def evaluate(ds, config: EvalConfig, out_dir, workers: int = 1, progress: bool =
     done = finished(out_dir)
     todo = [it for it in items if it["problem_id"] not in done]
     run_sharded(todo, functools.partial(_work, config=config), out_dir, "eval", dict(metadata or {}),
-                workers=workers, setup=functools.partial(load_initializers, config), progress=progress, desc="eval")
+                workers=workers, setup=functools.partial(load_initializers, config), progress=progress, desc="eval",
+                backend=backend, address=address)
     return {"problems": len(items), "already_done": len(items) - len(todo), "evaluated": len(todo),
             "time_s": time.perf_counter() - t0, "config": dataclasses.asdict(config)}

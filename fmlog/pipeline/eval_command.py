@@ -29,6 +29,9 @@ def add_arguments(p) -> None:
     p.add_argument("--checkpoints", default=None, help="folder with fm/ and transformer/ (default: shipped)")
     p.add_argument("--out", required=True, help="evaluation folder, e.g. recordings/eval/<run>/")
     p.add_argument("--workers", type=int, default=1)
+    from fmlog.pipeline.generate_command import add_backend_arguments
+
+    add_backend_arguments(p)
     p.add_argument("--no-progress", action="store_true")
 
 
@@ -103,7 +106,10 @@ def run(args) -> int:
     meta = {"command": "eval", "data": str(args.data), "dataset": info, "dataset_hash": content_hash(ds),
             "checkpoints": used_checkpoints(config), "subset_rule": SUBSET_RULE if config.max_per_split else "all"}
     check_resume(args.out, meta)
-    report = evaluate(ds, config, args.out, workers=args.workers, progress=not args.no_progress, metadata=meta)
+    if args.address is not None and args.backend != "ray":
+        raise ConfigError(f"--address {args.address!r} needs --backend ray")
+    report = evaluate(ds, config, args.out, workers=args.workers, progress=not args.no_progress, metadata=meta,
+                      backend=args.backend, address=args.address)
     json.dump({k: v for k, v in report.items() if k != "config"}, sys.stdout, indent=2)
     print()
     print(f"tables: fmlog tables {args.out}", file=sys.stderr)

@@ -41,51 +41,78 @@ class _FclValidity:
         return not bool(configs_in_collision(self.obstacles, np.asarray(q)[None])[0])
 
 
+def expert_validity(problem, preset: GeneratePreset) -> SphereValidity | None:
+    """The expert's sphere checker at the preset's margin, shrunk (down to `preset.min_validity_margin_m`)
+    where the start or goal lies closer than that to an obstacle; None if even that cannot admit both."""
+    validity = SphereValidity(problem.obstacles, margin_m=preset.validity_margin_m)
+    ends = np.stack([problem.start_rad, problem.goal_rad])
+    slack = float(validity.obstacle_slack(ends).min())
+    if slack < 0:
+        margin = preset.validity_margin_m + slack - 1e-4
+        if margin < preset.min_validity_margin_m:
+            return None
+        validity = SphereValidity(problem.obstacles, margin_m=margin)
+    return validity if bool(validity.valid(ends).all()) else None
+
+
 def solve_expert(problem, preset: GeneratePreset, rec):
     """Expert trajectory (T, D) [rad] feasible on the ground truth, or (None, reason). Records stages."""
     robot = load_ur5e()
     times = {}
     with rec.stage("expert"):
-        validity = SphereValidity(problem.obstacles, margin_m=preset.validity_margin_m)
+        validity = expert_validity(problem, preset)
         motion = lambda a, b: validity.motion_valid(a, b, preset.motion_step_rad)  # noqa: E731
-        if not (validity(problem.start_rad) and validity(problem.goal_rad)):
-            # start or goal within the sphere model's margin of an obstacle: use fcl itself.
+        if validity is None:  # start or goal in self-contact for the sphere model: use fcl itself
             validity, motion = _FclValidity(problem.obstacles), None
         res = plan_expert(problem.start_rad, problem.goal_rad, robot.joint_limits, validity, preset.expert,
                           seed=problem_seed(problem.env, problem.seed), motion_valid=motion)
         rec.metrics("expert", res.summary())
-        times["expert_s"] = res.plan_time_s + res.simplify_time_s
+        times["expert_s"] = res.plan_time_s + res.shortcut_time_s
     if not res.solved:
         return None, "expert_failed", times
     with rec.stage("smooth"):
         t0 = time.perf_counter()
         smooth = smooth_path(res.path_rad)
         times["smooth_s"] = time.perf_counter() - t0
-    with rec.stage("refine"):
-        cfg = OptimizeConfig(iterations=preset.refine_iterations)
-        seeds = torch.as_tensor(smooth, dtype=torch.float32)[None].repeat(preset.refine_seeds, 1, 1)
-        gen = torch.Generator().manual_seed(problem_seed(problem.env, problem.seed))
-        out = optimize(seeds, torch.as_tensor(problem.start_rad, dtype=torch.float32),
-                       torch.as_tensor(problem.goal_rad, dtype=torch.float32), PrimitiveSdf(problem.obstacles), cfg, gen)
-        times["refine_s"] = out.time_s
-        rec.metrics("refine", out.summary())
-        q = out.trajectories_rad.detach().cpu().double().numpy()
-        rec.trajectories(tp.EXPERT_REFINED, q.astype(np.float32), ee_paths(q))
-    with rec.stage("check"):
-        t0 = time.perf_counter()
-        order = np.argsort(out.cost.detach().cpu().numpy())
-        candidates = [q[i] for i in order] + [smooth]
-        chosen = None
-        for traj in candidates:
-            verdict = check(problem, traj)
-            if verdict.feasible:
-                chosen = traj
-                break
-        times["check_s"] = time.perf_counter() - t0
-        rec.metrics("check", verdict.summary())
+    chosen, verdict = _refine_and_check(problem, smooth, preset, rec, times)
     if chosen is None:
         return None, "infeasible_after_refine", times
     return chosen, "", times
+
+
+def _refine_and_check(problem, smooth: np.ndarray, preset: GeneratePreset, rec, times: dict):
+    """Optimize copies of the smoothed path on the true obstacles in chunks of `preset.refine_schedule`
+    iterations, each chunk continuing from the last; stop at the first chunk with a seed the
+    ground-truth checker accepts (lowest cost first). Falls back to the smoothed path itself."""
+    gen = torch.Generator().manual_seed(problem_seed(problem.env, problem.seed))
+    start = torch.as_tensor(problem.start_rad, dtype=torch.float32)
+    goal = torch.as_tensor(problem.goal_rad, dtype=torch.float32)
+    field = PrimitiveSdf(problem.obstacles)
+    seeds = torch.as_tensor(smooth, dtype=torch.float32)[None].repeat(preset.refine_seeds, 1, 1)
+    times["refine_s"], times["check_s"], times["refine_iterations"] = 0.0, 0.0, 0
+    verdict = None
+    for k, chunk in enumerate(preset.refine_schedule):
+        with rec.stage("refine"):
+            out = optimize(seeds, start, goal, field, OptimizeConfig(iterations=chunk), gen)
+            times["refine_s"] += out.time_s
+            times["refine_iterations"] += chunk
+            rec.metrics("refine", out.summary())
+            q = out.trajectories_rad.detach().cpu().double().numpy()
+            rec.trajectories(tp.EXPERT_REFINED, q.astype(np.float32), ee_paths(q))
+        last = k == len(preset.refine_schedule) - 1
+        with rec.stage("check"):
+            t0 = time.perf_counter()
+            candidates = [q[i] for i in np.argsort(out.cost.detach().cpu().numpy())] + ([smooth] if last else [])
+            for traj in candidates:
+                verdict = check(problem, traj)
+                if verdict.feasible:
+                    break
+            times["check_s"] += time.perf_counter() - t0
+            rec.metrics("check", verdict.summary())
+        if verdict.feasible:
+            return traj, verdict
+        seeds = out.trajectories_rad.detach().float()
+    return None, verdict
 
 
 def observe(problem, preset: GeneratePreset, rec, rng: np.random.Generator):
@@ -117,9 +144,11 @@ def generate_one(env: int, seed: int, preset: GeneratePreset, rec) -> dict:
     """Generate, record and return the summary of problem (env, seed)."""
     t0 = time.perf_counter()
     problem = sample_problem(env, seed, in_collision=configs_in_collision)
+    sample_s = time.perf_counter() - t0
     with rec.set_problem(problem.problem_id):
         rec.scene(problem)
         traj, reason, times = solve_expert(problem, preset, rec)
+        times["sample_s"] = sample_s
         clouds = None
         if traj is not None:
             try:

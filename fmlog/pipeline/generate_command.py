@@ -1,4 +1,5 @@
-"""`fmlog generate --env 1..7 --problems N --seed S --out recordings/<dataset>/ --workers W --preset paper|cpu|smoke`."""
+"""`fmlog generate --env 1..7 --problems N --seed S --out recordings/<dataset>/ --workers W --preset paper|cpu|smoke
+[--backend ray [--address ADDR]]`."""
 
 from __future__ import annotations
 
@@ -44,7 +45,17 @@ def add_arguments(p) -> None:
     p.add_argument("--seed", type=int, default=0, help="first problem seed of every env (default 0)")
     p.add_argument("--out", required=True, help="dataset folder, e.g. recordings/<dataset>/")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    add_backend_arguments(p)
     p.add_argument("--no-progress", action="store_true")
+
+
+def add_backend_arguments(p) -> None:
+    """--backend local|ray and --address (shared by generate and eval)."""
+    p.add_argument("--backend", default="local", choices=("local", "ray"),
+                   help="local worker processes (default) or Ray actors")
+    p.add_argument("--address", default=None,
+                   help="Ray cluster to join (host:6379, ray://host:10001 or auto); default: a local Ray instance "
+                        "of --workers CPUs")
 
 
 def run(args) -> int:
@@ -70,8 +81,10 @@ def run(args) -> int:
             raise ConfigError(f"{info}: this folder holds preset {old.get('preset', {}).get('name')!r}, "
                               f"not {preset.name!r}; use another --out or the same preset")
     write_json(info, meta)
+    if args.address is not None and args.backend != "ray":
+        raise ConfigError(f"--address {args.address!r} needs --backend ray")
     report = generate(envs, preset, out, base_seed=args.seed, workers=args.workers,
-                      progress=not args.no_progress, metadata=meta)
+                      progress=not args.no_progress, metadata=meta, backend=args.backend, address=args.address)
     json.dump(report.summary(), sys.stdout, indent=2)
     print()
     return 0

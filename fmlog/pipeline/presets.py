@@ -21,15 +21,26 @@ class GeneratePreset:
     unseen: int  # kept problems per unseen env (UNSEEN_ENVS)
     render: RenderConfig
     expert: ExpertConfig
-    refine_iterations: int = 50
+    # Refinement on the true obstacles: chunks of optimizer iterations, each continuing from the
+    # last, stopping at the first chunk the ground-truth checker accepts.
+    refine_schedule: tuple[int, ...] = (15, 35)
     refine_seeds: int = 4
     val_fraction: float = 0.2
     record_images: bool = True
-    max_attempts_factor: float = 4.0
+    max_attempts_factor: float = 4.0  # stop an env after this many attempts per wanted problem
     # The expert's sphere validity uses radius = capsule + 2 cm + this (spheres fitted with a 2 cm
     # overshoot; -0.015 leaves 5 mm). The ground-truth checker judges the result anyway.
     validity_margin_m: float = -0.015
-    motion_step_rad: float = 0.05  # edge check resolution of the expert (the checker then uses 0.01)  # stop an env after this many attempts per wanted problem
+    # Where the start or goal is closer than that to an obstacle, the margin shrinks to admit them,
+    # down to this (the spheres then undercut the capsules by up to 2 cm; the refinement on the true
+    # obstacles and the checker take it from there); below it the expert plans on fcl itself.
+    min_validity_margin_m: float = -0.04
+    motion_step_rad: float = 0.05  # edge check resolution of the expert (the checker then uses 0.01)
+
+    def __post_init__(self):
+        if not self.refine_schedule or any(not isinstance(n, int) or n < 1 for n in self.refine_schedule):
+            raise ConfigError(f"GeneratePreset {self.name!r}: refine_schedule={self.refine_schedule!r}; need "
+                              "positive integers (iterations per chunk)")
 
     def wanted(self, env: int) -> int:
         return self.unseen if env in UNSEEN_ENVS else self.seen_per_env
@@ -38,14 +49,14 @@ class GeneratePreset:
 GENERATE_PRESETS: dict[str, GeneratePreset] = {
     "smoke": GeneratePreset("smoke", seen_per_env=2, unseen=2,
                             render=RenderConfig(width=64, height=48, num_cameras=6, max_tries=100),
-                            expert=ExpertConfig(time_limit_s=2.0, simplify_time_s=0.1),
-                            refine_iterations=10, refine_seeds=2, val_fraction=0.5),
+                            expert=ExpertConfig(),
+                            refine_schedule=(5, 5), refine_seeds=2, val_fraction=0.5),
     "cpu": GeneratePreset("cpu", seen_per_env=70, unseen=35,
                           render=RenderConfig(width=160, height=120),
-                          expert=ExpertConfig(time_limit_s=3.0, simplify_time_s=0.2)),
+                          expert=ExpertConfig()),
     "paper": GeneratePreset("paper", seen_per_env=630, unseen=634,
                             render=RenderConfig(width=320, height=240),
-                            expert=ExpertConfig(time_limit_s=5.0, simplify_time_s=0.3)),
+                            expert=ExpertConfig()),
 }
 
 

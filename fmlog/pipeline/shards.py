@@ -1,4 +1,5 @@
-"""Run work items in worker processes, each writing its own recording shard.
+"""Run work items in worker processes (or Ray actors: `fmlog.pipeline.ray_backend`), each writing its
+own recording shard.
 
 A shard is `<prefix>-<stamp>-w<k>.mcap/.rrd` in `out_dir`. A worker stops between items when its
 driver has died, leaving a salvageable shard. `work(item, rec, state)` returns a flat summary dict
@@ -12,7 +13,7 @@ import time
 import uuid
 from typing import Callable
 
-from fmlog.errors import FmlogError
+from fmlog.errors import ConfigError, FmlogError
 
 
 def _worker(work, setup, items, out_dir: str, shard: str, metadata: dict, queue) -> None:
@@ -33,36 +34,55 @@ def _worker(work, setup, items, out_dir: str, shard: str, metadata: dict, queue)
         queue.put(None)
 
 
-def run_sharded(items: list, work: Callable, out_dir, prefix: str, metadata: dict, workers: int = 1,
-                setup: Callable | None = None, progress: bool = True, desc: str = "") -> list[dict]:
-    """Process `items` over `workers` processes (spawned); returns the summaries in arrival order."""
-    import multiprocessing as mp
+BACKENDS = ("local", "ray")
 
+
+def run_sharded(items: list, work: Callable, out_dir, prefix: str, metadata: dict, workers: int = 1,
+                setup: Callable | None = None, progress: bool = True, desc: str = "", backend: str = "local",
+                address: str | None = None) -> list[dict]:
+    """Process `items` over `workers` processes (spawned; backend "local") or Ray actors (backend
+    "ray", on the cluster at `address`, or a local instance of `workers` CPUs when None); returns
+    the summaries in arrival order."""
     from tqdm import tqdm
 
+    if backend not in BACKENDS:
+        raise ConfigError(f"--backend {backend!r}: allowed {', '.join(BACKENDS)}")
+    if address is not None and backend != "ray":
+        raise ConfigError(f"--address {address!r} needs --backend ray")
     if not items:
         return []
-    ctx = mp.get_context("spawn")
     stamp = time.strftime("%Y%m%dT%H%M%S") + "-" + uuid.uuid4().hex[:6]
     n = max(1, min(workers, len(items)))
+    shards = [f"{prefix}-{stamp}-w{k}" for k in range(n)]
+    with tqdm(total=len(items), desc=desc, disable=not progress, unit="problem") as bar:
+        if backend == "ray":
+            from fmlog.pipeline.ray_backend import run_ray
+
+            return run_ray(items, work, out_dir, shards, metadata, setup, bar, address)
+        return _run_local(items, work, out_dir, shards, metadata, setup, bar, desc or prefix)
+
+
+def _run_local(items, work, out_dir, shards, metadata, setup, bar, desc: str) -> list[dict]:
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    n = len(shards)
     queue = ctx.Queue()
     procs = [ctx.Process(target=_worker, daemon=True,
-                         args=(work, setup, items[k::n], str(out_dir), f"{prefix}-{stamp}-w{k}", metadata, queue))
+                         args=(work, setup, items[k::n], str(out_dir), shards[k], metadata, queue))
              for k in range(n)]
     for p in procs:
         p.start()
     summaries, finished = [], 0
-    with tqdm(total=len(items), desc=desc, disable=not progress, unit="problem") as bar:
-        while finished < n:
-            msg = queue.get()
-            if msg is None:
-                finished += 1
-                continue
-            summaries.append(msg)
-            bar.update(1)
+    while finished < n:
+        msg = queue.get()
+        if msg is None:
+            finished += 1
+            continue
+        summaries.append(msg)
+        bar.update(1)
     for p in procs:
         p.join()
         if p.exitcode not in (0, None):
-            raise FmlogError(f"{desc or prefix}: a worker exited with code {p.exitcode}; run the same command "
-                             "again to resume")
+            raise FmlogError(f"{desc}: a worker exited with code {p.exitcode}; run the same command again to resume")
     return summaries

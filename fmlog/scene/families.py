@@ -130,14 +130,14 @@ def shelves(rng: np.random.Generator):
 
 def tabletop(rng: np.random.Generator):
     obs, placed = [], []
-    n = int(rng.integers(12, 18))
+    n = int(rng.integers(15, 21))
     while len(obs) < n:
         r, a = rng.uniform(0.28, 0.72), rng.uniform(-math.pi, math.pi)
         xy = np.array([r * math.cos(a), r * math.sin(a)])
         size = rng.uniform(0.05, 0.14)
-        if any(np.linalg.norm(xy - p) < size + s + 0.06 for p, s in placed):
+        if any(np.linalg.norm(xy - p) < size + s + 0.05 for p, s in placed):
             continue
-        h = rng.uniform(0.1, 0.35)
+        h = rng.uniform(0.15, 0.42)
         if rng.random() < 0.5:
             obs.append(_box(f"clutter{len(obs)}", (2 * size, 2 * size * rng.uniform(0.6, 1), h), (*xy, h / 2), rng.uniform(0, math.pi)))
         else:
@@ -213,7 +213,7 @@ def beams(rng: np.random.Generator):
         a = base_yaw + k * 2 * math.pi / n + rng.uniform(-0.3, 0.3)
         d = rng.uniform(0.38, 0.55)  # beam axis at distance d from the base axis, perpendicular to azimuth a
         f = _Frame((d * math.cos(a), d * math.sin(a)), a)
-        z, w = rng.uniform(0.22, 0.38), rng.uniform(0.06, 0.1)
+        z, w = rng.uniform(0.2, 0.34), rng.uniform(0.08, 0.12)
         obs.append(f.box(f"beam{k}", (w, 0.9, 0.05), (0, 0, z)))
         for s in (-1, 1):
             obs.append(f.box(f"beam{k}_post{'lr'[s > 0]}", (0.05, 0.05, z - 0.025), (0, s * 0.42, (z - 0.025) / 2)))
@@ -230,10 +230,11 @@ def bins(rng: np.random.Generator):
     for k in range(n):
         a = base_yaw + k * 2 * math.pi / n + rng.uniform(-0.15, 0.15)
         f = _Frame((0.0, 0.0), a)
-        sx, sy, sz = rng.uniform(0.26, 0.34), rng.uniform(0.26, 0.34), rng.uniform(0.18, 0.26)
+        sx, sy, sz = rng.uniform(0.28, 0.36), rng.uniform(0.28, 0.36), rng.uniform(0.26, 0.34)
         r = rng.uniform(0.45, 0.55)
         obs += _open_box(f, f"bin{k}", (r, 0, sz / 2), (sx, sy, sz))
-        regions.append(f.region(f"bin{k}", (r, 0, sz / 2 + 0.02), (sx / 2 - 0.1, sy / 2 - 0.1, sz / 2 - 0.05)))
+        # tool0 low in the bin: the arm has to dip over the walls
+        regions.append(f.region(f"bin{k}", (r, 0, 0.3 * sz + 0.02), (sx / 2 - 0.1, sy / 2 - 0.1, 0.08 * sz)))
     return obs, regions
 
 
@@ -241,7 +242,7 @@ def wall(rng: np.random.Generator):
     f = _radial_frame(rng, 0.38, 0.48)  # origin at the wall's near face; local y along the wall
     width, height = 1.4, rng.uniform(0.9, 1.1)
     n = int(rng.integers(2, 4))
-    win_w, win_h = rng.uniform(0.24, 0.3), rng.uniform(0.24, 0.3)
+    win_w, win_h = rng.uniform(0.3, 0.36), rng.uniform(0.3, 0.36)
     ys = np.linspace(-0.45, 0.45, n) + rng.uniform(-0.05, 0.05, n)
     zs = rng.uniform(0.25, 0.6, n)
     obs, regions = [], []

@@ -49,7 +49,7 @@ def test_rrt_connect_plus_smoothing_solves_a_problem_that_the_straight_line_cann
     line = start + np.linspace(0, 1, 128)[:, None] * (goal - start)
     assert not check(problem, line).collision_free
     v = SphereValidity(problem.obstacles, margin_m=0.005)
-    res = plan_expert(start, goal, robot.joint_limits, v, ExpertConfig(time_limit_s=5.0), seed=1,
+    res = plan_expert(start, goal, robot.joint_limits, v, ExpertConfig(), seed=1,
                       motion_valid=lambda a, b: v.motion_valid(a, b, 0.05))
     assert res.solved and len(res.path_rad) >= 2
     traj = smooth_path(res.path_rad)

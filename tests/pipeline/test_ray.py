@@ -1,0 +1,28 @@
+"""The Ray backend: `fmlog generate --backend ray` on a local Ray instance of 2 CPUs writes the
+problems and arrays a local-pool run writes (same problem ids, bit-identical trajectories and clouds)."""
+
+from __future__ import annotations
+
+import pytest
+
+from fmlog.record.read import mcap_paths
+
+from pipeline_cli import fmlog
+from test_reproducible import _assert_same, _by_problem
+
+pytest.importorskip("ray", reason="the Ray extra (pip install -e '.[ray]') is not installed")
+
+
+def test_generate_on_ray_equals_the_local_pool(smoke_dataset, tmp_path):
+    out = tmp_path / "ray"
+    fmlog("generate", "--env", "1,7", "--preset", "smoke", "--problems", "2", "--workers", "2", "--backend", "ray",
+          "--out", out, "--no-progress")
+    _assert_same(_by_problem(smoke_dataset), _by_problem(out))
+    names = [p.name for p in mcap_paths(out)]  # one shard per worker and round, named like the local pool's
+    assert names and all(n.startswith("shard-") and n[-8:] in ("-w0.mcap", "-w1.mcap") for n in names)
+
+
+def test_address_without_ray_backend_is_one_clear_error(tmp_path):
+    proc = fmlog("generate", "--env", "7", "--preset", "smoke", "--address", "auto", "--out", tmp_path / "x",
+                 "--no-progress", check=False)
+    assert proc.returncode == 2 and "--address 'auto' needs --backend ray" in proc.stderr
