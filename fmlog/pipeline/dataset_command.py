@@ -14,7 +14,7 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from fmlog.pipeline.dataset import load_dataset, to_frame
+    from fmlog.pipeline.dataset import content_hash, load_dataset, to_frame
 
     ds = load_dataset(args.folder)
     t0 = time.perf_counter()
@@ -25,7 +25,7 @@ def run(args) -> int:
     frame.write_parquet(tmp)
     tmp.replace(out)
     counts = {s: int((ds.split == s).sum()) for s in sorted(set(ds.split))}
-    json.dump({"problems": len(ds), "rows": frame.height, "splits": counts, "read_s": round(ds.read_time_s, 3),
+    json.dump({"problems": len(ds), "content_hash": content_hash(ds), "rows": frame.height, "splits": counts, "read_s": round(ds.read_time_s, 3),
                "problems_per_s": round(len(ds) / max(ds.read_time_s, 1e-9), 1),
                "write_s": round(time.perf_counter() - t0, 3), "out": str(out)}, sys.stdout, indent=2)
     print()

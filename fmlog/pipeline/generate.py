@@ -10,6 +10,7 @@ merged by copying them into one folder.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 import warnings
@@ -59,8 +60,9 @@ def scan(out_dir) -> dict[tuple[int, int], bool]:
 
 
 def plan_round(done: dict, envs, preset: GeneratePreset, base_seed: int) -> tuple[list[tuple[int, int]], list[int]]:
-    """The next (env, seed) items: per env, the smallest unattempted seeds covering the deficit."""
-    items, exhausted = [], []
+    """The next (env, seed) items: per env, the smallest unattempted seeds covering the deficit,
+    interleaved across envs (a dataset read while it is being made holds every env alike)."""
+    per_env, exhausted = [], []
     for env in envs:
         kept = sum(1 for (e, _), k in done.items() if e == env and k)
         need = preset.wanted(env) - kept
@@ -70,7 +72,8 @@ def plan_round(done: dict, envs, preset: GeneratePreset, base_seed: int) -> tupl
         free = [s for s in range(base_seed, limit) if (env, s) not in done]
         if not free:
             exhausted.append(env)
-        items += [(env, s) for s in free[:need]]
+        per_env.append([(env, s) for s in free[:need]])
+    items = [it for group in itertools.zip_longest(*per_env) for it in group if it is not None]
     return items, exhausted
 
 

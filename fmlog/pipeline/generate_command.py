@@ -85,6 +85,11 @@ def run(args) -> int:
         raise ConfigError(f"--address {args.address!r} needs --backend ray")
     report = generate(envs, preset, out, base_seed=args.seed, workers=args.workers,
                       progress=not args.no_progress, metadata=meta, backend=args.backend, address=args.address)
-    json.dump(report.summary(), sys.stdout, indent=2)
+    summary = report.summary()
+    if summary["kept"]:
+        from fmlog.pipeline.dataset import content_hash, load_dataset
+
+        summary["content_hash"] = content_hash(load_dataset(out))  # what training and evaluation record
+    json.dump(summary, sys.stdout, indent=2)
     print()
     return 0

@@ -24,7 +24,7 @@ class GeneratePreset:
     # Refinement on the true obstacles: chunks of optimizer iterations, each continuing from the
     # last, stopping at the first chunk the ground-truth checker accepts.
     refine_schedule: tuple[int, ...] = (15, 35)
-    refine_seeds: int = 4
+    refine_seeds: int = 2  # copies of the smoothed path optimized together (they differ by particle noise)
     val_fraction: float = 0.2
     record_images: bool = True
     max_attempts_factor: float = 4.0  # stop an env after this many attempts per wanted problem
