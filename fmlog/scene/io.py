@@ -9,6 +9,10 @@ them through `load_problem`. A file is one JSON object with exactly these fields
       "seed": 42,                          # int >= 0, the sampling seed
       "start_rad": [q1, ..., q6],          # 6 finite numbers [rad], inside the joint limits
       "goal_rad":  [q1, ..., q6],          # 6 finite numbers [rad], inside the joint limits
+                                           # (may be left out when goal_pose is given)
+      "goal_pose": {                       # optional: the goal is this tool0 pose
+         "position_m": [x, y, z],          # [m], base frame
+         "quat_wxyz": [w, x, y, z]},       # unit quaternion (as for obstacles), wxyz
       "obstacles": [                       # list of primitives, poses in the robot base frame
         {"name": "table",                  # str, unique in the file
          "kind": "box",                    # "box" | "cylinder" | "sphere"
@@ -26,6 +30,11 @@ passes (the commands pass `fmlog.check.configs_in_collision`; `in_collision=None
 structure only). Any
 violation raises `ProblemError` naming the file and the field. Floats are written with Python's
 shortest round-trip repr, keys in the order above, so the same problem gives byte-identical files.
+
+With a `goal_pose` the planner solves IK for it (`fmlog.robot.ik`) and plans to the nearest
+distinct collision-free solutions; a `goal_rad` beside it is the configuration the scene sampler
+picked for that pose (the expert's goal), which the evaluation compares the reached one with.
+On the command line, `fmlog plan --goal-pose x,y,z,qw,qx,qy,qz` sets or replaces it.
 """
 
 from __future__ import annotations
@@ -45,22 +54,32 @@ from fmlog.scene.types import (
     CollisionPredicate,
     Obstacle,
     Problem,
+    ToolPose,
     is_unit_quaternion,
 )
 
-_FIELDS = ("format_version", "env", "seed", "start_rad", "goal_rad", "obstacles")
+_FIELDS = ("format_version", "env", "seed", "start_rad", "goal_rad", "goal_pose", "obstacles")
+_OPTIONAL = ("goal_rad", "goal_pose")  # at least one of the two
+_POSE_FIELDS = ("position_m", "quat_wxyz")
 _OBSTACLE_FIELDS = ("name", "kind", "size_m", "position_m", "quat_wxyz")
 _USED_SIZES = {"box": 3, "cylinder": 2, "sphere": 1}
 
 
 def problem_to_dict(problem: Problem) -> dict:
     """The problem as the JSON-ready dict of the format above."""
-    return {
+    d = {
         "format_version": int(problem.version),
         "env": int(problem.env),
         "seed": int(problem.seed),
         "start_rad": [float(v) for v in problem.start_rad],
-        "goal_rad": [float(v) for v in problem.goal_rad],
+    }
+    if problem.goal_rad is not None:
+        d["goal_rad"] = [float(v) for v in problem.goal_rad]
+    if problem.goal_pose is not None:
+        d["goal_pose"] = {"position_m": [float(v) for v in problem.goal_pose.position_m],
+                          "quat_wxyz": [float(v) for v in problem.goal_pose.quat_wxyz]}
+    return {
+        **d,
         "obstacles": [
             {
                 "name": o.name,
@@ -108,6 +127,21 @@ def _joints(where: str, field: str, v) -> np.ndarray:
     return q
 
 
+def _unit_quaternion(where: str, field: str, v) -> np.ndarray:
+    quat = _vector(where, field, v, 4)
+    if not is_unit_quaternion(quat):
+        raise _err(where, field, f"norm {np.linalg.norm(quat):.6g} is not 1 (unit quaternion, wxyz)")
+    return quat
+
+
+def _goal_pose(where: str, d) -> ToolPose:
+    if not isinstance(d, dict) or sorted(d) != sorted(_POSE_FIELDS):
+        raise _err(where, "goal_pose", f"must be an object with exactly {', '.join(_POSE_FIELDS)}, got {json.dumps(d)[:80]}")
+    pos = _vector(where, "goal_pose.position_m", d["position_m"], 3)
+    quat = _unit_quaternion(where, "goal_pose.quat_wxyz", d["quat_wxyz"])
+    return ToolPose(tuple(pos.tolist()), tuple(quat.tolist()))
+
+
 def _obstacle(where: str, i: int, d) -> Obstacle:
     field = f"obstacles[{i}]"
     if not isinstance(d, dict):
@@ -127,9 +161,7 @@ def _obstacle(where: str, i: int, d) -> Obstacle:
     if np.any(size[:used] <= 0) or np.any(size[used:] != 0):
         raise _err(where, f"{field}.size_m", f"{d['kind']} needs {used} positive entries then zeros, got {size.tolist()}")
     pos = _vector(where, f"{field}.position_m", d["position_m"], 3)
-    quat = _vector(where, f"{field}.quat_wxyz", d["quat_wxyz"], 4)
-    if not is_unit_quaternion(quat):
-        raise _err(where, f"{field}.quat_wxyz", f"norm {np.linalg.norm(quat):.6g} is not 1 (unit quaternion, wxyz)")
+    quat = _unit_quaternion(where, f"{field}.quat_wxyz", d["quat_wxyz"])
     return Obstacle(d["kind"], tuple(size.tolist()), tuple(pos.tolist()), tuple(quat.tolist()), d["name"])
 
 
@@ -144,8 +176,10 @@ def problem_from_dict(d, where: str = "problem", *, in_collision: CollisionPredi
     if unknown:
         raise _err(where, unknown[0], f"unknown field; allowed: {', '.join(_FIELDS)}")
     for k in _FIELDS:
-        if k not in d:
+        if k not in d and k not in _OPTIONAL:
             raise _err(where, k, "missing")
+    if not any(k in d for k in _OPTIONAL):
+        raise _err(where, "goal_rad", "missing (give goal_rad, goal_pose or both)")
     if d["format_version"] != FORMAT_VERSION or not _is_int(d["format_version"]):
         raise _err(where, "format_version", f"{json.dumps(d['format_version'])} is not supported (expected {FORMAT_VERSION})")
     if not _is_int(d["env"]) or d["env"] not in ENV_IDS:
@@ -153,7 +187,8 @@ def problem_from_dict(d, where: str = "problem", *, in_collision: CollisionPredi
     if not _is_int(d["seed"]) or d["seed"] < 0:
         raise _err(where, "seed", f"{json.dumps(d['seed'])} must be an integer >= 0")
     start = _joints(where, "start_rad", d["start_rad"])
-    goal = _joints(where, "goal_rad", d["goal_rad"])
+    goal = _joints(where, "goal_rad", d["goal_rad"]) if "goal_rad" in d else None
+    goal_pose = _goal_pose(where, d["goal_pose"]) if "goal_pose" in d else None
     if not isinstance(d["obstacles"], list):
         raise _err(where, "obstacles", "must be a list of obstacle objects")
     obstacles = tuple(_obstacle(where, i, o) for i, o in enumerate(d["obstacles"]))
@@ -161,10 +196,11 @@ def problem_from_dict(d, where: str = "problem", *, in_collision: CollisionPredi
     dup = next((n for n in names if names.count(n) > 1), None)
     if dup is not None:
         raise _err(where, "obstacles", f"name {json.dumps(dup)} is used twice; names must be unique")
-    problem = Problem(d["env"], d["seed"], obstacles, start, goal, d["format_version"])
+    problem = Problem(d["env"], d["seed"], obstacles, start, goal, d["format_version"], goal_pose)
     if in_collision is not None:
-        hit = np.asarray(in_collision(obstacles, np.stack([start, goal])), dtype=bool)  # (2,)
-        for field, bad in zip(("start_rad", "goal_rad"), hit):
+        named = [(f, q) for f, q in (("start_rad", start), ("goal_rad", goal)) if q is not None]
+        hit = np.asarray(in_collision(obstacles, np.stack([q for _, q in named])), dtype=bool)  # (1 or 2,)
+        for (field, _), bad in zip(named, hit):
             if bad:
                 raise _err(where, field, "configuration is in collision (obstacle or self contact)")
     return problem

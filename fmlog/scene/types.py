@@ -59,20 +59,43 @@ class Obstacle:
 
 
 @dataclass(frozen=True)
+class ToolPose:
+    """A goal for tool0: position [m] and unit quaternion (wxyz) in the base frame."""
+
+    position_m: tuple[float, float, float]
+    quat_wxyz: tuple[float, float, float, float]
+
+    def T_base_tool(self) -> np.ndarray:
+        """(4, 4) T_base_tool0 asked for."""
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = rotation_from_quat_wxyz(self.quat_wxyz), self.position_m
+        return T
+
+    def as_list(self) -> list[float]:
+        """[x, y, z, qw, qx, qy, qz], the command-line spelling."""
+        return [float(v) for v in (*self.position_m, *self.quat_wxyz)]
+
+
+@dataclass(frozen=True)
 class Problem:
-    """A planning problem: obstacles (true primitives), start and goal joint configurations."""
+    """A planning problem: obstacles (true primitives), start and goal joint configurations.
+
+    With `goal_pose`, the goal is that tool pose (any IK solution reaches it): the planner solves
+    IK and plans to the solutions; `goal_rad` is then optional (None), and when present it is the
+    configuration the scene sampler picked for that pose (the expert's goal, a reference)."""
 
     env: int  # scene family, one of ENV_IDS (UNSEEN_ENVS are held out)
     seed: int
     obstacles: tuple[Obstacle, ...]
     start_rad: np.ndarray = field(repr=False)  # (6,)
-    goal_rad: np.ndarray = field(repr=False)  # (6,)
+    goal_rad: np.ndarray | None = field(repr=False)  # (6,), or None with a goal_pose
     version: int = FORMAT_VERSION
+    goal_pose: ToolPose | None = None
 
     @property
     def problem_id(self) -> str:
-        """Stable identifier: env and seed."""
-        return f"env{self.env}-seed{self.seed}"
+        """Stable identifier: env and seed (and "-pose" for a tool-pose goal)."""
+        return f"env{self.env}-seed{self.seed}" + ("-pose" if self.goal_pose is not None else "")
 
 
 # The scene asks whether configurations are free through a predicate it is given (the pipeline and
