@@ -17,14 +17,16 @@ import torch
 from fmlog.check import CheckConfig, check
 from fmlog.errors import ConfigError, PlanningError
 from fmlog.optimize import OptimizeConfig, optimize
+from fmlog.optimize.result import concat_results
 from fmlog.pipeline.rng import StageSeeds
 from fmlog.pipeline.rows import CheckRow, PlanRow
 from fmlog.reconstruct import ReconstructConfig, reconstruct
 from fmlog.robot import load_ur5e
+from fmlog.robot.ik import IkConfig
 from fmlog.render import RenderConfig, render
 from fmlog.scene.types import Problem
 from fmlog.record import topics as tp
-from fmlog.seed import SeedCondition, make_initializer
+from fmlog.seed import SeedCondition, SeedResult, make_initializer
 from fmlog.seed.registry import initializer_spec
 from fmlog.segment import SegmentConfig, segment
 
@@ -46,6 +48,8 @@ class PlanConfig:
     reconstruct: ReconstructConfig = ReconstructConfig()
     optimize: OptimizeConfig = OptimizeConfig()
     check: CheckConfig = CheckConfig()
+    num_goals: int = 4  # a goal_pose problem: at most this many distinct IK goals, the seeds split among them
+    ik: IkConfig = IkConfig()
 
     def __post_init__(self):
         try:
@@ -57,6 +61,7 @@ class PlanConfig:
         _need_int(self, "run_seed", 0)
         _need_int(self, "record_stride", 1)
         _need_int(self, "camera", 0)
+        _need_int(self, "num_goals", 1)
         if self.camera >= self.render.num_cameras:
             raise ConfigError(f"PlanConfig.camera = {self.camera}: allowed 0..{self.render.num_cameras - 1} "
                               f"(render.num_cameras = {self.render.num_cameras})", field="PlanConfig.camera")
@@ -112,6 +117,13 @@ class PlanOutcome:
     times_s: dict[str, float]
     optimize_result: object = None
     by_budget: dict[int, BudgetOutcome] = field(default_factory=dict)
+    goals_rad: np.ndarray | None = None  # (G, 6) the goal configurations planned to
+    seed_goal: np.ndarray | None = None  # (S,) int: the goal of each seed
+
+    def reached_goal(self, budget: int | None = None) -> int:
+        """Index into goals_rad of the best feasible seed's goal at `budget` (default: the final), -1 if none."""
+        bo = self.by_budget[max(self.by_budget) if budget is None else budget]
+        return int(self.seed_goal[bo.best_seed]) if bo.success and self.seed_goal is not None else -1
 
     def row(self) -> PlanRow:
         t = self.times_s
@@ -156,34 +168,57 @@ def perceive(problem: Problem, config: PlanConfig, rec, seeds: StageSeeds, camer
     return Perception(points=seg.points.astype(np.float32), sdf=rc.sdf, times_s=times)
 
 
+def _goal_groups(problem: Problem, goals) -> tuple[np.ndarray, tuple[int, ...] | None]:
+    """(G, 6) goal configurations and seeds per goal (None: all seeds to the one goal_rad)."""
+    if goals is None:
+        if problem.goal_rad is None:
+            raise PlanningError(f"{problem.problem_id}: a goal_pose problem needs its goals resolved "
+                                "(fmlog.pipeline.pose_goal.resolve_goal_pose) before seeding")
+        return np.asarray(problem.goal_rad, dtype=np.float64)[None], None
+    return np.asarray(goals.goals_rad, dtype=np.float64), tuple(goals.seed_counts)
+
+
+def _seed_all(init, problem, perception, config, goals_rad, counts, generator) -> tuple[list, SeedResult]:
+    """Seeds per goal, drawn in goal order from one generator: [(S_g, T, D) torch], and all as one SeedResult."""
+    results = []
+    for g, goal in enumerate(goals_rad):
+        cond = SeedCondition(np.asarray(problem.start_rad), goal, perception.points)
+        results.append(init.sample(cond, config.num_seeds if counts is None else counts[g], generator))
+    groups = [sr.trajectories_rad.float() for sr in results]
+    if len(results) == 1:
+        return groups, results[0]
+    return groups, SeedResult(torch.cat(groups), sum(sr.time_s for sr in results), results[0].name)
+
+
 def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConfig, rec, seeds: StageSeeds,
-                      initializer=None, budgets=None) -> PlanOutcome:
+                      initializer=None, budgets=None, goals=None) -> PlanOutcome:
     """Seed with `config.init`, optimize on the perceived field, check every seed on the true scene.
 
     budgets: iteration counts (each <= config.iterations) at which the state is also checked, read off
     the one run (the optimizer's schedule does not depend on its budget, so this equals separate runs).
+    goals: a `pose_goal.GoalSet` (several goal configurations of a pose goal, the seeds split among
+    them; each group is optimized towards its goal and checked against it), None: `problem.goal_rad`.
     """
     init = initializer or make_initializer(config.init, checkpoint_dir=config.checkpoint_dir, device=config.device)
     times = dict(perception.times_s)
-    cond = SeedCondition(np.asarray(problem.start_rad), np.asarray(problem.goal_rad), perception.points)
+    goals_rad, counts = _goal_groups(problem, goals)
     with rec.stage("seed"):
-        sr = init.sample(cond, config.num_seeds, seeds.torch("seed"))
+        groups, sr = _seed_all(init, problem, perception, config, goals_rad, counts, seeds.torch("seed"))
         times["seed"] = sr.time_s
-        q0 = sr.trajectories_rad.detach().cpu().float().numpy()
+        seed_goal = np.concatenate([np.full(len(q), g) for g, q in enumerate(groups)])  # (S,) goal of each seed
+        q0 = torch.cat(groups).detach().cpu().float().numpy()
         rec.trajectories(tp.SEED_TRAJECTORIES, q0, ee_paths(q0), init=config.init)
-        rec.arrays(tp.PLAN_INPUTS, {"init": config.init, "stage_seeds": seeds.as_dict()},
-                   start_rad=np.asarray(problem.start_rad), goal_rad=np.asarray(problem.goal_rad),
-                   points=perception.points, seeds_rad=q0)
+        rec.arrays(tp.PLAN_INPUTS, {"init": config.init, "stage_seeds": seeds.as_dict(),
+                                    "seed_counts": list(counts) if counts is not None else None},
+                   start_rad=np.asarray(problem.start_rad), goal_rad=goals_rad[0], goals_rad=goals_rad,
+                   seed_goal=seed_goal, points=perception.points, seeds_rad=q0)
         rec.metrics("seed", sr.summary())
     budgets = sorted(set(budgets or ()) | {config.iterations})
     if budgets[0] < 0 or budgets[-1] != config.iterations:
         raise PlanningError(f"budgets {budgets}: each must lie in 0..{config.iterations} (PlanConfig.iterations)")
-    snaps = tuple(b for b in budgets if 0 < b < config.iterations)
-    opt_cfg = config.optimizer_config(snaps)
+    opt_cfg = config.optimizer_config(tuple(b for b in budgets if 0 < b < config.iterations))
     with rec.stage("optimize"):
-        res = optimize(sr.trajectories_rad.float(), torch.as_tensor(np.asarray(problem.start_rad), dtype=torch.float32),
-                       torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32), perception.sdf, opt_cfg,
-                       seeds.torch("optimize"))
+        res = optimize_groups(groups, problem.start_rad, goals_rad, perception.sdf, opt_cfg, seeds.torch("optimize"))
         times["optimize"] = res.time_s
         for h in res.history.cpu():  # one host copy of the whole history
             q = None
@@ -193,30 +228,43 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
         q1 = res.trajectories_rad.detach().cpu().float().numpy()
         rec.trajectories(tp.OPTIMIZE_RESULT, q1, ee_paths(q1), init=config.init, best_seed=int(res.best_index))
         rec.metrics("optimize", res.summary())
-    by_budget = {}
     with rec.stage("check"):
         t0 = time.perf_counter()
-        for b in budgets:
-            if b == config.iterations:
-                q, cost, t_opt = q1, res.cost, res.time_s
-            elif b == 0:
-                q, cost, t_opt = q0, None, 0.0
-            else:
-                snap = res.snapshots[b]
-                q, cost, t_opt = snap.trajectories_rad.detach().cpu().float().numpy(), snap.cost, snap.elapsed_s
-            verdicts = [check(problem, traj.astype(np.float64), config.check) for traj in q]
-            feasible = np.array([v.feasible for v in verdicts], dtype=bool)
-            cost = np.zeros(len(q)) if cost is None else cost.detach().cpu().numpy()
-            best = int(np.flatnonzero(feasible)[np.argmin(cost[feasible])]) if feasible.any() else int(np.argmin(cost))
-            by_budget[b] = BudgetOutcome(b, feasible, best, t_opt, verdicts)
-            rec.arrays(tp.CHECK_VERDICT, {"init": config.init, "budget": b, "best_seed": best,
-                                          "verdicts": [v.summary() for v in verdicts]}, feasible=feasible)
-            row = CheckRow(config.init, b, bool(feasible.any()), int(feasible.sum()), times["seed"], t_opt,
-                           times["seed"] + t_opt)
-            rec.metrics(row.STAGE, row.summary())
+        by_budget = {b: _check_budget(problem, config, rec, times, res, q0, q1, b, goals_rad, seed_goal) for b in budgets}
         times["check"] = time.perf_counter() - t0
     final = by_budget[config.iterations]
     outcome = PlanOutcome(config.init, final.success, final.best_seed, q0, q1, final.feasible, final.verdicts, times,
-                          res, by_budget)
+                          res, by_budget, goals_rad, seed_goal)
     rec.metrics(PlanRow.STAGE, outcome.summary())
     return outcome
+
+
+def optimize_groups(groups, start_rad, goals_rad, field, opt_cfg, generator):
+    """One optimizer run per goal group (seeds (S_g, T, D) towards goals_rad[g]), read as one result.
+
+    The runs draw from one generator in goal order (one group: exactly the single-goal run)."""
+    start = torch.as_tensor(np.asarray(start_rad), dtype=torch.float32)
+    return concat_results([optimize(q, start, torch.as_tensor(goal, dtype=torch.float32), field, opt_cfg, generator)
+                           for q, goal in zip(groups, goals_rad)])
+
+
+def _check_budget(problem, config, rec, times, res, q0, q1, b, goals_rad, seed_goal) -> BudgetOutcome:
+    """Ground truth of every seed at budget b, each against its own goal; recorded."""
+    if b == config.iterations:
+        q, cost, t_opt = q1, res.cost, res.time_s
+    elif b == 0:
+        q, cost, t_opt = q0, None, 0.0
+    else:
+        snap = res.snapshots[b]
+        q, cost, t_opt = snap.trajectories_rad.detach().cpu().float().numpy(), snap.cost, snap.elapsed_s
+    per_goal = [dataclasses.replace(problem, goal_rad=g) for g in goals_rad]
+    verdicts = [check(per_goal[g], traj.astype(np.float64), config.check) for traj, g in zip(q, seed_goal)]
+    feasible = np.array([v.feasible for v in verdicts], dtype=bool)
+    cost = np.zeros(len(q)) if cost is None else cost.detach().cpu().numpy()
+    best = int(np.flatnonzero(feasible)[np.argmin(cost[feasible])]) if feasible.any() else int(np.argmin(cost))
+    rec.arrays(tp.CHECK_VERDICT, {"init": config.init, "budget": b, "best_seed": best,
+                                  "reached_goal": int(seed_goal[best]) if feasible.any() else -1,
+                                  "verdicts": [v.summary() for v in verdicts]}, feasible=feasible)
+    row = CheckRow(config.init, b, bool(feasible.any()), int(feasible.sum()), times["seed"], t_opt, times["seed"] + t_opt)
+    rec.metrics(row.STAGE, row.summary())
+    return BudgetOutcome(b, feasible, best, t_opt, verdicts)

@@ -1,7 +1,8 @@
-"""`fmlog plan --problem P.json --init linear-batch --seeds 10 --iters 25 --out recordings/<run>/`."""
+"""`fmlog plan --problem P.json [--goal-pose x,y,z,qw,qx,qy,qz] --init linear-batch --seeds 10 --iters 25 --out recordings/<run>/`."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -10,7 +11,8 @@ from fmlog.seed.registry import NAMES_HELP
 
 # PlanConfig field -> the flag that sets it (the CLI names the flag in a ConfigError about the field)
 FLAGS = {"PlanConfig.init": "--init", "PlanConfig.num_seeds": "--seeds", "PlanConfig.iterations": "--iters",
-         "PlanConfig.camera": "--camera", "PlanConfig.run_seed": "--seed"}
+         "PlanConfig.camera": "--camera", "PlanConfig.run_seed": "--seed",
+         "PlanConfig.num_goals": "--goals"}
 
 
 def add_arguments(p) -> None:
@@ -24,6 +26,11 @@ def add_arguments(p) -> None:
     p.add_argument("--camera", type=int, default=0, help="which of the rendered cameras to plan from (default 0)")
     p.add_argument("--checkpoints", default=None, help="folder holding fm/ and transformer/ checkpoints")
     p.add_argument("--device", default="cpu", help="cpu, cuda or auto (default cpu)")
+    p.add_argument("--goal-pose", default=None, metavar="X,Y,Z,QW,QX,QY,QZ",
+                   help="plan to this tool0 pose instead of the problem's goal_rad (metres, unit quaternion wxyz, "
+                        "base frame); IK picks the goal configurations")
+    p.add_argument("--goals", type=int, default=4,
+                   help="a pose goal: at most this many distinct IK goal configurations, seeds split among them (default 4)")
     p.add_argument("--no-record", action="store_true", help="run unrecorded (for overhead measurement)")
 
 
@@ -32,10 +39,14 @@ def run(args) -> int:
     from fmlog.pipeline.plan import PlanConfig
     from fmlog.pipeline.plan_run import plan_to_dir
     from fmlog.scene import load_problem
+    from fmlog.scene.io import tool_pose_from_text
 
     config = PlanConfig(init=args.init, num_seeds=args.seeds, iterations=args.iters, camera=args.camera,
-                        run_seed=args.seed, checkpoint_dir=args.checkpoints, device=args.device)
+                        run_seed=args.seed, checkpoint_dir=args.checkpoints, device=args.device, num_goals=args.goals)
+    pose = tool_pose_from_text(args.goal_pose) if args.goal_pose is not None else None
     problem = load_problem(args.problem, in_collision=configs_in_collision)
+    if pose is not None:
+        problem = dataclasses.replace(problem, goal_pose=pose, goal_rad=None)  # the pose replaces the goal
     result = plan_to_dir(problem, config, Path(args.out), record=not args.no_record)
     json.dump(result, sys.stdout, indent=2)
     print()

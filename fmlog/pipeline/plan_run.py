@@ -9,8 +9,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from fmlog.configs import to_dict
 from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
+from fmlog.pipeline.pose_goal import plan_goals
 from fmlog.pipeline.rng import StageSeeds
 from fmlog.pipeline.run_dir import CONFIG_FILE, PROBLEM_FILE, RECORDING_NAME, write_json
 from fmlog.scene.types import Problem
@@ -38,11 +41,25 @@ def plan_to_dir(problem: Problem, config: PlanConfig, out: Path, record: bool = 
     with rec:
         with rec.set_problem(problem.problem_id):
             rec.scene(problem)
+            goals = plan_goals(problem, config, rec, seeds)  # IK first: a bad pose fails before perception
             perception = perceive(problem, config, rec, seeds)
-            outcome = seed_and_optimize(problem, perception, config, rec, seeds)
+            outcome = seed_and_optimize(problem, perception, config, rec, seeds, goals=goals)
     best = outcome.verdicts[outcome.best_seed]
     return {"problem_id": problem.problem_id, "init": config.init, "success": outcome.success,
+            **(_goal_report(problem, goals, outcome) if goals is not None else {}),
             "best_seed": outcome.best_seed, "num_feasible": int(outcome.feasible.sum()),
             "num_seeds": int(len(outcome.feasible)), "best_verdict": best.reason,
             "times_s": {k: round(v, 6) for k, v in outcome.times_s.items()},
             "recordings": [str(out / f"{RECORDING_NAME}{s}") for s in (".mcap", ".rrd")] if record else []}
+
+
+def _goal_report(problem: Problem, goals, outcome) -> dict:
+    """Which IK goal the plan reached (index into goals_rad, -1 for none) and whether it is the
+    configuration in the problem's goal_rad (the sampler's pick), when the problem has one."""
+    reached = outcome.reached_goal()
+    out = {"goal_pose": problem.goal_pose.as_list(), "ik_solutions": int(len(goals.ik.q_rad)),
+           "goals_rad": [[round(float(v), 6) for v in g] for g in goals.goals_rad],
+           "seed_counts": list(goals.seed_counts), "reached_goal": reached}
+    if problem.goal_rad is not None and reached >= 0:
+        out["reached_is_problem_goal_rad"] = bool(np.abs(goals.goals_rad[reached] - problem.goal_rad).max() <= 1e-2)
+    return out

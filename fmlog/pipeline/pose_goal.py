@@ -42,6 +42,21 @@ def split_seeds(num_seeds: int, num_goals: int) -> tuple[int, ...]:
     return tuple(num_seeds // g + (1 if i < num_seeds % g else 0) for i in range(g))
 
 
+def _branches_first(sol: np.ndarray, start_rad: np.ndarray, tol_rad: float) -> np.ndarray:
+    """Order of the solutions (M, 6): one per IK branch first (its copy nearest the start, branches by that
+    distance), then the rest by distance. Copies of one branch differ by whole turns of some joints and
+    put the arm in the same place; other branches (elbow, shoulder, wrist flips) are different arm shapes."""
+    dist = np.linalg.norm(sol - start_rad, axis=-1)
+    wrapped = np.remainder(sol + np.pi, 2 * np.pi) - np.pi  # (M, 6) in [-pi, pi)
+    gap = np.abs(wrapped[:, None] - wrapped[None])
+    same = np.minimum(gap, 2 * np.pi - gap).max(axis=-1) <= tol_rad  # (M, M) same branch
+    firsts, rest, seen = [], [], np.zeros(len(sol), dtype=bool)
+    for i in np.argsort(dist, kind="stable"):
+        (rest if seen[i] else firsts).append(int(i))
+        seen |= same[i]
+    return np.array(firsts + rest, dtype=np.int64)
+
+
 def _describe(pose) -> str:
     return "(" + ", ".join(f"{v:.4g}" for v in pose.as_list()) + ")"
 
@@ -50,7 +65,8 @@ def resolve_goal_pose(problem: Problem, num_goals: int, num_seeds: int, config: 
                       generator: torch.Generator, where: str = "goal_pose") -> GoalSet:
     """Solve `problem.goal_pose` into up to `num_goals` goal configurations, the seeds split among them.
 
-    Keeps the distinct collision-free IK solutions nearest the start (joint-space Euclidean distance);
+    Keeps distinct collision-free IK solutions: one per IK branch first (branches ordered by the
+    joint-space distance of their copy nearest the start), then further copies by distance;
     raises ProblemError (naming `where`) when none is reachable or all are in collision."""
     pose = problem.goal_pose
     if pose is None:
@@ -67,6 +83,23 @@ def resolve_goal_pose(problem: Problem, num_goals: int, num_seeds: int, config: 
             f"{where} {_describe(pose)}: all {int(ik.num_distinct[0])} distinct IK solutions are in collision "
             "(obstacle or self contact)")
     sol = ik.solutions(0)
-    order = np.argsort(np.linalg.norm(sol - np.asarray(problem.start_rad), axis=-1), kind="stable")
+    order = _branches_first(sol, np.asarray(problem.start_rad), config.distinct_rad)
     counts = split_seeds(num_seeds, min(num_goals, len(sol)))
     return GoalSet(sol[order[: len(counts)]], counts, ik)
+
+
+def plan_goals(problem: Problem, config, rec, seeds) -> GoalSet | None:
+    """The pipeline's IK stage: None for a joint-goal problem; else the resolved GoalSet, recorded
+    (`/ik/result`, `/ik/solutions`, an "ik" metrics row). config: PlanConfig (num_goals, num_seeds, ik)."""
+    if problem.goal_pose is None:
+        return None
+    with rec.stage("ik"):
+        goals = resolve_goal_pose(problem, config.num_goals, config.num_seeds, config.ik, seeds.torch("ik"))
+        sol = goals.ik.solutions(0)
+        index = np.array([int(np.flatnonzero((sol == g).all(axis=1))[0]) for g in goals.goals_rad])
+        keep = goals.ik.pose_index == 0
+        rec.ik_solutions(problem.goal_pose.T_base_tool(), sol, index, goals.ik.position_error_m[keep],
+                         goals.ik.rotation_error_rad[keep], {"goal_pose": problem.goal_pose.as_list(),
+                                                             "seed_counts": list(goals.seed_counts)})
+        rec.metrics("ik", goals.summary())
+    return goals

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-STREAMS = ("render", "segment", "seed", "optimize")
+STREAMS = ("render", "segment", "seed", "optimize", "ik")  # appended streams leave the earlier ones unchanged
 
 
 @dataclass(frozen=True)
@@ -19,6 +19,7 @@ class StageSeeds:
     segment: int
     seed: int
     optimize: int
+    ik: int
 
     @classmethod
     def derive(cls, run_seed: int) -> "StageSeeds":

@@ -129,20 +129,52 @@ class Recorder:
                  "problem_id": problem.problem_id,
                  "obstacles": [{"kind": o.kind, "size_m": list(o.size_m), "position_m": list(o.position_m),
                                 "quat_wxyz": list(o.quat_wxyz), "name": o.name} for o in problem.obstacles]}
-        self._bundle(tp.SCENE_PROBLEM, attrs, {"start_rad": np.asarray(problem.start_rad),
-                                               "goal_rad": np.asarray(problem.goal_rad)})
+        arrays = {"start_rad": np.asarray(problem.start_rad)}
+        if problem.goal_rad is not None:
+            arrays["goal_rad"] = np.asarray(problem.goal_rad)
+        if problem.goal_pose is not None:
+            attrs["goal_pose"] = problem.goal_pose.as_list()
+        self._bundle(tp.SCENE_PROBLEM, attrs, arrays)
         if self._mcap is not None:
             t = self._now()
             self._write(tp.SCENE_OBSTACLES, "foxglove.SceneUpdate",
                         fx.obstacles_update(problem.obstacles, t).SerializeToString(), t)
-            for topic, q, rgba in ((tp.SCENE_ROBOT, problem.start_rad, (1.0, 0.55, 0.0, 1.0)),
-                                   (tp.SCENE_GOAL, problem.goal_rad, (0.3, 0.85, 0.45, 0.4))):
+            robots = [(tp.SCENE_ROBOT, problem.start_rad, (1.0, 0.55, 0.0, 1.0))]
+            if problem.goal_rad is not None:
+                robots.append((tp.SCENE_GOAL, problem.goal_rad, (0.3, 0.85, 0.45, 0.4)))
+            for topic, q, rgba in robots:
                 p0, p1, r, _ = robot_capsules(q)
                 up = fx.capsules_update(topic.rsplit("/", 1)[1], p0, p1, r, t, rgba,
                                         {"q_rad": np.asarray(q, dtype=float).tolist()})
                 self._write(topic, "foxglove.SceneUpdate", up.SerializeToString(), t)
         if self._rerun is not None:
             self._rerun.scene(problem)
+
+    def ik_solutions(self, T_base_tool, q_rad, goal_index, position_error_m, rotation_error_rad,
+                     attrs: dict | None = None) -> None:
+        """The IK stage of a pose goal: the asked pose T_base_tool (4, 4) [m], its distinct collision-free
+        solutions q_rad (M, 6) [rad] with their errors (M,) [m], [rad], and goal_index (G,) int: which
+        solutions the planner aims at. MCAP: /ik/result (arrays) + /ik/solutions (a robot per solution);
+        Rerun: /ik/solutions/<m> robots (goals opaque) and the pose's axes."""
+        from fmlog.record import foxglove as fx
+        from fmlog.record.geometry import robot_capsules
+
+        T = _shape("T_base_tool", T_base_tool, 2, 4).astype(np.float64)
+        q = _shape("q_rad", q_rad, 2, 6).astype(np.float64)
+        goals = np.asarray(goal_index, dtype=np.int64)
+        self._bundle(tp.IK_RESULT, dict(attrs or {}), {
+            "T_base_tool": T, "q_rad": q, "goal_index": goals,
+            "position_error_m": np.asarray(position_error_m, dtype=np.float64),
+            "rotation_error_rad": np.asarray(rotation_error_rad, dtype=np.float64)})
+        if self._mcap is not None:
+            t = self._now()
+            for m, qm in enumerate(q):
+                p0, p1, r, _ = robot_capsules(qm)
+                rgba = (0.25, 0.6, 1.0, 0.9) if m in goals else (0.6, 0.6, 0.7, 0.25)
+                up = fx.capsules_update(f"ik_{m}", p0, p1, r, t, rgba, {"q_rad": qm.tolist(), "goal": bool(m in goals)})
+                self._write(tp.IK_SOLUTIONS, "foxglove.SceneUpdate", up.SerializeToString(), t)
+        if self._rerun is not None:
+            self._rerun.ik_solutions(T, q, goals)
 
     def camera(self, i: int, depth_m, segmentation, K, T_base_cam) -> None:
         """depth_m (H, W) float32 [m], segmentation (H, W) int32, K (3, 3), T_base_cam (4, 4)."""
@@ -300,6 +332,7 @@ class NullRecorder:
         return _Restore(self, self.problem_id)
 
     def scene(self, problem) -> None: ...
+    def ik_solutions(self, T_base_tool, q_rad, goal_index, position_error_m, rotation_error_rad, attrs=None) -> None: ...
     def camera(self, i, depth_m, segmentation, K, T_base_cam) -> None: ...
     def points(self, topic, xyz_m, labels, camera=None) -> None: ...
     def mesh(self, topic, vertices_m, triangles) -> None: ...

@@ -25,7 +25,9 @@ GOAL_RGBA = (80, 220, 120, 110)
 OBSTACLE_RGBA = (60, 160, 255, 200)
 TABLE_RGBA = (150, 130, 110, 255)
 # entity trees drawn in the 3-D view
-_SCENE_ROOTS = (tp.SCENE, tp.PERCEPTION_POINTS, tp.PERCEPTION_MESH, tp.SEED, tp.OPTIMIZE, tp.CAMERA)
+IK_GOAL_RGBA = (60, 150, 255, 230)
+IK_OTHER_RGBA = (170, 170, 190, 90)
+_SCENE_ROOTS = (tp.SCENE, tp.IK, tp.PERCEPTION_POINTS, tp.PERCEPTION_MESH, tp.SEED, tp.OPTIMIZE, tp.CAMERA)
 
 
 def blueprint(num_cameras: int) -> rrb.Blueprint:
@@ -105,10 +107,26 @@ class RerunStream:
                                        labels=labels, fill_mode="solid", show_labels=False)
             self.rec.log(path, arch, static=True)
         self._robot(tp.SCENE_ROBOT, problem.start_rad, ROBOT_RGBA)
-        self._robot(tp.SCENE_GOAL, problem.goal_rad, GOAL_RGBA)
-        ee = load_ur5e().tool_positions(problem.goal_rad)
-        self.rec.log(f"{tp.SCENE_GOAL}/ee", rr.Points3D([ee], radii=0.02, colors=[(40, 200, 80)], labels=["goal"]),
-                     static=True)
+        if problem.goal_rad is not None:
+            self._robot(tp.SCENE_GOAL, problem.goal_rad, GOAL_RGBA)
+            ee = load_ur5e().tool_positions(problem.goal_rad)
+            self.rec.log(f"{tp.SCENE_GOAL}/ee", rr.Points3D([ee], radii=0.02, colors=[(40, 200, 80)], labels=["goal"]),
+                         static=True)
+        if problem.goal_pose is not None:
+            self._axes(f"{tp.SCENE_GOAL}/pose", problem.goal_pose.T_base_tool(), "goal pose")
+
+    def _axes(self, path: str, T: np.ndarray, label: str) -> None:
+        """A pose as three 10 cm arrows (x red, y green, z blue: the approach) from its origin."""
+        T = np.asarray(T, dtype=np.float64)
+        self.rec.log(path, rr.Arrows3D(origins=[T[:3, 3]] * 3, vectors=(0.1 * T[:3, :3]).T,
+                                       colors=[(230, 40, 40), (40, 200, 40), (40, 90, 255)], radii=0.006,
+                                       labels=[label, "", ""], show_labels=False), static=True)
+
+    def ik_solutions(self, T_base_tool: np.ndarray, q_rad: np.ndarray, goal_index: np.ndarray) -> None:
+        self._axes(f"{tp.IK_SOLUTIONS}/target", T_base_tool, "IK target")
+        for m, q in enumerate(q_rad):
+            goal = m in goal_index
+            self._robot(f"{tp.IK_SOLUTIONS}/{'goal' if goal else 'other'}_{m}", q, IK_GOAL_RGBA if goal else IK_OTHER_RGBA)
 
     def _robot(self, path: str, q_rad, rgba) -> None:
         p0, p1, r, names = robot_capsules(q_rad)

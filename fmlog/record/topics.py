@@ -26,6 +26,9 @@ SEED_TRAJECTORIES = "/seed/trajectories"
 OPTIMIZE = "/optimize"  # entity root
 OPTIMIZE_ITERATE = "/optimize/iterate"
 OPTIMIZE_RESULT = "/optimize/result"
+IK = "/ik"  # entity root
+IK_SOLUTIONS = "/ik/solutions"
+IK_RESULT = "/ik/result"
 CHECK_VERDICT = "/check/verdict"
 PLAN_INPUTS = "/plan/inputs"
 EXPERT_REFINED = "/expert/refined"
@@ -53,6 +56,8 @@ TOPICS: dict[str, tuple[str, str, str]] = {
     SEED_TRAJECTORIES: ("fmlog.ArrayBundle", "LineStrips3D", "initializer seeds q (S, T, D) [rad] + end-effector paths"),
     OPTIMIZE_ITERATE: ("fmlog.ArrayBundle", "Scalars, LineStrips3D", "per-iteration cost (S,), cost terms, optional q; timeline opt_iter"),
     OPTIMIZE_RESULT: ("fmlog.ArrayBundle", "LineStrips3D", "optimized trajectories q (S, T, D) [rad]"),
+    IK_SOLUTIONS: ("foxglove.SceneUpdate", "Capsules3D, Arrows3D", "robot at each distinct collision-free IK solution of a goal pose (goals opaque), the asked tool pose; static"),
+    IK_RESULT: ("fmlog.ArrayBundle", "-", "goal pose T_base_tool (4, 4), solutions q (M, 6) [rad], errors, which are goals"),
     CHECK_VERDICT: ("fmlog.ArrayBundle", "-", "ground-truth feasibility per seed (+ budget, verdict details)"),
     PLAN_INPUTS: ("fmlog.ArrayBundle", "-", "what replay needs: start, goal, cloud (N, 4), seeds, stage seeds"),
     EXPERT_REFINED: ("fmlog.ArrayBundle", "LineStrips3D", "expert trajectories after refinement on the true obstacles"),

@@ -142,6 +142,22 @@ def _goal_pose(where: str, d) -> ToolPose:
     return ToolPose(tuple(pos.tolist()), tuple(quat.tolist()))
 
 
+def tool_pose_from_text(text: str, where: str = "--goal-pose") -> ToolPose:
+    """"x,y,z,qw,qx,qy,qz" (metres, unit quaternion wxyz) -> ToolPose; ProblemError naming `where` otherwise."""
+    parts = [p.strip() for p in str(text).split(",")]
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        raise ProblemError(f"{where} {text!r}: expected 7 comma-separated numbers x,y,z,qw,qx,qy,qz") from None
+    if len(values) != 7 or not all(math.isfinite(v) for v in values):
+        raise ProblemError(f"{where} {text!r}: expected 7 finite comma-separated numbers x,y,z,qw,qx,qy,qz, "
+                           f"got {len(values)}")
+    if not is_unit_quaternion(values[3:]):
+        raise ProblemError(f"{where} {text!r}: quaternion (qw, qx, qy, qz) has norm {np.linalg.norm(values[3:]):.6g}; "
+                           "it must be a unit quaternion (norm within 1e-6 of 1), wxyz")
+    return ToolPose(tuple(values[:3]), tuple(values[3:]))
+
+
 def _obstacle(where: str, i: int, d) -> Obstacle:
     field = f"obstacles[{i}]"
     if not isinstance(d, dict):
