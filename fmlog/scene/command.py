@@ -8,17 +8,21 @@ from pathlib import Path
 from fmlog.check import configs_in_collision
 from fmlog.errors import ProblemError
 from fmlog.scene.io import save_problem
-from fmlog.scene.sampler import sample_problem
+from fmlog.scene.sampler import GOAL_KINDS, SceneConfig, sample_problem
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--env", type=int, required=True, help="scene family 1..7 (7 = held out)")
     parser.add_argument("--seed", type=int, required=True, help="sampling seed (>= 0)")
     parser.add_argument("--out", type=Path, required=True, help="problem JSON to write")
+    parser.add_argument("--goal-kind", choices=GOAL_KINDS, default="joint",
+                        help="joint: goal configuration in a target region (default); pose: goal tool pose in "
+                             "a target region along its approach (shelf cell, drawer, bin, ...) + the sampler's IK pick")
 
 
 def run(args: argparse.Namespace) -> int:
-    problem = sample_problem(args.env, args.seed, in_collision=configs_in_collision)
+    problem = sample_problem(args.env, args.seed, in_collision=configs_in_collision,
+                             config=SceneConfig(goal_kind=args.goal_kind))
     if not args.out.parent.is_dir():
         raise ProblemError(f"{args.out}: folder {args.out.parent} does not exist")
     save_problem(problem, args.out)

@@ -40,3 +40,18 @@ def test_sampled_pose_goal_in_a_bin_is_reached_by_the_samplers_pick():
     assert region.contains(np.asarray([pose.position_m]))[0]
     assert T[2, 2] < -0.999  # tool z points down into the bin
     assert not configs_in_collision(obstacles, q[None])[0] and load_ur5e().within_limits(q)
+
+
+def test_pose_goal_problems_are_deterministic_and_the_pick_reaches_the_pose():
+    from fmlog.scene import SceneConfig, sample_problem
+
+    cfg = SceneConfig(goal_kind="pose", ik_restarts=16)
+    for env in (1, 3, 6):  # a shelf cell (horizontal approach), a drawer, a bin (from above)
+        p = sample_problem(env, 0, in_collision=configs_in_collision, config=cfg)
+        assert p.goal_pose is not None and p.problem_id == f"env{env}-seed0-pose"
+        T = load_ur5e().fk(p.goal_rad)
+        np.testing.assert_allclose(T, p.goal_pose.T_base_tool(), atol=2e-3)
+        again = sample_problem(env, 0, in_collision=configs_in_collision, config=cfg)
+        assert again.goal_pose == p.goal_pose and np.array_equal(again.goal_rad, p.goal_rad)
+    joint = sample_problem(1, 0, in_collision=configs_in_collision)
+    assert joint.goal_pose is None  # the default stays joint goals, unchanged
