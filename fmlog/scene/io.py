@@ -54,6 +54,7 @@ from fmlog.scene.types import (
     CollisionPredicate,
     Obstacle,
     Problem,
+    UNIT_QUATERNION_TOL,
     ToolPose,
     is_unit_quaternion,
 )
@@ -154,7 +155,7 @@ def tool_pose_from_text(text: str, where: str = "--goal-pose") -> ToolPose:
                            f"got {len(values)}")
     if not is_unit_quaternion(values[3:]):
         raise ProblemError(f"{where} {text!r}: quaternion (qw, qx, qy, qz) has norm {np.linalg.norm(values[3:]):.6g}; "
-                           "it must be a unit quaternion (norm within 1e-6 of 1), wxyz")
+                           f"it must be a unit quaternion (norm within {UNIT_QUATERNION_TOL:g} of 1), wxyz")
     return ToolPose(tuple(values[:3]), tuple(values[3:]))
 
 
