@@ -122,10 +122,6 @@ class OptimizeResult:
         return out
 
 
-def _cat(xs: list[torch.Tensor | None]) -> torch.Tensor | None:
-    return None if any(x is None for x in xs) else torch.cat(xs)
-
-
 def concat_results(results: list[OptimizeResult]) -> OptimizeResult:
     """Runs over disjoint seed groups (one per goal of a pose-goal plan) as one result of S = sum S_g seeds.
 
@@ -138,12 +134,12 @@ def concat_results(results: list[OptimizeResult]) -> OptimizeResult:
     feas = {k: torch.cat([r.feasibility[k] for r in results]) for k in first.feasibility}
     ok = feas["feasible"]
     best = int(torch.nonzero(ok)[torch.argmin(cost[ok])]) if bool(ok.any()) else int(torch.argmin(cost))
-    history = []
-    for hs in zip(*(r.history for r in results)):  # same config: the same iterations recorded
-        assert len({h.iteration for h in hs}) == 1, "concat_results: runs recorded different iterations"
-        history.append(IterRecord(hs[0].iteration, hs[0].phase, torch.cat([h.cost for h in hs]),
-                                  {k: torch.cat([h.terms[k] for h in hs]) for k in hs[0].terms},
-                                  _cat([h.q for h in hs])))
+    hs = [r.history for r in results]
+    assert all(h.iterations == hs[0].iterations for h in hs), "concat_results: runs kept different iterations"
+    history = History(list(hs[0].iterations), list(hs[0].phases),
+                      None if hs[0].cost is None else torch.cat([h.cost for h in hs], dim=1),  # (I, S)
+                      {k: torch.cat([h.terms[k] for h in hs], dim=1) for k in hs[0].terms},
+                      None if any(h.q is None for h in hs) else torch.cat([h.q for h in hs], dim=1))
     snapshots = {it: Snapshot(it, torch.cat([r.snapshots[it].trajectories_rad for r in results]),
                               torch.cat([r.snapshots[it].cost for r in results]),
                               {k: torch.cat([r.snapshots[it].terms[k] for r in results]) for k in s0.terms},
@@ -155,4 +151,5 @@ def concat_results(results: list[OptimizeResult]) -> OptimizeResult:
         terms={k: torch.cat([r.terms[k] for r in results]) for k in first.terms}, feasibility=feas,
         best_index=best, iterations=first.iterations, evaluations=sum(r.evaluations for r in results),
         time_s=sum(r.time_s for r in results), particle_time_s=sum(r.particle_time_s for r in results),
-        lbfgs_time_s=sum(r.lbfgs_time_s for r in results), history=history, snapshots=snapshots)
+        lbfgs_time_s=sum(r.lbfgs_time_s for r in results), history=history, snapshots=snapshots,
+        bookkeeping_time_s=sum(r.bookkeeping_time_s for r in results))

@@ -22,7 +22,8 @@ def test_concat_keeps_every_seed_and_its_goal():
     assert both.trajectories_rad.shape == (3, 32, 6)
     torch.testing.assert_close(both.trajectories_rad[2], runs[1].trajectories_rad[0])
     torch.testing.assert_close(both.trajectories_rad[:2, -1], GOALS[0].expand(2, 6))
-    assert both.history[-1].cost.shape == (3,) and [h.iteration for h in both.history] == [h.iteration for h in runs[0].history]
+    assert both.history[-1].cost.shape == (3,) and both.history.iterations == runs[0].history.iterations
+    torch.testing.assert_close(both.history.cost[:, 2], runs[1].history.cost[:, 0])
     assert both.snapshots[2].trajectories_rad.shape == (3, 32, 6)
     assert both.time_s == runs[0].time_s + runs[1].time_s
     assert both.best_index == int(torch.argmin(torch.where(both.feasible, both.cost, both.cost + 1e9)))
