@@ -4,7 +4,7 @@
 # $ROOT/ship/<variant>/ (what --ship produces, outside the package), evaluate fm-1 / fm-2 on the
 # dataset's validation problems; the Transformer is tuned (dropout, weight decay) and evaluated
 # with linear-batch as the shared baseline. Then the side-by-side tables.
-#   pipelines/study13.sh DATA ROOT [EPOCHS] [ITERS]
+#   [VARIANTS="bspline-residual waypoints ..."] pipelines/study13.sh DATA ROOT [EPOCHS] [ITERS]
 # Resumable: rerun the same command after an interruption.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -24,18 +24,23 @@ evaluate() {  # label inits
     --workers 1 --no-progress --out "$ROOT/eval/$1"
 }
 mkdir -p "$ROOT"
-VARIANTS=(bspline transformer waypoints bspline-xattn-1024 bspline-residual)
+read -r -a VARIANTS <<< "${VARIANTS:-transformer waypoints waypoints-residual bspline bspline-residual bspline-residual-xattn-1024}"
 for v in "${VARIANTS[@]}"; do
   case "$v" in
     bspline)            train "$v" fm --representation bspline;;
     transformer)        train "$v" transformer --dropout 0.1 --weight-decay 0.05;;
     waypoints)          train "$v" fm;;
+    waypoints-residual) train "$v" fm --residual;;
     bspline-xattn-1024) train "$v" fm --representation bspline --cross-attention --num-points 1024;;
     bspline-residual)   train "$v" fm --representation bspline --residual;;
+    bspline-residual-xattn-1024) train "$v" fm --representation bspline --residual --cross-attention --num-points 1024;;
+    *) echo "unknown variant $v" >&2; exit 2;;
   esac
   if [ "$v" = transformer ]; then evaluate "$v" linear-batch,transformer-batch; else evaluate "$v" fm-1,fm-2; fi
 done
 ARGS=()  # the paper's waypoints first: the reference every other FM variant is tested against
-for v in transformer waypoints bspline bspline-xattn-1024 bspline-residual; do ARGS+=("$v=$ROOT/eval/$v"); done
+for v in transformer waypoints waypoints-residual bspline bspline-residual bspline-xattn-1024 bspline-residual-xattn-1024; do
+  [ -d "$ROOT/eval/$v" ] && ARGS+=("$v=$ROOT/eval/$v")
+done
 "${PYTHON:-.venv/bin/python}" benchmarks/study_seed_variants.py "${ARGS[@]}" > "$ROOT/study.md"
 cat "$ROOT/study.md"

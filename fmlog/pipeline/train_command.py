@@ -119,6 +119,7 @@ def _ship(out: Path, kind: str, provenance: dict, root=None) -> Path:
         shutil.rmtree(dest)
     save_checkpoint(dest, ck.model, ck.normalizer, train_config=ck.meta["train_config"], epoch=int(ck.meta["epoch"]),
                     history=ck.meta["history"], optimizer=None, weights_dtype="float16",
+                    target_normalizer=ck.target_normalizer,
                     provenance={k: provenance[k] for k in ("command", "dataset", "dataset_hash", "git_revision",
                                                            "shipped_epoch", "selection")})
     (dest / PROVENANCE_FILE).write_text(json.dumps(provenance, indent=2) + "\n")

@@ -8,6 +8,7 @@ epoch, history, optimizer hyper-parameters, fmlog version, git revision).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from dataclasses import dataclass
@@ -110,8 +111,9 @@ PROVENANCE_FILE = "PROVENANCE.json"
 
 def checkpoint_provenance(path: str | Path) -> dict:
     """What a checkpoint folder says about its origin, flat: path, model kind, epoch stored, git
-    revision of the training code, and (when recorded) dataset, dataset_hash, shipped_epoch,
-    selection, command. Reads checkpoint.json and, if present, PROVENANCE.json (which wins)."""
+    revision of the training code, content_hash (sha256 of the weights file, model config and
+    normalizers: two folders with the same hash seed identically), and (when recorded) dataset,
+    dataset_hash, shipped_epoch, selection, command. Reads checkpoint.json and, if present, PROVENANCE.json (which wins)."""
     path = Path(path)
     meta = read_meta(path)
     prov = dict(meta.get("provenance") or {})
@@ -121,8 +123,12 @@ def checkpoint_provenance(path: str | Path) -> dict:
             prov.update(json.loads(side.read_text()))
         except (json.JSONDecodeError, UnicodeDecodeError) as err:
             raise CheckpointError(f"{side}: not valid JSON ({err})") from err
+    content = hashlib.sha256((path / WEIGHTS_FILE).read_bytes() if (path / WEIGHTS_FILE).is_file() else b"")
+    content.update(json.dumps([meta.get("model_config"), meta.get("normalizer"), meta.get("target_normalizer")],
+                              sort_keys=True).encode())
     out = {"path": str(path), "model_kind": meta.get("model_kind"), "epoch": meta.get("epoch"),
-           "git_revision": prov.get("git_revision", meta.get("git_revision", meta.get("git_rev")))}  # git_rev: before 0.1
+           "git_revision": prov.get("git_revision", meta.get("git_revision", meta.get("git_rev"))),  # git_rev: before 0.1
+           "content_hash": "sha256:" + content.hexdigest()}
     for k in ("dataset", "dataset_hash", "shipped_epoch", "selection", "command", "representation"):
         if k in prov:
             out[k] = prov[k]

@@ -47,13 +47,15 @@ def test_eval_reads_budgets_off_one_run_and_resumes(smoke_dataset, smoke_checkpo
 
 
 def test_ship_records_provenance_and_eval_and_tables_carry_it(smoke_dataset, tmp_path):
+    import torch
+
     from fmlog.pipeline.dataset import content_hash, load_dataset
     from fmlog.record.read import read_metadata, mcap_paths
     from fmlog.seed.checkpoint import checkpoint_provenance, load_checkpoint, read_meta
 
     train_dir, shipped = tmp_path / "fm", tmp_path / "shipped"
     fmlog("train", "--data", smoke_dataset, "--model", "fm", "--preset", "tiny", "--epochs", "3", "--out", train_dir,
-          "--ship", "--ship-to", shipped, "--no-progress")
+          "--representation", "bspline", "--residual", "--ship", "--ship-to", shipped, "--no-progress")
     dataset_hash = content_hash(load_dataset(smoke_dataset))
     history = read_meta(train_dir)["history"]
     best_epoch = 1 + min(range(len(history)), key=lambda k: history[k]["val_seen_loss"])
@@ -64,8 +66,15 @@ def test_ship_records_provenance_and_eval_and_tables_carry_it(smoke_dataset, tmp
     ck = load_checkpoint(shipped / "fm")
     assert ck.meta["weights_dtype"] == "float16" and ck.meta["epoch"] == best_epoch
     assert ck.meta["provenance"]["dataset_hash"] == dataset_hash  # inside checkpoint.json too
+    best = load_checkpoint(train_dir / "best")
+    assert ck.model.cfg.representation == "bspline" and ck.model.cfg.residual
+    # the residual's own normalizer travels with the shipped copy (not the joint normalizer)
+    assert torch.equal(ck.target_normalizer.std_rad, best.target_normalizer.std_rad)
+    assert not torch.equal(ck.target_normalizer.std_rad, ck.normalizer.std_rad)
     summary = checkpoint_provenance(shipped / "fm")
     assert (summary["shipped_epoch"], summary["dataset_hash"]) == (best_epoch, dataset_hash)
+    assert summary["content_hash"].startswith("sha256:") and summary["content_hash"] != \
+        checkpoint_provenance(train_dir / "best")["content_hash"]  # float16 copy: other bytes
 
     bad = fmlog("train", "--data", smoke_dataset, "--model", "fm", "--preset", "tiny", "--out", tmp_path / "x",
                 "--ship-to", shipped, "--no-progress", check=False)
