@@ -66,6 +66,10 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"fmlog {args.command}: interrupted", file=sys.stderr)
         return 130
+    except OSError as err:  # a path given on the command line that cannot be read or written
+        where = f"{err.filename}: " if err.filename else ""
+        print(f"fmlog {args.command}: error: {where}{err.strerror or err}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

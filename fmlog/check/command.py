@@ -22,6 +22,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--dt", type=float, default=DEFAULT_DT_S, help=f"time between waypoints [s] (default {DEFAULT_DT_S})")
 
 
+MAX_WAYPOINTS = 100_000  # a trajectory longer than this is not one motion (and would take hours to check)
+
+
 def load_trajectory(path: Path) -> np.ndarray:
     """A (T, 6) float trajectory from .npy; ProblemError naming the file otherwise."""
     try:
@@ -30,8 +33,14 @@ def load_trajectory(path: Path) -> np.ndarray:
         raise ProblemError(f"{path}: no such file") from None
     except (ValueError, OSError) as e:
         raise ProblemError(f"{path}: not a readable .npy array ({str(e).splitlines()[0]})") from None
-    if arr.ndim != 2 or arr.shape[1] != 6 or arr.shape[0] < 1 or not np.issubdtype(arr.dtype, np.number):
-        raise ProblemError(f"{path}: shape {arr.shape} dtype {arr.dtype}; expected a numeric (T, 6) array [rad]")
+    if not isinstance(arr, np.ndarray):  # np.load returns an archive for .npz content, whatever the name
+        kind = "an .npz archive" if isinstance(arr, np.lib.npyio.NpzFile) else type(arr).__name__
+        raise ProblemError(f"{path}: holds {kind}, not one .npy array; save the (T, 6) trajectory with np.save")
+    if arr.dtype.kind not in "iuf":
+        raise ProblemError(f"{path}: dtype {arr.dtype}; a trajectory must be real numbers (int or float), "
+                           f"not {'complex' if arr.dtype.kind == 'c' else arr.dtype.kind!r} values")
+    if arr.ndim != 2 or arr.shape[1] != 6 or arr.shape[0] < 1 or arr.shape[0] > MAX_WAYPOINTS:
+        raise ProblemError(f"{path}: shape {arr.shape}; expected (T, 6) [rad] with 1 <= T <= {MAX_WAYPOINTS}")
     if not np.all(np.isfinite(arr)):
         raise ProblemError(f"{path}: contains NaN or infinite values")
     return arr.astype(np.float64)

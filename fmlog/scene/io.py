@@ -13,13 +13,13 @@ them through `load_problem`. A file is one JSON object with exactly these fields
       "goal_pose": {                       # optional: the goal is this tool0 pose
          "position_m": [x, y, z],          # [m], base frame
          "quat_wxyz": [w, x, y, z]},       # unit quaternion (as for obstacles), wxyz
-      "obstacles": [                       # list of primitives, poses in the robot base frame
+      "obstacles": [                       # at most 1,000 primitives, poses in the robot base frame
         {"name": "table",                  # str, unique in the file
          "kind": "box",                    # "box" | "cylinder" | "sphere"
          "size_m": [sx, sy, sz],           # box: full extents; cylinder: [radius, height, 0]
                                            # (axis = local z); sphere: [radius, 0, 0]; used
-                                           # entries > 0, unused entries 0
-         "position_m": [x, y, z],          # centre [m]
+                                           # entries > 0 and <= 100 m, unused entries 0
+         "position_m": [x, y, z],          # centre [m], each |coordinate| <= 100 m
          "quat_wxyz": [w, x, y, z]}        # unit quaternion (|q| within UNIT_QUATERNION_TOL = 1e-6 of 1), wxyz
       ]
     }
@@ -64,6 +64,9 @@ _OPTIONAL = ("goal_rad", "goal_pose")  # at least one of the two
 _POSE_FIELDS = ("position_m", "quat_wxyz")
 _OBSTACLE_FIELDS = ("name", "kind", "size_m", "position_m", "quat_wxyz")
 _USED_SIZES = {"box": 3, "cylinder": 2, "sphere": 1}
+MAX_COORDINATE_M = 100.0  # |x|, |y|, |z| of an obstacle centre (the arm reaches 0.85 m)
+MAX_SIZE_M = 100.0  # any extent or radius
+MAX_OBSTACLES = 1_000  # the families hold < 40; 100,000 took 7 GB and minutes to check
 
 
 def problem_to_dict(problem: Problem) -> dict:
@@ -177,7 +180,11 @@ def _obstacle(where: str, i: int, d) -> Obstacle:
     used = _USED_SIZES[d["kind"]]
     if np.any(size[:used] <= 0) or np.any(size[used:] != 0):
         raise _err(where, f"{field}.size_m", f"{d['kind']} needs {used} positive entries then zeros, got {size.tolist()}")
+    if np.any(size > MAX_SIZE_M):
+        raise _err(where, f"{field}.size_m", f"{size.tolist()}: entries must be <= {MAX_SIZE_M:g} m")
     pos = _vector(where, f"{field}.position_m", d["position_m"], 3)
+    if np.any(np.abs(pos) > MAX_COORDINATE_M):
+        raise _err(where, f"{field}.position_m", f"{pos.tolist()}: each |coordinate| must be <= {MAX_COORDINATE_M:g} m")
     quat = _unit_quaternion(where, f"{field}.quat_wxyz", d["quat_wxyz"])
     return Obstacle(d["kind"], tuple(size.tolist()), tuple(pos.tolist()), tuple(quat.tolist()), d["name"])
 
@@ -208,6 +215,8 @@ def problem_from_dict(d, where: str = "problem", *, in_collision: CollisionPredi
     goal_pose = _goal_pose(where, d["goal_pose"]) if "goal_pose" in d else None
     if not isinstance(d["obstacles"], list):
         raise _err(where, "obstacles", "must be a list of obstacle objects")
+    if len(d["obstacles"]) > MAX_OBSTACLES:
+        raise _err(where, "obstacles", f"{len(d['obstacles'])} obstacles; at most {MAX_OBSTACLES:,} are allowed")
     obstacles = tuple(_obstacle(where, i, o) for i, o in enumerate(d["obstacles"]))
     names = [o.name for o in obstacles]
     dup = next((n for n in names if names.count(n) > 1), None)
@@ -230,7 +239,12 @@ def load_problem(path, *, in_collision: CollisionPredicate | None) -> Problem:
     path = Path(path)
     where = path.name
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise ProblemError(f"{path}: not UTF-8 text (byte {e.object[e.start:e.start + 1]!r} at offset {e.start}); "
+                           f"a problem file is UTF-8 JSON") from None
+    except IsADirectoryError:
+        raise ProblemError(f"{path}: is a folder; give a problem .json file") from None
     except FileNotFoundError:
         raise ProblemError(f"{path}: no such file") from None
     except OSError as e:
