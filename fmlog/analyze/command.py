@@ -25,7 +25,11 @@ def run(args) -> int:
     eval_dir = Path(args.eval_dir)
     if not eval_dir.exists():
         raise RecordingError(f"{eval_dir}: no such folder; run `fmlog eval ... --out {eval_dir}` first")
-    out = Path(args.out) if args.out else eval_dir / "tables"
+    from fmlog.pipeline.run_dir import check_out_dir
+
+    if not eval_dir.is_dir():
+        raise RecordingError(f"{eval_dir}: is a file; give the folder written by `fmlog eval --out`")
+    out = check_out_dir(Path(args.out) if args.out else eval_dir / "tables")
     df = load_eval(eval_dir)
     lines = provenance_markdown(eval_provenance(eval_dir))
     report = write_report(build_report(df, source=str(eval_dir), ordering_budget=args.budget, provenance=lines), out)

@@ -76,7 +76,15 @@ def content_hash(ds: ExpertDataset) -> str:
 def dataset_info(folder) -> dict:
     """The folder's dataset.json (the generate command, preset, envs), or {} for a bare folder."""
     path = Path(folder) / "dataset.json"
-    return json.loads(path.read_text()) if path.exists() else {}
+    if not path.is_file():
+        return {}
+    try:
+        info = json.loads(path.read_text(encoding="utf-8"))
+    except (ValueError, UnicodeDecodeError) as err:
+        raise RecordingError(f"{path}: not a JSON dataset description ({str(err).splitlines()[0][:80]})") from None
+    if not isinstance(info, dict):
+        raise RecordingError(f"{path}: must hold a JSON object")
+    return info
 
 
 def load_dataset(folder, val_fraction: float | None = None) -> ExpertDataset:

@@ -15,7 +15,9 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     from fmlog.pipeline.dataset import content_hash, load_dataset, to_frame
+    from fmlog.pipeline.run_dir import check_out_file
 
+    check_out_file(args.out, suffixes=(".parquet",))
     ds = load_dataset(args.folder)
     t0 = time.perf_counter()
     frame = to_frame(ds)

@@ -30,10 +30,19 @@ def run(args) -> int:
     from fmlog.check import configs_in_collision
     from fmlog.scene import load_problem
 
+    from fmlog.pipeline import preflight as pf
+    from fmlog.pipeline.run_dir import check_out_dir, check_run_out
+
     problem = load_problem(args.problem or builtin_problem_path(), in_collision=configs_in_collision)
-    out = Path(args.out)
+    pf.check_int(args.seeds, "--seeds", 1, pf.MAX_SEEDS)
+    pf.check_int(args.iters, "--iters", 0, pf.MAX_ITERATIONS)
+    inits = [x.strip() for x in args.inits.split(",") if x.strip()]
+    pf.check_initializers(inits, pf.check_checkpoint_dir(args.checkpoints), "cpu", flag="--inits")
+    out = check_out_dir(args.out)
+    for init in inits:
+        check_run_out(out / init)
     results = []
-    for init in [x.strip() for x in args.inits.split(",") if x.strip()]:
+    for init in inits:
         config = PlanConfig(init=init, num_seeds=args.seeds, iterations=args.iters, checkpoint_dir=args.checkpoints)
         res = plan_to_dir(problem, config, out / init)
         results.append(res)

@@ -90,11 +90,20 @@ def run(args) -> int:
     from fmlog.pipeline.eval import SUBSET_RULE, EvalConfig, evaluate
     from fmlog.render import RenderConfig
 
+    from fmlog.pipeline import preflight as pf
+    from fmlog.pipeline.run_dir import check_out_dir
+
+    pf.check_int(args.seeds, "--seeds", 1, pf.MAX_SEEDS)
+    pf.check_int(args.workers, "--workers", 1, pf.MAX_WORKERS)
+    for budget in _ints(args.iters, "--iters"):
+        pf.check_int(budget, "--iters", 0, pf.MAX_ITERATIONS)
+    pf.check_int(args.limit, "--limit", 0, pf.MAX_PROBLEMS_PER_ENV)
+    pf.check_int(args.max_per_split, "--max-per-split", 0, pf.MAX_PROBLEMS_PER_ENV)
+    pf.check_checkpoint_dir(args.checkpoints)
+    check_out_dir(args.out)
     info = dataset_info(args.data)
     r = info.get("preset", {}).get("render", {})
     render = RenderConfig(width=int(r.get("width", 160)), height=int(r.get("height", 120)), num_cameras=1)
-    if args.workers < 1:
-        raise ConfigError(f"--workers {args.workers}: need >= 1")
     config = EvalConfig(inits=tuple(x.strip() for x in args.inits.split(",") if x.strip()),
                         budgets=_ints(args.iters, "--iters"), splits=tuple(x.strip() for x in args.splits.split(",")),
                         num_seeds=args.seeds, limit_per_env=args.limit, max_per_split=args.max_per_split,

@@ -63,15 +63,17 @@ def run(args) -> int:
     from fmlog.pipeline.presets import generate_preset
     from fmlog.pipeline.run_dir import write_json
 
+    from fmlog.pipeline import preflight as pf
+    from fmlog.pipeline.run_dir import check_out_dir
+
     envs = parse_envs(args.env)
     preset = generate_preset(args.preset)
     if args.problems is not None:
-        if args.problems < 1:
-            raise ConfigError(f"--problems {args.problems}: need >= 1")
+        pf.check_int(args.problems, "--problems", 1, pf.MAX_PROBLEMS_PER_ENV)
         preset = dataclasses.replace(preset, seen_per_env=args.problems, unseen=args.problems)
-    if args.workers < 1:
-        raise ConfigError(f"--workers {args.workers}: need >= 1")
-    out = Path(args.out)
+    pf.check_int(args.workers, "--workers", 1, pf.MAX_WORKERS)
+    pf.check_seed(args.seed)
+    out = check_out_dir(args.out)
     out.mkdir(parents=True, exist_ok=True)
     meta = {"command": "generate", "preset": dataclasses.asdict(preset), "envs": envs, "base_seed": args.seed}
     info = out / DATASET_FILE

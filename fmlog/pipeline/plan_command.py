@@ -1,4 +1,9 @@
-"""`fmlog plan --problem P.json [--goal-pose x,y,z,qw,qx,qy,qz] --init linear-batch --seeds 10 --iters 25 --out recordings/<run>/`."""
+"""`fmlog plan --problem P.json [--goal-pose x,y,z,qw,qx,qy,qz] --init linear-batch --seeds 10 --iters 25 --out recordings/<run>/`.
+
+Every input (problem, initializer name and checkpoint, device, sizes, seed, the --out path) is
+checked before anything is written; `plan_to_dir` then writes the run beside --out and swaps it in
+when it has finished, so an existing run folder is replaced only by a complete run.
+"""
 
 from __future__ import annotations
 
@@ -39,15 +44,19 @@ def run(args) -> int:
     from fmlog.pipeline.plan import PlanConfig
     from fmlog.pipeline.plan_run import plan_to_dir
     from fmlog.scene import load_problem
+    from fmlog.pipeline import preflight as pf
+    from fmlog.pipeline.run_dir import check_run_out
     from fmlog.scene.io import tool_pose_from_text
 
     config = PlanConfig(init=args.init, num_seeds=args.seeds, iterations=args.iters, camera=args.camera,
-                        run_seed=args.seed, checkpoint_dir=args.checkpoints, device=args.device, num_goals=args.goals)
+                        run_seed=args.seed, checkpoint_dir=pf.check_checkpoint_dir(args.checkpoints),
+                        device=pf.check_device(args.device), num_goals=args.goals)
     pose = tool_pose_from_text(args.goal_pose) if args.goal_pose is not None else None
     problem = load_problem(args.problem, in_collision=configs_in_collision)
     if pose is not None:
         problem = dataclasses.replace(problem, goal_pose=pose, goal_rad=None)  # the pose replaces the goal
-    result = plan_to_dir(problem, config, Path(args.out), record=not args.no_record)
+    pf.check_initializers([config.init], config.checkpoint_dir, config.device)
+    result = plan_to_dir(problem, config, check_run_out(args.out), record=not args.no_record)
     json.dump(result, sys.stdout, indent=2)
     print()
     return 0

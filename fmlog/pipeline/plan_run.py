@@ -15,35 +15,34 @@ from fmlog.configs import to_dict
 from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
 from fmlog.pipeline.pose_goal import plan_goals
 from fmlog.pipeline.rng import StageSeeds
-from fmlog.pipeline.run_dir import CONFIG_FILE, PROBLEM_FILE, RECORDING_NAME, write_json
+from fmlog.pipeline.run_dir import CONFIG_FILE, PROBLEM_FILE, RECORDING_NAME, staged_run_dir, write_json
 from fmlog.scene.types import Problem
 
 
 def plan_to_dir(problem: Problem, config: PlanConfig, out: Path, record: bool = True) -> dict:
     """Plan `problem` into run folder `out`; returns the JSON-able result (verdict, times, recordings).
 
-    A re-plan into the same folder replaces its recording. record=False runs with a NullRecorder
-    (for overhead measurements); problem.json and config.json are written either way.
+    The run is written in `.<out>.partial/` beside `out` and replaces `out` only when it has finished
+    (`run_dir.staged_run_dir`): a failed or killed re-plan leaves the previous run as it was.
+    record=False runs with a NullRecorder (for overhead measurements); problem.json and config.json
+    are written either way.
     """
     from fmlog.record import NullRecorder, Recorder
     from fmlog.scene import save_problem
 
     out = Path(out)
     seeds = StageSeeds.derive(config.run_seed)
-    out.mkdir(parents=True, exist_ok=True)
-    save_problem(problem, out / PROBLEM_FILE)
-    write_json(out / CONFIG_FILE, to_dict(config))
     meta = {"command": "plan", "config": to_dict(config), "seeds": seeds.as_dict(), "problem_id": problem.problem_id}
-    if record:
-        for old in (out / f"{RECORDING_NAME}.mcap", out / f"{RECORDING_NAME}.rrd"):
-            old.unlink(missing_ok=True)
-    rec = Recorder(out, name=RECORDING_NAME, metadata=meta) if record else NullRecorder()
-    with rec:
-        with rec.set_problem(problem.problem_id):
-            rec.scene(problem)
-            goals = plan_goals(problem, config, rec, seeds)  # IK first: a bad pose fails before perception
-            perception = perceive(problem, config, rec, seeds)
-            outcome = seed_and_optimize(problem, perception, config, rec, seeds, goals=goals)
+    with staged_run_dir(out) as stage:  # the old run (if any) stays until this one has finished
+        save_problem(problem, stage / PROBLEM_FILE)
+        write_json(stage / CONFIG_FILE, to_dict(config))
+        rec = Recorder(stage, name=RECORDING_NAME, metadata=meta) if record else NullRecorder()
+        with rec:
+            with rec.set_problem(problem.problem_id):
+                rec.scene(problem)
+                goals = plan_goals(problem, config, rec, seeds)  # IK first: a bad pose fails before perception
+                perception = perceive(problem, config, rec, seeds)
+                outcome = seed_and_optimize(problem, perception, config, rec, seeds, goals=goals)
     best = outcome.verdicts[outcome.best_seed]
     return {"problem_id": problem.problem_id, "init": config.init, "success": outcome.success,
             **(_goal_report(problem, goals, outcome) if goals is not None else {}),

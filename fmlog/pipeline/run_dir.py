@@ -16,7 +16,7 @@ import shutil
 import uuid
 from pathlib import Path
 
-from fmlog.errors import ConfigError, RecordingError
+from fmlog.errors import ConfigError, FmlogError, RecordingError
 
 PROBLEM_FILE = "problem.json"
 CONFIG_FILE = "config.json"
@@ -106,8 +106,9 @@ def check_run_out(path, flag: str = "--out") -> Path:
 @contextlib.contextmanager
 def staged_run_dir(out: Path):
     """Yield a fresh folder beside `out`; on success it replaces `out` (rename, then the old one is
-    deleted). On an error or a kill `out` is untouched; the staging folder `.<name>.partial/` stays
-    only if it holds a recording (for `fmlog recordings salvage`), until the next run into `out`."""
+    deleted). On an error or a kill `out` is untouched; the staging folder `.<name>.partial/` is
+    removed, except after a crash or kill that left a recording in it (kept for `fmlog recordings
+    salvage` until the next run into `out`)."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     stage = out.with_name(f".{out.name}{PARTIAL_SUFFIX}")
@@ -116,6 +117,9 @@ def staged_run_dir(out: Path):
     stage.mkdir()
     try:
         yield stage
+    except FmlogError:
+        shutil.rmtree(stage, ignore_errors=True)  # a bad input or an impossible plan: the error says it all
+        raise
     except BaseException:
         if not any(p.name.endswith((".mcap.part", ".rrd.part", ".mcap", ".rrd")) for p in stage.iterdir()):
             shutil.rmtree(stage, ignore_errors=True)  # nothing recorded yet: nothing to keep

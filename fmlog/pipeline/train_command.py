@@ -55,6 +55,17 @@ def run(args) -> int:
         raise ConfigError(f"--preset {args.preset!r}: allowed {sorted(TRAIN_PRESETS)}")
     if args.ship_to is not None and not args.ship:
         raise ConfigError(f"--ship-to {args.ship_to}: needs --ship")
+    from fmlog.pipeline import preflight as pf
+    from fmlog.pipeline.run_dir import check_out_dir
+
+    if args.epochs is not None:
+        pf.check_int(args.epochs, "--epochs", 1, pf.MAX_EPOCHS)
+    pf.check_seed(args.seed)
+    if args.device is not None:
+        pf.check_device(args.device)
+    check_out_dir(args.out)
+    if args.ship_to is not None:
+        check_out_dir(args.ship_to, "--ship-to")
     changes = {"seed": args.seed, "progress": not args.no_progress}
     if args.epochs is not None:
         changes["epochs"] = args.epochs

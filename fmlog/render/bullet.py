@@ -6,13 +6,34 @@ This is the only module in fmlog that imports pybullet. Body uids are mapped to 
 
 from __future__ import annotations
 
-import numpy as np
-import pybullet as pb
+import os
 
-from fmlog.errors import PerceptionError
-from fmlog.render.camera import gl_view_matrix, linearize_depth
-from fmlog.robot import load_ur5e
-from fmlog.scene.types import Obstacle
+import numpy as np
+
+
+def _import_quietly():
+    """pybullet prints a "build time" banner from C on import; keep the commands' output to their own lines."""
+    saved = [os.dup(1), os.dup(2)]
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        import pybullet
+
+        return pybullet
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, null):
+            os.close(fd)
+
+
+pb = _import_quietly()
+
+from fmlog.errors import PerceptionError  # noqa: E402
+from fmlog.render.camera import gl_view_matrix, linearize_depth  # noqa: E402
+from fmlog.robot import load_ur5e  # noqa: E402
+from fmlog.scene.types import Obstacle  # noqa: E402
 
 CLASS_BACKGROUND, CLASS_ROBOT, CLASS_OBSTACLE = 0, 1, 2
 

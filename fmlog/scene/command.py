@@ -21,10 +21,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    problem = sample_problem(args.env, args.seed, in_collision=configs_in_collision,
-                             config=SceneConfig(goal_kind=args.goal_kind))
+    from fmlog.pipeline.preflight import check_seed
+    from fmlog.pipeline.run_dir import check_out_file
+
+    check_seed(args.seed)
     if not args.out.parent.is_dir():
         raise ProblemError(f"{args.out}: folder {args.out.parent} does not exist")
+    check_out_file(args.out, suffixes=(".json",))
+    problem = sample_problem(args.env, args.seed, in_collision=configs_in_collision,
+                             config=SceneConfig(goal_kind=args.goal_kind))
     save_problem(problem, args.out)
     print(f"{args.out}: {problem.problem_id}, {len(problem.obstacles)} obstacles")
     return 0
