@@ -18,6 +18,7 @@ from fmlog.check import CheckConfig, check
 from fmlog.errors import ConfigError, PlanningError
 from fmlog.optimize import OptimizeConfig, optimize
 from fmlog.optimize.result import concat_results
+from fmlog.pipeline.preflight import MAX_ITERATIONS, MAX_SEED, MAX_SEEDS
 from fmlog.pipeline.rng import StageSeeds
 from fmlog.pipeline.rows import CheckRow, PlanRow
 from fmlog.reconstruct import ReconstructConfig, reconstruct
@@ -56,9 +57,9 @@ class PlanConfig:
             initializer_spec(self.init)
         except ConfigError as err:
             raise ConfigError(f"PlanConfig.init: {err}", field="PlanConfig.init") from None
-        _need_int(self, "num_seeds", 1)
-        _need_int(self, "iterations", 0)
-        _need_int(self, "run_seed", 0)
+        _need_int(self, "num_seeds", 1, MAX_SEEDS)
+        _need_int(self, "iterations", 0, MAX_ITERATIONS)
+        _need_int(self, "run_seed", 0, MAX_SEED)
         _need_int(self, "record_stride", 1)
         _need_int(self, "camera", 0)
         _need_int(self, "num_goals", 1)
@@ -73,12 +74,15 @@ class PlanConfig:
                                    snapshot_iterations=snapshot_iterations, device=self.device)
 
 
-def _need_int(config, name: str, low: int) -> None:
-    """ConfigError naming `<Config>.<name>` unless that field is an int >= low."""
+def _need_int(config, name: str, low: int, high: int | None = None) -> None:
+    """ConfigError naming `<Config>.<name>` unless that field is an int in low..high."""
     v = getattr(config, name)
+    field = f"{type(config).__name__}.{name}"
     if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
-        field = f"{type(config).__name__}.{name}"
         raise ConfigError(f"{field} = {v!r}: must be an integer >= {low}", field=field)
+    if high is not None and v > high:
+        raise ConfigError(f"{field} = {v!r}: must be an integer <= {high:,} (a bound on what one run allocates)",
+                          field=field)
 
 
 @dataclass

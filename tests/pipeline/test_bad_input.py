@@ -46,7 +46,7 @@ def work(tmp_path_factory):
 CASES = [  # (defect, argv with {w} for the work folder, fragment of the one line printed)
     ("9 invalid UTF-8", PLAN + ["--problem", "{w}/utf8.json", "--out", "{w}/B"], "not UTF-8"),
     ("9 .npz renamed .npy", ["check", "{w}/p.json", "{w}/npz.npy"], ".npz archive"),
-    ("9 --seed -1", PLAN + ["--problem", "{w}/p.json", "--seed", "-1", "--out", "{w}/B"], "--seed -1"),
+    ("9 --seed -1", PLAN + ["--problem", "{w}/p.json", "--seed", "-1", "--out", "{w}/B"], "--seed: PlanConfig.run_seed = -1"),
     ("9 --seeds 1e9", PLAN + ["--problem", "{w}/p.json", "--seeds", "1000000000", "--out", "{w}/B"], "--seeds"),
     ("9 --out a file", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/afile"], "is a file"),
     ("9 --out under a file", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/afile/run"], "is a file"),
