@@ -109,14 +109,17 @@ def kill_and_replan() -> None:
                             cwd=W, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     stage = W / ".L.partial"
     for _ in range(600):
-        if (stage / ".run.mcap.part").exists() and (stage / ".run.mcap.part").stat().st_size > 200_000:
+        part = [q for q in (stage / ".run.mcap.part", W / "L" / ".run.mcap.part") if q.exists()]
+        if part and part[0].stat().st_size > 200_000:
             break
         time.sleep(0.1)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
+    where = stage if stage.exists() else W / "L"
     ROWS.append(("8 leftovers", "plan --out L killed with SIGKILL mid-run", proc.returncode,
-                 f"L exists: {(W / 'L').exists()}; left {sorted(p.name for p in stage.iterdir())} in .L.partial"))
-    case("8 leftovers", ["recordings", "salvage", ".L.partial"], 0)
+                 f"L has {sorted(p.name for p in (W / 'L').iterdir()) if (W / 'L').exists() else 'nothing'}; "
+                 f"left {sorted(p.name for p in where.iterdir())} in {where.name}"))
+    case("8 leftovers", ["recordings", "salvage", where.name], 0)
     case("8 leftovers", ["plan", "--problem", "p.json", "--seeds", "2", "--iters", "2", "--out", "L"], 0)
     code = ("from fmlog.record import read_metrics; m = read_metrics('L'); "
             "print(m['run'].n_unique(), 'run(s),', len(m), 'rows; files:', sorted(p.name for p in __import__('pathlib').Path('L').iterdir()), "

@@ -53,7 +53,8 @@ def iter_raw(path: Path, topics: Iterable[str] | None = None) -> Iterator[tuple[
     Damage (a torn tail, a bad chunk, a broken index) never stops the read: every intact chunk is
     read and one `warnings.warn` names the file and what was lost. A file that is not an MCAP
     recording at all raises `RecordingError`."""
-    from fmlog.record.mcap_check import McapScan, walk_topics
+    from fmlog.record.mcap_check import McapScan
+    from fmlog.record.mcap_index import walk_topics
 
     path = Path(path)
     scan = McapScan(str(path))
@@ -112,7 +113,7 @@ def read_arrays(paths, topic: str, problem_id: str | None = None) -> list[Bundle
 
 def read_metadata(path) -> dict:
     """The run's `fmlog` metadata record (config, seeds, version, git revision), JSON-decoded."""
-    from fmlog.record.mcap_check import metadata
+    from fmlog.record.mcap_index import metadata
 
     try:
         values = metadata(path).get("fmlog")
