@@ -15,7 +15,7 @@ from fmlog.configs import to_dict
 from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
 from fmlog.pipeline.pose_goal import plan_goals
 from fmlog.pipeline.rng import StageSeeds
-from fmlog.pipeline.run_dir import CONFIG_FILE, PROBLEM_FILE, RECORDING_NAME, staged_run_dir, write_json
+from fmlog.pipeline.run_dir import CONFIG_FILE, PROBLEM_FILE, RECORDING_NAME, check_run_out, staged_run_dir, write_json
 from fmlog.scene.types import Problem
 
 
@@ -30,7 +30,7 @@ def plan_to_dir(problem: Problem, config: PlanConfig, out: Path, record: bool = 
     from fmlog.record import NullRecorder, Recorder
     from fmlog.scene import save_problem
 
-    out = Path(out)
+    out = check_run_out(out)  # never replaces a folder that is not a run folder
     seeds = StageSeeds.derive(config.run_seed)
     meta = {"command": "plan", "config": to_dict(config), "seeds": seeds.as_dict(), "problem_id": problem.problem_id}
     with staged_run_dir(out) as stage:  # the old run (if any) stays until this one has finished

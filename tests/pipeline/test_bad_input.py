@@ -40,6 +40,8 @@ def work(tmp_path_factory):
     many = [dict(first, name=f"o{i}", position_m=[5.0 + i * 1e-3, 5.0, 5.0]) for i in range(100_000)]
     (w / "many.json").write_text(json.dumps(dict(p, obstacles=many)))
     (w / "afile").write_text("x")
+    (w / "notes").mkdir()
+    (w / "notes" / "thesis.tex").write_text("not a run")
     return w
 
 
@@ -51,6 +53,7 @@ CASES = [  # (defect, argv with {w} for the work folder, fragment of the one lin
     ("9 --out a file", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/afile"], "is a file"),
     ("9 --out under a file", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/afile/run"], "is a file"),
     ("9 --out unwritable", PLAN + ["--problem", "{w}/p.json", "--out", "/proc/fmlog-run"], "cannot write"),
+    ("1 --out a folder of other files", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/notes"], "not a run folder"),
     ("10 complex trajectory", ["check", "{w}/p.json", "{w}/complex.npy"], "real numbers"),
     ("10 string trajectory", ["check", "{w}/p.json", "{w}/strings.npy"], "real numbers"),
     ("10 box of 1e300 m", ["check", "{w}/huge.json", "{w}/ok.npy"], "<= 100 m"),
@@ -93,6 +96,7 @@ def test_one_line_and_exit_2_before_any_write(work, capsys, defect, argv, fragme
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and fragment in err[0], err
     assert not (work / "B").exists() and not (work / ".B.partial").exists()
+    assert [p.name for p in (work / "notes").iterdir()] == ["thesis.tex"]
 
 
 @pytest.mark.parametrize("typo", [["--init", "bogus"], ["--device", "cuda:7"], ["--init", "fm-2", "--checkpoints", "x"]])
