@@ -34,5 +34,21 @@ def run(args) -> int:
     lines = provenance_markdown(eval_provenance(eval_dir))
     report = write_report(build_report(df, source=str(eval_dir), ordering_budget=args.budget, provenance=lines), out)
     print(report.markdown)
+    pose_md = _pose_goal_section(eval_dir, out)
+    if pose_md:
+        print("\n" + pose_md)
+        with open(report.paths["tables.md"], "a") as f:
+            f.write("\n" + pose_md + "\n")
     print(f"wrote {', '.join(sorted(report.paths))} to {out}", file=sys.stderr)
     return 0
+
+
+def _pose_goal_section(eval_dir: Path, out: Path) -> str:
+    """Markdown + pose_goals.csv of the pose-goal rows (empty when the evaluation had no pose goals)."""
+    from fmlog.analyze.pose_goals import pose_goal_markdown, pose_goal_table
+    from fmlog.record.read import read_metrics
+
+    table = pose_goal_table(read_metrics(eval_dir))
+    if table.height:
+        table.write_csv(out / "pose_goals.csv")
+    return pose_goal_markdown(table)

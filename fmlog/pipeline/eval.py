@@ -23,7 +23,8 @@ from fmlog.errors import ConfigError
 from fmlog.pipeline.expert_problem import problem_seed
 from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
 from fmlog.pipeline.rng import StageSeeds
-from fmlog.pipeline.rows import EvalRow
+from fmlog.pipeline.pose_goal import plan_goals, reached_sampler_pick
+from fmlog.pipeline.rows import EvalRow, PoseGoalRow
 from fmlog.pipeline.shards import run_sharded
 from fmlog.render import RenderConfig
 from fmlog.seed.registry import INITIALIZER_NAMES, initializer_spec
@@ -136,21 +137,33 @@ def evaluate_problem(item: dict, rec, initializers: dict, config: EvalConfig) ->
     solved = {}
     with rec.set_problem(problem.problem_id):
         rec.scene(problem)
+        goals = plan_goals(problem, config.plan_config(config.inits[0]), rec, seeds)  # None for joint goals
         perception = perceive(problem, config.plan_config(config.inits[0]), rec, seeds)
         perceive_s = sum(perception.times_s.values())
         for name in config.inits:
             out = seed_and_optimize(problem, perception, config.plan_config(name), rec, seeds,
-                                    initializer=initializers[name], budgets=config.budgets)
+                                    initializer=initializers[name], budgets=config.budgets, goals=goals)
             for b, bo in sorted(out.by_budget.items()):
                 row = EvalRow(**base, init=name, budget=b, success=bo.success, num_feasible=int(bo.feasible.sum()),
                               num_seeds=int(len(bo.feasible)), seed_s=out.times_s["seed"],
                               optimize_s=bo.optimize_time_s, planning_s=out.times_s["seed"] + bo.optimize_time_s,
                               perception_s=perceive_s)
                 rec.metrics(row.STAGE, row.summary())
+                if goals is not None:
+                    pose_row = pose_goal_row(problem, goals, out, name, b)
+                    rec.metrics(pose_row.STAGE, pose_row.summary())
             solved[name] = out.by_budget[max(config.budgets)].success
         rec.arrays(tp.EVAL_PROBLEM, {**base, "solved": solved}, done=np.ones(1, dtype=bool))
         rec.flush()
     return {**base, **{f"solved_{k}": v for k, v in solved.items()}}
+
+
+def pose_goal_row(problem, goals, outcome, init: str, budget: int) -> PoseGoalRow:
+    """The PoseGoalRow of one plan of a pose-goal problem at `budget`."""
+    reached = outcome.reached_goal(budget)
+    same = reached_sampler_pick(problem, goals, reached)
+    return PoseGoalRow(problem.problem_id, init, budget, reached >= 0, len(goals.goals_rad), len(goals.ik.q_rad),
+                       reached, same is not None, same is False)
 
 
 def _work(item, rec, state, config: EvalConfig) -> dict:

@@ -22,7 +22,7 @@ from fmlog.pipeline.plan import ee_paths
 from fmlog.pipeline.presets import GeneratePreset
 from fmlog.render import render
 from fmlog.robot import load_ur5e
-from fmlog.scene import problem_to_dict, sample_problem
+from fmlog.scene import SceneConfig, problem_to_dict, sample_problem
 from fmlog.segment import SegmentConfig, segment
 from fmlog.record import topics as tp
 
@@ -143,7 +143,7 @@ def observe(problem, preset: GeneratePreset, rec, rng: np.random.Generator):
 def generate_one(env: int, seed: int, preset: GeneratePreset, rec) -> dict:
     """Generate, record and return the summary of problem (env, seed)."""
     t0 = time.perf_counter()
-    problem = sample_problem(env, seed, in_collision=configs_in_collision)
+    problem = sample_problem(env, seed, in_collision=configs_in_collision, config=SceneConfig(goal_kind=preset.goal_kind))
     sample_s = time.perf_counter() - t0
     with rec.set_problem(problem.problem_id):
         rec.scene(problem)

@@ -13,7 +13,7 @@ from fmlog.scene.types import ENV_IDS
 
 
 # config field -> the flag that sets it (the CLI names the flag in a ConfigError about the field)
-FLAGS = {"GeneratePreset.name": "--preset"}
+FLAGS = {"GeneratePreset.name": "--preset", "GeneratePreset.goal_kind": "--goal-kind"}
 
 
 def parse_envs(text: str) -> list[int]:
@@ -44,6 +44,9 @@ def add_arguments(p) -> None:
                    help="kept problems per env (overrides the preset's per-env count, env 7 included)")
     p.add_argument("--seed", type=int, default=0, help="first problem seed of every env (default 0)")
     p.add_argument("--out", required=True, help="dataset folder, e.g. recordings/<dataset>/")
+    p.add_argument("--goal-kind", default="joint",
+                   help="joint (default) or pose: goals as tool poses in the families' target regions (shelf "
+                        "cell with an approach direction, drawer, bin, ...), goal_rad = the sampler's IK pick")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     add_backend_arguments(p)
     p.add_argument("--no-progress", action="store_true")
@@ -71,6 +74,7 @@ def run(args) -> int:
     if args.problems is not None:
         pf.check_int(args.problems, "--problems", 1, pf.MAX_PROBLEMS_PER_ENV)
         preset = dataclasses.replace(preset, seen_per_env=args.problems, unseen=args.problems)
+    preset = dataclasses.replace(preset, goal_kind=args.goal_kind)
     pf.check_int(args.workers, "--workers", 1, pf.MAX_WORKERS)
     pf.check_seed(args.seed)
     out = check_out_dir(args.out)
@@ -82,6 +86,9 @@ def run(args) -> int:
         if old.get("preset", {}).get("name") != preset.name:
             raise ConfigError(f"{info}: this folder holds preset {old.get('preset', {}).get('name')!r}, "
                               f"not {preset.name!r}; use another --out or the same preset")
+        if old.get("preset", {}).get("goal_kind", "joint") != preset.goal_kind:
+            raise ConfigError(f"{info}: this folder holds {old['preset'].get('goal_kind', 'joint')} goals, "
+                              f"not {preset.goal_kind}; use another --out or the same --goal-kind")
     write_json(info, meta)
     if args.address is not None and args.backend != "ray":
         raise ConfigError(f"--address {args.address!r} needs --backend ray")

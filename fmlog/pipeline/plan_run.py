@@ -9,11 +9,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from fmlog.configs import to_dict
 from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
-from fmlog.pipeline.pose_goal import plan_goals
+from fmlog.pipeline.pose_goal import plan_goals, reached_sampler_pick
 from fmlog.pipeline.rng import StageSeeds
 from fmlog.pipeline.run_dir import CONFIG_FILE, PROBLEM_FILE, RECORDING_NAME, check_run_out, staged_run_dir, write_json
 from fmlog.scene.types import Problem
@@ -59,6 +57,7 @@ def _goal_report(problem: Problem, goals, outcome) -> dict:
     out = {"goal_pose": problem.goal_pose.as_list(), "ik_solutions": int(len(goals.ik.q_rad)),
            "goals_rad": [[round(float(v), 6) for v in g] for g in goals.goals_rad],
            "seed_counts": list(goals.seed_counts), "reached_goal": reached}
-    if problem.goal_rad is not None and reached >= 0:
-        out["reached_is_problem_goal_rad"] = bool(np.abs(goals.goals_rad[reached] - problem.goal_rad).max() <= 1e-2)
+    same = reached_sampler_pick(problem, goals, reached)
+    if same is not None:
+        out["reached_is_problem_goal_rad"] = same
     return out

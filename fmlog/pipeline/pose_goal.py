@@ -33,7 +33,18 @@ class GoalSet:
         return np.repeat(np.arange(len(self.seed_counts)), self.seed_counts)
 
     def summary(self) -> dict[str, float | int | bool | str]:
-        return {**self.ik.summary(), "goals": len(self.goals_rad), "goal_seed_counts": ",".join(map(str, self.seed_counts))}
+        return {**self.ik.summary(), "goals": len(self.goals_rad), "seed_counts": ",".join(map(str, self.seed_counts))}
+
+
+SAME_GOAL_RAD = 1e-2  # two goal configurations within this on every joint are the same one
+
+
+def reached_sampler_pick(problem: Problem, goals: GoalSet, reached: int) -> bool | None:
+    """Whether goal `reached` (index into goals.goals_rad) is the problem's goal_rad, the scene sampler's
+    pick; None when there is nothing to compare (unsolved, reached = -1, or no goal_rad)."""
+    if reached < 0 or problem.goal_rad is None:
+        return None
+    return bool(np.abs(goals.goals_rad[reached] - np.asarray(problem.goal_rad)).max() <= SAME_GOAL_RAD)
 
 
 def split_seeds(num_seeds: int, num_goals: int) -> tuple[int, ...]:

@@ -36,8 +36,16 @@ class GeneratePreset:
     # obstacles and the checker take it from there); below it the expert plans on fcl itself.
     min_validity_margin_m: float = -0.04
     motion_step_rad: float = 0.05  # edge check resolution of the expert (the checker then uses 0.01)
+    # "pose": every goal is a tool pose in a target region (shelf cell, drawer, bin, ...), its goal_rad
+    # the sampler's IK pick, which the expert plans to (`fmlog generate --goal-kind pose`)
+    goal_kind: str = "joint"
 
     def __post_init__(self):
+        from fmlog.scene.sampler import GOAL_KINDS
+
+        if self.goal_kind not in GOAL_KINDS:
+            raise ConfigError(f"GeneratePreset.goal_kind = {self.goal_kind!r}: allowed {GOAL_KINDS}",
+                              field="GeneratePreset.goal_kind")
         if not self.refine_schedule or any(not isinstance(n, int) or n < 1 for n in self.refine_schedule):
             raise ConfigError(f"GeneratePreset {self.name!r}: refine_schedule={self.refine_schedule!r}; need "
                               "positive integers (iterations per chunk)")

@@ -71,6 +71,23 @@ class PlanRow(Row):
     check_s: float
 
 
+@dataclass(frozen=True)
+class PoseGoalRow(Row):
+    """One pose-goal problem x initializer x budget of `fmlog eval`: which IK goal the plan reached
+    and whether that is the configuration the scene sampler picked (the problem's goal_rad)."""
+
+    STAGE: ClassVar[str] = "pose_goal"
+    problem_id: str
+    init: str
+    budget: int
+    success: bool
+    goals: int  # goal configurations planned to (<= PlanConfig.num_goals)
+    ik_solutions: int  # distinct collision-free IK solutions of the pose
+    reached_goal: int  # index into the plan's goals, -1 when unsolved
+    compared: bool  # solved and the problem has the sampler's goal_rad
+    differs_from_sampler: bool  # compared and the reached goal is not the sampler's (> 0.01 rad on a joint)
+
+
 def polars_schema(row_type: type[Row]) -> dict:
     """{column: polars dtype} of a row dataclass (str -> String, int -> Int64, float -> Float64, bool -> Boolean)."""
     import polars as pl

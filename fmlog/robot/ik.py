@@ -96,18 +96,18 @@ class IkResult:
     def summary(self) -> dict[str, float | int | bool | str]:
         n = len(self.q_rad)
         return {
-            "ik_poses": self.num_poses,
-            "ik_solved_fraction": float(self.solved.mean()) if self.num_poses else 0.0,
-            "ik_solutions": n,
-            "ik_converged_restarts": int(self.num_converged.sum()),
-            "ik_distinct": int(self.num_distinct.sum()),
-            "ik_in_collision": int(self.num_in_collision.sum()),
-            "ik_max_position_error_m": float(self.position_error_m.max()) if n else float("nan"),
-            "ik_max_rotation_error_rad": float(self.rotation_error_rad.max()) if n else float("nan"),
-            "ik_iterations": self.iterations,
-            "ik_solve_time_s": self.solve_time_s,
-            "ik_filter_time_s": self.filter_time_s,
-            "ik_time_s": self.solve_time_s + self.filter_time_s,
+            "poses": self.num_poses,
+            "solved_fraction": float(self.solved.mean()) if self.num_poses else 0.0,
+            "solutions": n,
+            "converged_restarts": int(self.num_converged.sum()),
+            "distinct": int(self.num_distinct.sum()),
+            "in_collision": int(self.num_in_collision.sum()),
+            "max_position_error_m": float(self.position_error_m.max()) if n else float("nan"),
+            "max_rotation_error_rad": float(self.rotation_error_rad.max()) if n else float("nan"),
+            "iterations": self.iterations,
+            "solve_time_s": self.solve_time_s,
+            "filter_time_s": self.filter_time_s,
+            "time_s": self.solve_time_s + self.filter_time_s,
         }
 
 

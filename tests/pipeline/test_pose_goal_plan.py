@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from fmlog.record.read import read_arrays
+from fmlog.record.read import read_arrays, read_metrics
 from fmlog.robot import load_ur5e
 
 from pipeline_cli import fmlog
@@ -43,6 +43,9 @@ def test_plan_to_a_pose_records_ik_and_replays(tmp_path):
     assert "/ik/solutions/target" in paths and "/scene/goal/pose" in paths
     assert sum(p.startswith("/ik/solutions/goal_") for p in paths) == 2
     assert sum(p.startswith("/ik/solutions/") for p in paths) == len(q) + 1
+    ik_rows = [r for r in read_metrics(run / "run.mcap").iter_rows(named=True) if r["stage"] == "ik"]
+    assert len(ik_rows) == 1 and ik_rows[0]["goals"] == 2 and ik_rows[0]["solutions"] == len(q)
+    assert not [k for k, v in ik_rows[0].items() if v is not None and k.startswith("ik_")]  # one key style
     replay = json.loads(fmlog("replay", run).stdout)
     assert replay["identical"] is True and replay["seeds_identical"] is True
 

@@ -42,7 +42,7 @@ def test_solutions_reach_the_poses_within_limits_and_are_distinct():
         assert gaps.min() > CFG.distinct_rad
     assert (res.num_distinct <= res.num_converged).all() and res.num_converged.max() <= 16
     summary = res.summary()
-    assert summary["ik_poses"] == 4 and summary["ik_solutions"] == len(res.q_rad)
+    assert summary["poses"] == 4 and summary["solutions"] == len(res.q_rad)
 
 
 def test_same_generator_seed_same_solutions():
