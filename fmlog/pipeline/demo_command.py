@@ -57,5 +57,7 @@ def run(args) -> int:
 Open the recordings:
   Rerun:    .venv/bin/rerun {first}/run.rrd        (or: fmlog replay {first} --view)
   Foxglove: open {first}/run.mcap in Foxglove (File > Open local file)
-  Replay:   .venv/bin/fmlog replay {first}""", file=sys.stderr)
+  Replay:   .venv/bin/fmlog replay {first}
+Plan to a tool pose in the same scene (IK solutions drawn under /ik/solutions):
+  .venv/bin/fmlog plan --problem {args.problem or builtin_problem_path()} --goal-pose 0.35,0.35,0.35,0,1,0,0 --out recordings/pose""", file=sys.stderr)
     return 0

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fmlog.errors import ConfigError
+from fmlog.errors import ConfigError, ProblemError
 from fmlog.pipeline.expert_problem import problem_seed
 from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
 from fmlog.pipeline.rng import StageSeeds
@@ -134,28 +134,51 @@ def evaluate_problem(item: dict, rec, initializers: dict, config: EvalConfig) ->
     problem = problem_from_dict(item["problem"], where=item["problem_id"], in_collision=configs_in_collision)
     seeds = StageSeeds.derive(problem_seed(problem.env, problem.seed))
     base = {"env": item["env"], "seed": item["seed"], "split": item["split"], "problem_id": item["problem_id"]}
-    solved = {}
     with rec.set_problem(problem.problem_id):
         rec.scene(problem)
-        goals = plan_goals(problem, config.plan_config(config.inits[0]), rec, seeds)  # None for joint goals
-        perception = perceive(problem, config.plan_config(config.inits[0]), rec, seeds)
-        perceive_s = sum(perception.times_s.values())
-        for name in config.inits:
-            out = seed_and_optimize(problem, perception, config.plan_config(name), rec, seeds,
-                                    initializer=initializers[name], budgets=config.budgets, goals=goals)
-            for b, bo in sorted(out.by_budget.items()):
-                row = EvalRow(**base, init=name, budget=b, success=bo.success, num_feasible=int(bo.feasible.sum()),
-                              num_seeds=int(len(bo.feasible)), seed_s=out.times_s["seed"],
-                              optimize_s=bo.optimize_time_s, planning_s=out.times_s["seed"] + bo.optimize_time_s,
-                              perception_s=perceive_s)
-                rec.metrics(row.STAGE, row.summary())
-                if goals is not None:
-                    pose_row = pose_goal_row(problem, goals, out, name, b)
-                    rec.metrics(pose_row.STAGE, pose_row.summary())
-            solved[name] = out.by_budget[max(config.budgets)].success
+        try:
+            goals = plan_goals(problem, config.plan_config(config.inits[0]), rec, seeds)  # None for joint goals
+        except ProblemError as err:  # a pose goal whose IK finds no free goal: every initializer fails it
+            rec.log(f"{problem.problem_id}: {err}", level="WARNING")
+            solved = _record_unsolved(problem, base, config, rec)
+        else:
+            solved = _plan_every_init(problem, goals, base, rec, initializers, config, seeds)
         rec.arrays(tp.EVAL_PROBLEM, {**base, "solved": solved}, done=np.ones(1, dtype=bool))
         rec.flush()
     return {**base, **{f"solved_{k}": v for k, v in solved.items()}}
+
+
+def _plan_every_init(problem, goals, base: dict, rec, initializers: dict, config: EvalConfig, seeds) -> dict:
+    """Perceive once, plan with every initializer, record the rows; {init: solved at the largest budget}."""
+    perception = perceive(problem, config.plan_config(config.inits[0]), rec, seeds)
+    perceive_s = sum(perception.times_s.values())
+    solved = {}
+    for name in config.inits:
+        out = seed_and_optimize(problem, perception, config.plan_config(name), rec, seeds,
+                                initializer=initializers[name], budgets=config.budgets, goals=goals)
+        for b, bo in sorted(out.by_budget.items()):
+            row = EvalRow(**base, init=name, budget=b, success=bo.success, num_feasible=int(bo.feasible.sum()),
+                          num_seeds=int(len(bo.feasible)), seed_s=out.times_s["seed"],
+                          optimize_s=bo.optimize_time_s, planning_s=out.times_s["seed"] + bo.optimize_time_s,
+                          perception_s=perceive_s)
+            rec.metrics(row.STAGE, row.summary())
+            if goals is not None:
+                pose_row = pose_goal_row(problem, goals, out, name, b)
+                rec.metrics(pose_row.STAGE, pose_row.summary())
+        solved[name] = out.by_budget[max(config.budgets)].success
+    return solved
+
+
+def _record_unsolved(problem, base: dict, config: EvalConfig, rec) -> dict:
+    """Failure rows (no plan ran) for every initializer and budget of a problem the planner cannot pose."""
+    for name in config.inits:
+        for b in sorted(set(config.budgets)):
+            rec.metrics(EvalRow.STAGE, EvalRow(**base, init=name, budget=b, success=False, num_feasible=0,
+                                               num_seeds=config.num_seeds, seed_s=0.0, optimize_s=0.0,
+                                               planning_s=0.0, perception_s=0.0).summary())
+            rec.metrics(PoseGoalRow.STAGE, PoseGoalRow(problem.problem_id, name, b, False, 0, 0, -1, False,
+                                                       False).summary())
+    return {name: False for name in config.inits}
 
 
 def pose_goal_row(problem, goals, outcome, init: str, budget: int) -> PoseGoalRow:

@@ -61,3 +61,19 @@ def test_generate_one_with_pose_goals_records_the_pose(tmp_path):
     assert bundle.attrs["problem_id"] == "env6-seed0-pose" and "goal_pose" in bundle.attrs["problem"]
     with pytest.raises(ConfigError, match="goal_kind"):
         dataclasses.replace(preset, goal_kind="poses")
+
+
+def test_a_pose_the_planner_cannot_reach_counts_as_failed_for_every_init(tmp_path):
+    p = sample_problem(6, 0, in_collision=configs_in_collision, config=SceneConfig(goal_kind="pose", ik_restarts=16))
+    d = problem_to_dict(p)
+    d["goal_pose"]["position_m"] = [2.0, 0.0, 0.5]  # out of reach (the sampler's goal_rad stays valid)
+    item = {"problem": d, "env": 6, "seed": 0, "split": "seen", "problem_id": p.problem_id}
+    config = EvalConfig(inits=("linear-batch", "linear"), budgets=(0, 3), num_seeds=2)
+    with Recorder(tmp_path, name="eval") as rec:
+        out = evaluate_problem(item, rec, load_initializers(config), config)
+    assert out["solved_linear-batch"] is False and out["solved_linear"] is False
+    metrics = read_metrics(tmp_path)
+    evals = metrics.filter(pl.col("stage") == "eval")
+    assert evals.height == 4 and not evals["success"].any()
+    assert metrics.filter(pl.col("stage") == "pose_goal")["reached_goal"].to_list() == [-1] * 4
+    assert metrics.filter(pl.col("stage") == "render").height == 0  # nothing planned
