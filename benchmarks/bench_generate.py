@@ -7,7 +7,8 @@ process (one core, torch threads 1) with a real recorder, for problems (env, see
 [--seed, --seed + --per-env) of each env, and prints, per stage (sample, expert, smooth, refine,
 check, render, segment, record), the mean and median seconds per attempt and the seconds per
 *kept* problem (the stage's total over all attempts divided by the kept count). `record` is the
-time spent inside the recorder's calls. A figure-printing script, not a test.
+time spent inside the recorder's calls; `total` is the attempt's wall time and `cpu` its CPU time
+(this process; load-independent where the machine is shared). A figure-printing script, not a test.
 """
 
 from __future__ import annotations
@@ -66,11 +67,12 @@ def profile(envs, preset, seed: int, per_env: int, out_dir) -> list[dict]:
                 t0 = time.perf_counter()
                 sample_problem(env, s, in_collision=configs_in_collision)  # timed alone; generate_one samples again
                 sample_s = time.perf_counter() - t0
-                t1 = time.perf_counter()
+                t1, c1 = time.perf_counter(), time.process_time()
                 out = generate_one(env, s, preset, rec)
-                wall = time.perf_counter() - t1
+                wall, cpu = time.perf_counter() - t1, time.process_time() - c1
                 row = {"env": env, "seed": s, "kept": bool(out["kept"]), "reason": out["reason"],
-                       "sample_s": out.get("sample_s", sample_s), "record_s": rec.time_s, "total_s": wall}
+                       "sample_s": out.get("sample_s", sample_s), "record_s": rec.time_s, "total_s": wall,
+                       "cpu_s": cpu}
                 for st in STAGES[1:-1]:
                     row[f"{st}_s"] = float(out.get(f"{st}_s", 0.0))
                 row["refine_iterations"] = int(out.get("refine_iterations", 0))
@@ -84,7 +86,7 @@ def table(rows: list[dict]) -> str:
     kept = sum(r["kept"] for r in rows)
     lines = [f"{len(rows)} attempts, {kept} kept ({100 * kept / max(1, len(rows)):.0f} %)",
              f"{'stage':<8} {'mean/attempt':>13} {'median/attempt':>15} {'per kept':>9}"]
-    for st in (*STAGES, "total"):
+    for st in (*STAGES, "total", "cpu"):
         v = [r[f"{st}_s"] for r in rows]
         lines.append(f"{st:<8} {statistics.fmean(v):13.3f} {statistics.median(v):15.3f} "
                      f"{sum(v) / max(1, kept):9.3f}")

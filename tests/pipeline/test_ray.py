@@ -3,6 +3,7 @@ problems and arrays a local-pool run writes (same problem ids, bit-identical tra
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from fmlog.record.read import mcap_paths
@@ -26,3 +27,25 @@ def test_address_without_ray_backend_is_one_clear_error(tmp_path):
     proc = fmlog("generate", "--env", "7", "--preset", "smoke", "--address", "auto", "--out", tmp_path / "x",
                  "--no-progress", check=False)
     assert proc.returncode == 2 and "--address 'auto' needs --backend ray" in proc.stderr
+
+
+def _optimized(folder) -> dict:
+    """{(problem_id, init): optimized trajectories (S, T, D)} of an eval folder."""
+    from fmlog.record import topics as tp
+    from fmlog.record.read import read_arrays
+
+    return {(b.problem_id, b.attrs["init"]): b.arrays["q_rad"] for b in read_arrays(folder, tp.OPTIMIZE_RESULT)}
+
+
+def test_eval_on_ray_equals_the_local_pool(smoke_dataset, tmp_path):
+    from fmlog.analyze.load import load_eval
+
+    args = ["eval", "--data", smoke_dataset, "--inits", "linear,linear-batch", "--iters", "0,2", "--seeds", "2",
+            "--limit", "1", "--no-progress", "--workers", "2"]
+    fmlog(*args, "--out", tmp_path / "local")
+    fmlog(*args, "--backend", "ray", "--out", tmp_path / "ray")
+    cols = ["problem_id", "init", "budget", "success", "num_feasible", "num_seeds"]
+    local, ray_rows = (load_eval(tmp_path / d).select(cols).sort(cols[:3]) for d in ("local", "ray"))
+    assert local.height == 2 * 2 * 2 and local.equals(ray_rows)
+    a, b = _optimized(tmp_path / "local"), _optimized(tmp_path / "ray")
+    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
