@@ -62,9 +62,12 @@ GENERATE_PRESETS: dict[str, GeneratePreset] = {
     "cpu": GeneratePreset("cpu", seen_per_env=70, unseen=35,
                           render=RenderConfig(width=160, height=120),
                           expert=ExpertConfig()),
+    # paper: spheres 1 cm inside the capsules for the expert (measured side by side on 28 problems:
+    # kept 75 % -> 89 %, expert 4.8 -> 2.1 s per kept problem; the refinement on the true obstacles
+    # and the checker still decide). cpu keeps -0.015 so /work/data/cpu stays reproducible at HEAD.
     "paper": GeneratePreset("paper", seen_per_env=630, unseen=634,
                             render=RenderConfig(width=320, height=240),
-                            expert=ExpertConfig()),
+                            expert=ExpertConfig(), validity_margin_m=-0.03),
 }
 
 
