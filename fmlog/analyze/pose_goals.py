@@ -27,19 +27,24 @@ def pose_goal_rows(metrics: pl.DataFrame) -> pl.DataFrame:
 
 
 def pose_goal_table(metrics: pl.DataFrame) -> pl.DataFrame:
-    """init, budget, problems, solved, differs (of solved), differs_rate, low/high (Wilson 95 %)."""
+    """init, budget, problems, solved, differs (of solved), differs_rate, low/high (Wilson 95 %), and
+    other_branch (of solved: not even the sampler's IK branch), other_branch_low/high."""
     df = pose_goal_rows(metrics)
     if df.height == 0:
         return pl.DataFrame()
     g = (df.group_by(["init", "budget"], maintain_order=True)
            .agg(pl.len().alias("problems"), pl.col("compared").cast(pl.Int64).sum().alias("solved"),
-                pl.col("differs_from_sampler").cast(pl.Int64).sum().alias("differs"))
+                pl.col("differs_from_sampler").cast(pl.Int64).sum().alias("differs"),
+                (pl.col("other_branch_than_sampler").cast(pl.Int64).sum() if "other_branch_than_sampler" in df.columns
+                 else pl.lit(None, dtype=pl.Int64)).alias("other_branch"))
            .sort(["init", "budget"]))
     rows = []
     for r in g.iter_rows(named=True):
         low, high = wilson_interval(int(r["differs"]), int(r["solved"]))
         rate = r["differs"] / r["solved"] if r["solved"] else float("nan")
-        rows.append({**r, "differs_rate": rate, "low": low, "high": high})
+        b_low, b_high = wilson_interval(int(r["other_branch"] or 0), int(r["solved"]))
+        rows.append({**r, "differs_rate": rate, "low": low, "high": high,
+                     "other_branch_low": b_low, "other_branch_high": b_high})
     return pl.DataFrame(rows)
 
 
@@ -48,10 +53,16 @@ def pose_goal_markdown(table: pl.DataFrame) -> str:
     if table.height == 0:
         return ""
     lines = ["## Pose goals: the reached goal configuration vs the scene sampler's pick", "",
-             "| init | budget | problems | solved | reached goal is not the sampler's | 95 % Wilson |",
-             "|---|---|---|---|---|---|"]
+             "Of the solved problems: the reached goal is another configuration than the sampler's pick (other "
+             "IK branch, or the same branch with some joint a whole turn away), and how many are another IK branch.",
+             "", "| init | budget | problems | solved | reached goal is not the sampler's | 95 % Wilson | "
+             "another IK branch | 95 % Wilson |", "|---|---|---|---|---|---|---|---|"]
     for r in table.iter_rows(named=True):
-        rate = "-" if r["solved"] == 0 else f"{r['differs']}/{r['solved']} = {100 * r['differs_rate']:.1f} %"
-        lines.append(f"| {r['init']} | {r['budget']} | {r['problems']} | {r['solved']} | {rate} | "
-                     f"[{100 * r['low']:.1f}, {100 * r['high']:.1f}] % |")
+        n = r["solved"]
+        rate = "-" if n == 0 else f"{r['differs']}/{n} = {100 * r['differs_rate']:.1f} %"
+        other = r["other_branch"]
+        branch = "-" if n == 0 or other is None else f"{other}/{n} = {100 * other / n:.1f} %"
+        lines.append(f"| {r['init']} | {r['budget']} | {r['problems']} | {n} | {rate} | "
+                     f"[{100 * r['low']:.1f}, {100 * r['high']:.1f}] % | {branch} | "
+                     f"[{100 * r['other_branch_low']:.1f}, {100 * r['other_branch_high']:.1f}] % |")
     return "\n".join(lines)

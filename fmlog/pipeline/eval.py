@@ -177,7 +177,7 @@ def _record_unsolved(problem, base: dict, config: EvalConfig, rec) -> dict:
                                                num_seeds=config.num_seeds, seed_s=0.0, optimize_s=0.0,
                                                planning_s=0.0, perception_s=0.0).summary())
             rec.metrics(PoseGoalRow.STAGE, PoseGoalRow(problem.problem_id, name, b, False, 0, 0, -1, False,
-                                                       False).summary())
+                                                       False, False).summary())
     return {name: False for name in config.inits}
 
 
@@ -185,8 +185,9 @@ def pose_goal_row(problem, goals, outcome, init: str, budget: int) -> PoseGoalRo
     """The PoseGoalRow of one plan of a pose-goal problem at `budget`."""
     reached = outcome.reached_goal(budget)
     same = reached_sampler_pick(problem, goals, reached)
+    branch = reached_sampler_pick(problem, goals, reached, modulo_turns=True)
     return PoseGoalRow(problem.problem_id, init, budget, reached >= 0, len(goals.goals_rad), len(goals.ik.q_rad),
-                       reached, same is not None, same is False)
+                       reached, same is not None, same is False, branch is False)
 
 
 def _work(item, rec, state, config: EvalConfig) -> dict:

@@ -39,12 +39,16 @@ class GoalSet:
 SAME_GOAL_RAD = 1e-2  # two goal configurations within this on every joint are the same one
 
 
-def reached_sampler_pick(problem: Problem, goals: GoalSet, reached: int) -> bool | None:
+def reached_sampler_pick(problem: Problem, goals: GoalSet, reached: int, modulo_turns: bool = False) -> bool | None:
     """Whether goal `reached` (index into goals.goals_rad) is the problem's goal_rad, the scene sampler's
-    pick; None when there is nothing to compare (unsolved, reached = -1, or no goal_rad)."""
+    pick (modulo_turns: the same IK branch, joints equal up to whole turns); None when there is nothing
+    to compare (unsolved, reached = -1, or no goal_rad)."""
     if reached < 0 or problem.goal_rad is None:
         return None
-    return bool(np.abs(goals.goals_rad[reached] - np.asarray(problem.goal_rad)).max() <= SAME_GOAL_RAD)
+    gap = np.abs(goals.goals_rad[reached] - np.asarray(problem.goal_rad))
+    if modulo_turns:
+        gap = np.abs(np.remainder(gap + np.pi, 2 * np.pi) - np.pi)
+    return bool(gap.max() <= SAME_GOAL_RAD)
 
 
 def split_seeds(num_seeds: int, num_goals: int) -> tuple[int, ...]:

@@ -86,6 +86,7 @@ class PoseGoalRow(Row):
     reached_goal: int  # index into the plan's goals, -1 when unsolved
     compared: bool  # solved and the problem has the sampler's goal_rad
     differs_from_sampler: bool  # compared and the reached goal is not the sampler's (> 0.01 rad on a joint)
+    other_branch_than_sampler: bool  # compared and not even the sampler's IK branch (joints modulo whole turns)
 
 
 def polars_schema(row_type: type[Row]) -> dict:

@@ -26,6 +26,7 @@ def test_pose_problem_evaluates_into_pose_goal_rows(tmp_path):
         assert r["problem_id"] == "env6-seed0-pose" and 1 <= r["goals"] <= r["ik_solutions"]
         assert r["compared"] == r["success"] and (r["reached_goal"] >= 0) == r["success"]
         assert not r["differs_from_sampler"] or r["compared"]
+        assert not r["other_branch_than_sampler"] or r["differs_from_sampler"]
     assert metrics.filter(pl.col("stage") == "eval").height == 2  # the ordinary eval rows are still there
     table = pose_goal_table(metrics)
     assert table["problems"].to_list() == [1, 1]
@@ -33,13 +34,15 @@ def test_pose_problem_evaluates_into_pose_goal_rows(tmp_path):
 
 def test_pose_goal_table_counts_and_wilson():
     rows = [{"stage": "pose_goal", "problem_id": f"p{i}", "init": "fm-2", "budget": 25, "log_time_ns": i,
-             "compared": i < 7, "differs_from_sampler": i < 3} for i in range(10)]
-    rows.append({**rows[0], "log_time_ns": 99, "differs_from_sampler": False})  # a resumed run's later row wins
+             "compared": i < 7, "differs_from_sampler": i < 3, "other_branch_than_sampler": i < 1} for i in range(10)]
+    rows.append({**rows[0], "log_time_ns": 99, "differs_from_sampler": False,
+                 "other_branch_than_sampler": False})  # a resumed run's later row wins
     table = pose_goal_table(pl.DataFrame(rows))
     (r,) = table.iter_rows(named=True)
     assert (r["problems"], r["solved"], r["differs"]) == (10, 7, 2)
     assert (r["low"], r["high"]) == wilson_interval(2, 7)
-    assert "2/7 = 28.6 %" in pose_goal_markdown(table)
+    assert "2/7 = 28.6 %" in pose_goal_markdown(table) and r["other_branch"] == 0  # row 0's later copy wins
+    assert (r["other_branch_low"], r["other_branch_high"]) == wilson_interval(0, 7)
     assert pose_goal_table(pl.DataFrame([{"stage": "eval", "log_time_ns": 0}])).height == 0
 
 
