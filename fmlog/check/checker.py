@@ -94,10 +94,23 @@ def _derivative_limits(q: np.ndarray, cfg: CheckConfig):
     return out
 
 
+def _goal_error(problem: Problem, q_last: np.ndarray, config: CheckConfig) -> tuple[float, bool, str]:
+    """(error, reached, message) of the last waypoint (6,). A goal_pose problem: tool0 against the pose
+    (error = the rotation angle [rad]; any IK solution counts); otherwise the joint distance to goal_rad [rad]."""
+    if problem.goal_pose is None:
+        err = float(np.abs(q_last - np.asarray(problem.goal_rad)).max())
+        return err, err <= config.goal_tol_rad, f"last waypoint is {err:.4g} rad from the goal"
+    T, G = load_ur5e().fk(q_last), problem.goal_pose.T_base_tool()
+    dp = float(np.linalg.norm(T[:3, 3] - G[:3, 3]))
+    angle = float(np.arccos(np.clip((np.trace(T[:3, :3].T @ G[:3, :3]) - 1.0) / 2.0, -1.0, 1.0)))
+    ok = dp <= config.goal_position_tol_m and angle <= config.goal_rotation_tol_rad
+    return angle, ok, f"last waypoint's tool0 is {dp:.4g} m / {angle:.4g} rad from the goal pose"
+
+
 def check(problem: Problem, traj_rad, config: CheckConfig = CheckConfig()) -> Verdict:
     """Ground-truth feasibility of a trajectory.
 
-    problem: start/goal (6,) [rad] and obstacles; traj_rad: (T, 6) [rad], waypoints dt_s apart.
+    problem: start/goal (6,) [rad] (or goal_pose) and obstacles; traj_rad: (T, 6) [rad], waypoints dt_s apart.
     """
     t0 = time.perf_counter()
     q = _as_trajectory(traj_rad)
@@ -105,7 +118,7 @@ def check(problem: Problem, traj_rad, config: CheckConfig = CheckConfig()) -> Ve
     world = collision_world(problem.obstacles)
     calls0 = world.num_fcl_calls
     start_err = float(np.abs(q[0] - np.asarray(problem.start_rad)).max())
-    goal_err = float(np.abs(q[-1] - np.asarray(problem.goal_rad)).max())
+    goal_err, goal_ok, goal_msg = _goal_error(problem, q[-1], config)
     inside = robot.within_limits(q)
     (v_max, v_bad), (a_max, a_bad), (j_max, j_bad) = _derivative_limits(q, config)
     dense, index = densify(q, config.max_step_rad)
@@ -125,15 +138,15 @@ def check(problem: Problem, traj_rad, config: CheckConfig = CheckConfig()) -> Ve
     for bad, what, val, unit in ((v_bad, "velocity", v_max, "rad/s"), (a_bad, "acceleration", a_max, "rad/s^2"), (j_bad, "jerk", j_max, "rad/s^3")):
         if bad is not None:
             problems.append((bad, None, None, f"{what} limit exceeded (max {val:.4g} {unit})"))
-    if goal_err > config.goal_tol_rad:
-        problems.append((float(len(q) - 1), None, None, f"last waypoint is {goal_err:.4g} rad from the goal"))
+    if not goal_ok:
+        problems.append((float(len(q) - 1), None, None, goal_msg))
     problems.sort(key=lambda p: p[0])
     first = problems[0] if problems else (None, None, None, "feasible")
     within = bool(inside.all()) and v_bad is None and a_bad is None and j_bad is None
     return Verdict(
         feasible=not problems,
         starts_at_start=start_err <= config.start_tol_rad,
-        goal_reached=goal_err <= config.goal_tol_rad,
+        goal_reached=goal_ok,
         collision_free=hit is None,
         within_limits=within,
         position_ok=bool(inside.all()),

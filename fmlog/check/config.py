@@ -23,6 +23,8 @@ class CheckConfig:
 
     dt_s: time between waypoints [s] (default 0.05, see module doc).
     goal_tol_rad: the last waypoint must be within this of the goal, per joint (default 0.01).
+    goal_position_tol_m, goal_rotation_tol_rad: for a problem with a goal_pose, tool0 at the last
+        waypoint must be this close to the pose (defaults 1 mm, 0.01 rad); any IK solution counts.
     start_tol_rad: the first waypoint must be within this of the start, per joint (default 0.01).
     max_step_rad: collision is checked along the whole motion, at configurations linearly
         interpolated between waypoints no more than this apart on any joint (default 0.01).
@@ -32,13 +34,16 @@ class CheckConfig:
 
     dt_s: float = DEFAULT_DT_S
     goal_tol_rad: float = 0.01
+    goal_position_tol_m: float = 1e-3
+    goal_rotation_tol_rad: float = 0.01
     start_tol_rad: float = 0.01
     max_step_rad: float = 0.01
     limit_tol: float = 1e-6
     check_self_collision: bool = True
 
     def __post_init__(self):
-        for name in ("dt_s", "goal_tol_rad", "start_tol_rad", "max_step_rad"):
+        for name in ("dt_s", "goal_tol_rad", "goal_position_tol_m", "goal_rotation_tol_rad", "start_tol_rad",
+                     "max_step_rad"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v > 0 and v == v and v != float("inf")):
                 raise ConfigError(f"CheckConfig.{name} = {v!r}: must be a finite number > 0")

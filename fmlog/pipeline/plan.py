@@ -261,7 +261,7 @@ def _check_budget(problem, config, rec, times, res, q0, q1, b, goals_rad, seed_g
     else:
         snap = res.snapshots[b]
         q, cost, t_opt = snap.trajectories_rad.detach().cpu().float().numpy(), snap.cost, snap.elapsed_s
-    per_goal = [dataclasses.replace(problem, goal_rad=g) for g in goals_rad]
+    per_goal = [dataclasses.replace(problem, goal_rad=g, goal_pose=None) for g in goals_rad]  # each seed: its goal
     verdicts = [check(per_goal[g], traj.astype(np.float64), config.check) for traj, g in zip(q, seed_goal)]
     feasible = np.array([v.feasible for v in verdicts], dtype=bool)
     cost = np.zeros(len(q)) if cost is None else cost.detach().cpu().numpy()
