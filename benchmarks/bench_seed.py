@@ -29,7 +29,8 @@ from fmlog.seed.normalizer import JointNormalizer
 
 # variant name -> ModelConfig changes of the FM net ("+" joins options)
 OPTIONS = {"waypoints": {}, "bspline": {"representation": "bspline"}, "residual": {"residual": True},
-           "xattn": {"cross_attention": True}, "1024": {"num_points": 1024}}
+           "xattn": {"cross_attention": True}, "1024": {"num_points": 1024}, "L1": {"num_layers": 1},
+           "c96": {"latent_dim": 96}}
 
 
 def variant_config(preset: str, variant: str):
@@ -60,7 +61,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=30)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--variants", default="waypoints,bspline,bspline+residual,waypoints+xattn,bspline+xattn,bspline+xattn+1024",
-                    help="FM variants, comma list of options joined by '+' (waypoints, bspline, residual, xattn, 1024)")
+                    help="FM variants, comma list of options joined by '+' (waypoints, bspline, residual, xattn, 1024, "
+                         "L1: one SE block, c96: latent 96)")
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
     rng = np.random.default_rng(0)

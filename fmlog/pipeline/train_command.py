@@ -32,6 +32,7 @@ def add_arguments(p) -> None:
     p.add_argument("--cross-attention", action="store_true", default=None,
                    help="trajectory tokens cross-attend to the level-1 PointNet++ tokens (local scene)")
     p.add_argument("--num-points", type=int, default=0, help="cloud points the encoder sees (default: the preset's)")
+    p.add_argument("--num-layers", type=int, default=0, help="SE blocks of the FM net, odd (default: the preset's)")
     p.add_argument("--dropout", type=float, default=None, help="Transformer dropout (default: the preset's)")
     p.add_argument("--weight-decay", type=float, default=None, help="AdamW weight decay (default: the preset's)")
     p.add_argument("--patience", type=int, default=None,
@@ -76,6 +77,8 @@ def run(args) -> int:
             changes[flag] = getattr(args, flag)
     if args.num_points:
         changes["num_points"] = args.num_points
+    if args.num_layers:
+        changes["num_layers"] = args.num_layers
     config = dataclasses.replace(TRAIN_PRESETS[args.preset], **changes)
     ds = load_dataset(args.data)
     train_set = ds.training_set("train")

@@ -34,7 +34,7 @@ LOSSES = {"fm": fm_loss, "transformer": regression_loss}
 class TrainConfig:
     """preset: ModelConfig preset name; warmup_epochs then cosine decay to lr * min_lr_ratio (if cosine).
 
-    representation / residual / cross_attention / num_points / dropout: change the preset's
+    representation / residual / cross_attention / num_points / num_layers / dropout: change the preset's
     ModelConfig (None / 0 = the preset's value; see `ModelConfig`). patience: stop when the seen
     validation loss has not improved for that many epochs (0 = train every epoch).
     """
@@ -55,6 +55,7 @@ class TrainConfig:
     residual: bool | None = None
     cross_attention: bool | None = None
     num_points: int = 0
+    num_layers: int = 0
     dropout: float | None = None
     patience: int = 0
 
@@ -79,6 +80,8 @@ class TrainConfig:
                    if getattr(self, k) is not None}
         if self.num_points:
             changes["num_points"] = self.num_points
+        if self.num_layers:
+            changes["num_layers"] = self.num_layers
         return dataclasses.replace(model_preset(self.preset), **changes)
 
     def to_dict(self) -> dict:
@@ -202,6 +205,16 @@ def _is_best(history: list[dict], split: str) -> bool:
     return history[-1][key] <= min(h.get(key, float("inf")) for h in history)
 
 
+def _resume_keys(config: TrainConfig, out: Path) -> dict:
+    """The train-config entries a resumed checkpoint must match: all of them, except options added
+    after it was written (absent from its checkpoint.json) that keep their default here."""
+    import json
+
+    stored = json.loads((out / META_FILE).read_text()).get("train_config") or {}
+    defaults = {f.name: f.default for f in fields(TrainConfig)}
+    return {k: v for k, v in config.to_dict().items() if k in stored or v != defaults.get(k)}
+
+
 def _stale_epochs(history: list[dict], split: str) -> int:
     """Epochs since the lowest `val_<split>_loss` (0 when the last epoch is the best; 0 without val)."""
     key = f"val_{split}_loss"
@@ -232,7 +245,7 @@ def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingS
     codec = TrajectoryCodec(mcfg).fit(train_set.trajectories_rad.cpu(), train_set.start_rad.cpu(), train_set.goal_rad.cpu())
     if (out / META_FILE).is_file():
         ck = load_checkpoint(out, expect_kind=model_kind, expect_model_config=mcfg,
-                             expect_train_config=config.to_dict(), device=str(dev), with_optimizer=True)
+                             expect_train_config=_resume_keys(config, out), device=str(dev), with_optimizer=True)
         stored = (ck.meta.get("provenance") or {}).get("dataset_hash")
         wanted = (provenance or {}).get("dataset_hash")
         if stored and wanted and stored != wanted:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from fmlog.errors import ConfigError
+from fmlog.errors import CheckpointError, ConfigError
 from fmlog.optimize.basis import bspline_basis
 from fmlog.seed import SeedCondition, make_initializer
 from fmlog.seed.checkpoint import build_network, load_checkpoint
@@ -150,3 +150,19 @@ def test_early_stopping_stops_and_resume_does_not_train_on(tmp_path):
     again = train("transformer", data, {"seen": other}, cfg, tmp_path / "t")
     assert len(again.history) == len(losses)
     assert load_checkpoint(tmp_path / "t" / "best").meta["epoch"] == best + 1
+
+
+def test_resume_accepts_a_checkpoint_written_before_new_train_options(tmp_path):
+    torch.set_num_threads(1)
+    data = synthetic_set(4, seed=0)
+    cfg = TrainConfig(preset="tiny", epochs=2, batch_size=4, warmup_epochs=1, progress=False)
+    train("fm", data, {"seen": data}, cfg, tmp_path / "r")
+    meta_path = tmp_path / "r" / "checkpoint.json"
+    meta = json.loads(meta_path.read_text())
+    for k in ("num_layers", "patience", "representation"):  # as written before these options existed
+        meta["train_config"].pop(k)
+    meta_path.write_text(json.dumps(meta))
+    again = train("fm", data, {"seen": data}, cfg, tmp_path / "r")
+    assert len(again.history) == 2 and again.start_epoch == 2
+    with pytest.raises(CheckpointError, match="num_layers"):  # a non-default new option still must match
+        train("fm", data, {"seen": data}, dataclasses.replace(cfg, num_layers=1), tmp_path / "r")
