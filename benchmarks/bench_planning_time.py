@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from fmlog.check import configs_in_collision
 from fmlog.field import VoxelSdf
 from fmlog.optimize import optimize
 from fmlog.pipeline.plan import PlanConfig
@@ -68,7 +69,7 @@ def main(argv=None) -> int:
     n = 0
     for seed in range(args.first_seed, args.first_seed + args.per_family):
         for env in range(1, 8):
-            problem = sample_problem(env, seed)
+            problem = sample_problem(env, seed, in_collision=configs_in_collision)
             points, field = perception(problem, args.cache)
             start = torch.as_tensor(np.asarray(problem.start_rad), dtype=torch.float32)
             goal = torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32)
