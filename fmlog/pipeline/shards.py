@@ -16,16 +16,25 @@ from typing import Callable
 from fmlog.errors import ConfigError, FmlogError
 
 
-def _worker(work, setup, items, out_dir: str, shard: str, metadata: dict, queue) -> None:
-    import torch
-
+def shard_recorder(out_dir, shards: list[str], k: int, metadata: dict):
+    """The Recorder of shard k: the shards of one run share one Rerun recording (their folder opens as
+    one view), and worker k numbers its problems k+1, k+1+n, ... (items are dealt out round-robin), so
+    the `problem` timeline follows the run's item order."""
     from fmlog.record import Recorder
+
+    rec = Recorder(out_dir, name=shards[k], metadata=metadata, rerun_recording=shards[k].rsplit("-w", 1)[0])
+    rec.number_problems(k + 1, len(shards))
+    return rec
+
+
+def _worker(work, setup, items, out_dir: str, shards: list[str], k: int, metadata: dict, queue) -> None:
+    import torch
 
     torch.set_num_threads(1)
     parent = os.getppid()
     try:
         state = setup() if setup is not None else None
-        with Recorder(out_dir, name=shard, metadata=metadata) as rec:
+        with shard_recorder(out_dir, shards, k, metadata) as rec:
             for item in items:
                 if os.getppid() != parent:  # the driver died: stop, leaving a salvageable shard
                     break
@@ -69,7 +78,7 @@ def _run_local(items, work, out_dir, shards, metadata, setup, bar, desc: str) ->
     n = len(shards)
     queue = ctx.Queue()
     procs = [ctx.Process(target=_worker, daemon=True,
-                         args=(work, setup, items[k::n], str(out_dir), shards[k], metadata, queue))
+                         args=(work, setup, items[k::n], str(out_dir), shards, k, metadata, queue))
              for k in range(n)]
     for p in procs:
         p.start()

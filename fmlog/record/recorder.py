@@ -40,7 +40,7 @@ class Recorder:
     """
 
     def __init__(self, run_dir, name: str = "run", metadata: dict | None = None, mcap: bool = True,
-                 rerun: bool = True, compression: str = "zstd"):
+                 rerun: bool = True, compression: str = "zstd", rerun_recording: str | None = None):
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         meta = dict(metadata or {})
@@ -52,7 +52,7 @@ class Recorder:
         self._stage_index, self._stage = 0, ""
         self._stage_t0, self._stage_rows = 0.0, 0
         self._opt_iter, self._opt_index, self._last_local = 0, 0, None
-        self._problem_index = 0
+        self._problem_index, self._problem_first, self._problem_step = 0, 1, 1
         self._last_t = 0
         self._closed = False
         self._mcap = self._rerun = None
@@ -68,7 +68,7 @@ class Recorder:
         if rerun:
             from fmlog.record.rerun_stream import RerunStream
 
-            self._rerun = RerunStream(self.run_dir / f"{name}.rrd", self.run, self.metadata)
+            self._rerun = RerunStream(self.run_dir / f"{name}.rrd", self.run, self.metadata, rerun_recording)
             self._rerun.set_time(tp.TIMELINE_STAGE, 0)
 
     # ---- plumbing ---------------------------------------------------------------------------
@@ -112,16 +112,23 @@ class Recorder:
             self._stage_t0, self._stage_rows = outer
             self.flush()
 
+    def number_problems(self, first: int, step: int = 1) -> None:
+        """Number this recorder's problems first, first + step, ... on the `problem` timeline (shards of
+        one run interleave their numbers so the run's problems do not collide in the viewer)."""
+        if first < 1 or step < 1:
+            raise RecordingError(f"number_problems(first={first}, step={step}): both must be >= 1")
+        self._problem_first, self._problem_step = int(first), int(step)
+
     def set_problem(self, problem_id: str):
         """Subsequent messages carry `problem_id`; as a context manager, restores the previous on exit."""
         prev, self.problem_id = self.problem_id, str(problem_id)
-        self._problem_index += 1
+        self._problem_index = self._problem_index + self._problem_step if self._problem_index else self._problem_first
         if self._rerun is not None:
-            self._rerun.set_time(tp.TIMELINE_PROBLEM, self._problem_index)
+            self._rerun.new_problem(self._problem_index)
         return _Restore(self, prev)
 
     def scene(self, problem) -> None:
-        """Static scene: /scene/problem, /scene/obstacles, /scene/robot (start), /scene/goal."""
+        """The problem's scene (per problem in Rerun, on the `problem` timeline): /scene/problem, /scene/obstacles, /scene/robot (start), /scene/goal."""
         from fmlog.record import foxglove as fx
         from fmlog.record.geometry import robot_capsules
 
@@ -330,6 +337,8 @@ class NullRecorder:
 
     def set_problem(self, problem_id: str):
         return _Restore(self, self.problem_id)
+
+    def number_problems(self, first: int, step: int = 1) -> None: ...
 
     def scene(self, problem) -> None: ...
     def ik_solutions(self, T_base_tool, q_rad, goal_index, position_error_m, rotation_error_rad, attrs=None) -> None: ...

@@ -24,22 +24,28 @@ ROBOT_RGBA = (255, 140, 0, 255)
 GOAL_RGBA = (80, 220, 120, 110)
 OBSTACLE_RGBA = (60, 160, 255, 200)
 TABLE_RGBA = (150, 130, 110, 255)
+# one colour per cost term (all seeds of a term share it), so the terms plot tells terms apart
+TERM_RGB = {"goal": (230, 60, 60), "smoothness": (70, 130, 255), "collision": (255, 160, 30),
+            "self_collision": (190, 90, 230), "limits": (240, 230, 60)}
+_OTHER_TERM_RGB = ((80, 220, 200), (250, 120, 190), (160, 160, 160))
 # entity trees drawn in the 3-D view
 IK_GOAL_RGBA = (60, 150, 255, 230)
 IK_OTHER_RGBA = (170, 170, 190, 90)
 _SCENE_ROOTS = (tp.SCENE, tp.IK, tp.PERCEPTION_POINTS, tp.PERCEPTION_MESH, tp.SEED, tp.OPTIMIZE, tp.CAMERA)
+# cleared when the next problem of a file starts (cameras and clouds are logged again for every problem)
+_PER_PROBLEM_ROOTS = (tp.SCENE, tp.IK, tp.PERCEPTION_MESH, tp.SEED, tp.OPTIMIZE_RESULT, f"{tp.OPTIMIZE_ITERATE}/paths")
 
 
-def blueprint(num_cameras: int) -> rrb.Blueprint:
-    """3-D scene | (row of depth images over the cost plots, on the `opt_iter` timeline)."""
+def blueprint(num_cameras: int, timeline: str = tp.TIMELINE_OPT_ITER) -> rrb.Blueprint:
+    """3-D scene | (row of depth images over the cost plots), on `timeline` (`problem` for a file of many)."""
     cams = [rrb.Spatial2DView(name=f"camera {i} depth", origin=f"{tp.CAMERA}/{i}", contents=["$origin/depth"])
             for i in range(num_cameras)]
     right = [rrb.Grid(*cams, name="depth", grid_columns=min(num_cameras, 3))] if cams else []
     right.append(rrb.Horizontal(
         rrb.TimeSeriesView(name="cost per seed", origin=f"{tp.OPTIMIZE_ITERATE}/cost",
-                           plot_legend=rrb.PlotLegend(visible=False)),
+                           plot_legend=rrb.PlotLegend(corner="RightTop", visible=True)),
         rrb.TimeSeriesView(name="cost terms", origin=f"{tp.OPTIMIZE_ITERATE}/terms",
-                           plot_legend=rrb.PlotLegend(visible=False))))
+                           plot_legend=rrb.PlotLegend(corner="RightTop", visible=True))))
     hidden = [f"- {tp.camera_topic(i, kind)}" for i in range(num_cameras) for kind in ("depth", "segmentation")]
     return rrb.Blueprint(
         rrb.Horizontal(
@@ -52,7 +58,7 @@ def blueprint(num_cameras: int) -> rrb.Blueprint:
             rrb.Vertical(*right, row_shares=[1, 2] if cams else None),
             column_shares=[3, 2],
         ),
-        rrb.TimePanel(state="collapsed", timeline=tp.TIMELINE_OPT_ITER),
+        rrb.TimePanel(state="collapsed" if timeline == tp.TIMELINE_OPT_ITER else "expanded", timeline=timeline),
         collapse_panels=True,
     )
 
@@ -62,14 +68,26 @@ def _classes(table: dict) -> rr.AnnotationContext:
 
 
 class RerunStream:
-    """Logs recorder calls to one `rr.RecordingStream` saved at `path` (via `.part`)."""
+    """Logs recorder calls to one `rr.RecordingStream` saved at `path` (via `.part`).
 
-    def __init__(self, path: Path, run: str, metadata: dict):
+    recording_id: the Rerun recording this file belongs to (default: the run). Shards of one
+    generate/eval run share one, so opening their folder in the viewer shows one recording.
+    Optimizer iterations are buffered and sent as columns when the stage flushes (one call per
+    entity instead of one per iteration and entity): a killed run's .rrd loses at most the cost plot
+    of the stage it was in (the MCAP, the system of record, keeps every message).
+    """
+
+    def __init__(self, path: Path, run: str, metadata: dict, recording_id: str | None = None):
         self.path = Path(path)
         self.part = self.path.with_name(f".{self.path.name}.part")
-        self.rec = rr.RecordingStream("fmlog", recording_id=run)
+        self.rec = rr.RecordingStream("fmlog", recording_id=recording_id or run)
         self._cameras: set[int] = set()
         self._blueprint_cameras = 0  # camera count of the last blueprint sent
+        self._times: dict[str, int] = {}  # current value of every timeline
+        self._iterates: list[tuple[dict, np.ndarray, dict]] = []  # (times, cost (S,), terms) not sent yet
+        self._series: dict[str, int] = {}  # entity -> seed count its SeriesLines names were sent for
+        self._problems = 0
+        self._blueprint_timeline = tp.TIMELINE_OPT_ITER
         self.rec.save(self.part, default_blueprint=blueprint(0))
         self.rec.send_recording_name(run)
         self.rec.send_property("fmlog", rr.AnyValues(**{k: v if isinstance(v, str) else json.dumps(v)
@@ -82,7 +100,18 @@ class RerunStream:
         self.rec.log(tp.PERCEPTION, _classes(tp.POINT_CLASSES), static=True)
 
     def set_time(self, timeline: str, value: int) -> None:
+        self._times[timeline] = int(value)
         self.rec.set_time(timeline, sequence=int(value))
+
+    def new_problem(self, index: int) -> None:
+        """Problem `index` starts: from the second one on, the previous problem's entities are cleared
+        (at this point of the timelines), so the `problem` timeline shows one problem at a time."""
+        self._send_iterates()
+        self.set_time(tp.TIMELINE_PROBLEM, index)
+        self._problems += 1
+        if self._problems > 1:
+            for root in _PER_PROBLEM_ROOTS:
+                self.rec.log(root, rr.Clear(recursive=True))
 
     def scene(self, problem) -> None:
         obs = problem.obstacles
@@ -105,13 +134,12 @@ class RerunStream:
             else:
                 arch = rr.Ellipsoids3D(radii=[[o.size_m[0]] * 3 for o in sel], centers=centers, colors=colors,
                                        labels=labels, fill_mode="solid", show_labels=False)
-            self.rec.log(path, arch, static=True)
+            self.rec.log(path, arch)
         self._robot(tp.SCENE_ROBOT, problem.start_rad, ROBOT_RGBA)
         if problem.goal_rad is not None:
             self._robot(tp.SCENE_GOAL, problem.goal_rad, GOAL_RGBA)
             ee = load_ur5e().tool_positions(problem.goal_rad)
-            self.rec.log(f"{tp.SCENE_GOAL}/ee", rr.Points3D([ee], radii=0.02, colors=[(40, 200, 80)], labels=["goal"]),
-                         static=True)
+            self.rec.log(f"{tp.SCENE_GOAL}/ee", rr.Points3D([ee], radii=0.02, colors=[(40, 200, 80)], labels=["goal"]))
         if problem.goal_pose is not None:
             self._axes(f"{tp.SCENE_GOAL}/pose", problem.goal_pose.T_base_tool(), "goal pose")
 
@@ -120,7 +148,7 @@ class RerunStream:
         T = np.asarray(T, dtype=np.float64)
         self.rec.log(path, rr.Arrows3D(origins=[T[:3, 3]] * 3, vectors=(0.1 * T[:3, :3]).T,
                                        colors=[(230, 40, 40), (40, 200, 40), (40, 90, 255)], radii=0.006,
-                                       labels=[label, "", ""], show_labels=False), static=True)
+                                       labels=[label, "", ""], show_labels=False))
 
     def ik_solutions(self, T_base_tool: np.ndarray, q_rad: np.ndarray, goal_index: np.ndarray) -> None:
         self._axes(f"{tp.IK_SOLUTIONS}/target", T_base_tool, "IK target")
@@ -133,7 +161,7 @@ class RerunStream:
         q = quat_wxyz_from_z_to(p1 - p0)
         self.rec.log(path, rr.Capsules3D(lengths=np.linalg.norm(p1 - p0, axis=-1), radii=r, translations=p0,
                                          quaternions=[rr.Quaternion(xyzw=[*v[1:], v[0]]) for v in q],
-                                         colors=[rgba] * len(r), labels=names, show_labels=False), static=True)
+                                         colors=[rgba] * len(r), labels=names, show_labels=False))
 
     def camera(self, i: int, depth_m, segmentation, K, T_base_cam) -> None:
         base = f"{tp.CAMERA}/{int(i)}"
@@ -158,9 +186,30 @@ class RerunStream:
         self.rec.log(topic, rr.LineStrips3D(ee, radii=0.003))
 
     def iterate(self, cost, terms: dict) -> None:
-        self.rec.log(f"{tp.OPTIMIZE_ITERATE}/cost", rr.Scalars(np.asarray(cost, dtype=np.float64)))
-        for name, v in terms.items():
-            self.rec.log(f"{tp.OPTIMIZE_ITERATE}/terms/{name}", rr.Scalars(np.asarray(v, dtype=np.float64)))
+        """One iteration's cost (S,) and terms {name: (S,)} at the current times; sent at the next flush."""
+        self._iterates.append((dict(self._times), np.asarray(cost, dtype=np.float64).ravel(),
+                               {k: np.asarray(v, dtype=np.float64).ravel() for k, v in terms.items()}))
+
+    def _send_iterates(self) -> None:
+        """The buffered iterations as columns: one send per entity, series named by seed (and term)."""
+        rows, self._iterates = self._iterates, []
+        while rows:  # runs of rows with the same seed count and terms (one optimization each, usually)
+            S, names = len(rows[0][1]), sorted(rows[0][2])
+            n = next((i for i, r in enumerate(rows) if len(r[1]) != S or sorted(r[2]) != names), len(rows))
+            run, rows = rows[:n], rows[n:]
+            timelines = [t for t in run[0][0] if all(t in r[0] for r in run)]
+            indexes = [rr.TimeColumn(t, sequence=[r[0][t] for r in run]) for t in timelines]
+            entities = {f"{tp.OPTIMIZE_ITERATE}/cost": ([r[1] for r in run], [f"seed {i}" for i in range(S)], None)}
+            for j, k in enumerate(names):
+                rgb = TERM_RGB.get(k, _OTHER_TERM_RGB[j % len(_OTHER_TERM_RGB)])
+                entities[f"{tp.OPTIMIZE_ITERATE}/terms/{k}"] = ([r[2][k] for r in run], [f"{k} seed {i}" for i in range(S)],
+                                                               [rgb] * S)
+            for entity, (values, series, colors) in entities.items():
+                if self._series.get(entity) != S:
+                    self._series[entity] = S
+                    self.rec.log(entity, rr.SeriesLines(names=series, colors=colors), static=True)
+                self.rec.send_columns(entity, indexes=indexes,
+                                      columns=rr.Scalars.columns(scalars=np.concatenate(values)).partition([S] * len(run)))
 
     def metrics(self, stage: str, summary: dict) -> None:
         for k, v in summary.items():
@@ -173,16 +222,19 @@ class RerunStream:
     def _send_blueprint(self) -> None:
         """A blueprint with a view per camera seen so far, when that count changed (once per stage at most)."""
         n = max(self._cameras) + 1 if self._cameras else 0
-        if n != self._blueprint_cameras:
-            self._blueprint_cameras = n
-            self.rec.send_blueprint(blueprint(n))
+        timeline = tp.TIMELINE_PROBLEM if self._problems > 1 else tp.TIMELINE_OPT_ITER
+        if n != self._blueprint_cameras or timeline != self._blueprint_timeline:
+            self._blueprint_cameras, self._blueprint_timeline = n, timeline
+            self.rec.send_blueprint(blueprint(n, timeline))
 
     def flush(self) -> None:
         """Start writing what is batched (not waiting for it: the stage ends; `close` waits)."""
+        self._send_iterates()
         self._send_blueprint()
         self.rec.flush(timeout_sec=0.0)
 
     def close(self) -> None:
+        self._send_iterates()
         self._send_blueprint()
         self.rec.flush()
         self.rec.disconnect()
