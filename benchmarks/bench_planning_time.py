@@ -2,10 +2,14 @@
 
     OMP_NUM_THREADS=2 .venv/bin/python benchmarks/bench_planning_time.py [--per-family 15] [--threads 2]
         [--cache recordings/bench_perception]
+    OMP_NUM_THREADS=2 .venv/bin/python benchmarks/bench_planning_time.py --data recordings/<dataset> [--problems 140]
 
 For `--per-family` problems of every family (`sample_problem(env, seed)` from `--first-seed`, off the
 training seeds: 15 x 7 = 105 by default), the planner's perception runs once (one camera at 160x120:
 the labelled cloud FM-1 is conditioned on and the reconstructed field), cached as .npz with `--cache`.
+With `--data`, the problems of a dataset folder are used instead, each with its recorded camera-0
+cloud and the true obstacles baked into the planner's voxel grid (`ReconstructConfig`'s 3 cm grid):
+no rendering, so 100+ problems are cheap; the field is the same `VoxelSdf` type at the same size.
 Then each initializer samples 10 seeds and the optimizer runs 25 iterations with the planner's
 bookkeeping (history every iteration), and without it ("bare"). Printed: medians over the problems of
 seed time, optimize time and their sum (the paper's planning time; its GPU figure for FM-1 is 114 ms),
@@ -49,6 +53,29 @@ def perception(problem, cache: Path | None):
     return p.points, p.sdf
 
 
+def dataset_problems(folder: Path, limit: int):
+    """[(problem, points (N, 4), VoxelSdf)] of `limit` problems of a dataset folder, evenly spaced."""
+    from fmlog.field import from_primitives_grid
+    from fmlog.pipeline.dataset import load_dataset
+    from fmlog.reconstruct import ReconstructConfig
+    from fmlog.scene import problem_from_dict
+
+    ds = load_dataset(folder)
+    rc = ReconstructConfig()
+    out = []
+    for i in np.linspace(0, len(ds) - 1, min(limit, len(ds))).round().astype(int):  # spread over the envs
+        problem = problem_from_dict(ds.problems[i], where=str(ds.problem_id[i]), in_collision=configs_in_collision)
+        out.append((problem, ds.clouds[i, 0], from_primitives_grid(problem.obstacles, rc.origin_m, rc.voxel_m, rc.shape)))
+    return out
+
+
+def sampled_problems(per_family: int, first_seed: int, cache: Path | None):
+    for seed in range(first_seed, first_seed + per_family):
+        for env in range(1, 8):
+            problem = sample_problem(env, seed, in_collision=configs_in_collision)
+            yield (problem, *perception(problem, cache))
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--per-family", type=int, default=15)
@@ -58,6 +85,8 @@ def main(argv=None) -> int:
     ap.add_argument("--inits", default="fm-1,linear-batch")
     ap.add_argument("--cache", type=Path, default=None, help="folder caching the perceived cloud and field (.npz)")
     ap.add_argument("--checkpoints", default=None)
+    ap.add_argument("--data", type=Path, default=None, help="dataset folder: its problems and recorded clouds")
+    ap.add_argument("--problems", type=int, default=140, help="with --data: at most this many problems")
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     inits = args.inits.split(",")
@@ -67,21 +96,21 @@ def main(argv=None) -> int:
     made = {name: make_initializer(name, checkpoint_dir=args.checkpoints) for name in inits}
     times = {(i, k): [] for i in inits for k in ("seed", "planner", "bare")}
     n = 0
-    for seed in range(args.first_seed, args.first_seed + args.per_family):
-        for env in range(1, 8):
-            problem = sample_problem(env, seed, in_collision=configs_in_collision)
-            points, field = perception(problem, args.cache)
-            start = torch.as_tensor(np.asarray(problem.start_rad), dtype=torch.float32)
-            goal = torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32)
-            cond = SeedCondition(start.numpy(), goal.numpy(), points)
-            for name in (inits if n % 2 == 0 else inits[::-1]):
-                sr = made[name].sample(cond, plan.num_seeds, torch.Generator().manual_seed(n))
-                times[(name, "seed")].append(sr.time_s)
-                for kind in (("planner", "bare") if n % 2 == 0 else ("bare", "planner")):
-                    res = optimize(sr.trajectories_rad.float(), start, goal, field, cfg[kind], torch.Generator().manual_seed(n))
-                    times[(name, kind)].append(res.time_s)
-            n += 1
-    print(f"{n} problems ({args.per_family} per family), {args.iters} iterations, 10 seeds, "
+    problems = (dataset_problems(args.data, args.problems) if args.data
+                else sampled_problems(args.per_family, args.first_seed, args.cache))
+    for problem, points, field in problems:
+        start = torch.as_tensor(np.asarray(problem.start_rad), dtype=torch.float32)
+        goal = torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32)
+        cond = SeedCondition(start.numpy(), goal.numpy(), points)
+        for name in (inits if n % 2 == 0 else inits[::-1]):
+            sr = made[name].sample(cond, plan.num_seeds, torch.Generator().manual_seed(n))
+            times[(name, "seed")].append(sr.time_s)
+            for kind in (("planner", "bare") if n % 2 == 0 else ("bare", "planner")):
+                res = optimize(sr.trajectories_rad.float(), start, goal, field, cfg[kind], torch.Generator().manual_seed(n))
+                times[(name, kind)].append(res.time_s)
+        n += 1
+    where = f"from {args.data}" if args.data else f"{args.per_family} per family"
+    print(f"{n} problems ({where}), {args.iters} iterations, 10 seeds, "
           f"{torch.get_num_threads()} torch threads; medians [ms]")
     print(f"{'initializer':14s} {'seed':>7s} {'optimize':>9s} {'seed+opt':>9s} {'opt bare':>9s} {'seed+bare':>9s}")
     for name in inits:

@@ -121,9 +121,9 @@ def load_dataset(folder, val_fraction: float | None = None) -> ExpertDataset:
             split[i] = split_of(int(e), rank, len(order), val_fraction)
     return ExpertDataset(
         problem_id=np.array([b.attrs["problem_id"] for b in rows]), env=env, seed=seed, split=split.astype(str),
-        trajectories_rad=np.stack([b.arrays["trajectory_rad"] for b in rows]).astype(np.float32),
+        trajectories_rad=np.stack([b.arrays["trajectory_rad"] for b in rows]).astype(np.float32, copy=False),
         start_rad=np.stack([b.arrays["start_rad"] for b in rows]), goal_rad=np.stack([b.arrays["goal_rad"] for b in rows]),
-        clouds=np.stack([b.arrays["clouds"] for b in rows]).astype(np.float32),
+        clouds=np.stack([b.arrays["clouds"] for b in rows]).astype(np.float32, copy=False),
         problems=[b.attrs["problem"] for b in rows], read_time_s=time.perf_counter() - t0)
 
 

@@ -24,7 +24,7 @@ def run(args) -> int:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.part")
-    frame.write_parquet(tmp)
+    frame.write_parquet(tmp, compression="lz4")  # half zstd's CPU time (the clouds are float noise to either)
     tmp.replace(out)
     counts = {s: int((ds.split == s).sum()) for s in sorted(set(ds.split))}
     json.dump({"problems": len(ds), "content_hash": content_hash(ds), "rows": frame.height, "splits": counts, "read_s": round(ds.read_time_s, 3),

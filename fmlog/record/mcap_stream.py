@@ -25,7 +25,7 @@ _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none"
 class McapStream:
     """Append-only protobuf MCAP writer: `write(topic, schema_name, message_bytes, t_ns)`."""
 
-    def __init__(self, path: Path, run: str, compression: str = "zstd", chunk_size: int = CHUNK_SIZE):
+    def __init__(self, path: Path, run: str, compression: str = "lz4", chunk_size: int = CHUNK_SIZE):
         self.path = Path(path)
         self.part = self.path.with_name(f".{self.path.name}.part")
         self.run = run

@@ -36,11 +36,11 @@ class Recorder:
     """Writes one run. Use as a context manager; see the module docstring and `TOPICS`.
 
     metadata: resolved config, seeds, ... (JSON-able); version, git revision and run id are added.
-    compression: MCAP chunk compression, "zstd" | "lz4" | "none".
+    compression: MCAP chunk compression, "lz4" (default: a fraction of zstd's CPU time) | "zstd" | "none".
     """
 
     def __init__(self, run_dir, name: str = "run", metadata: dict | None = None, mcap: bool = True,
-                 rerun: bool = True, compression: str = "zstd", rerun_recording: str | None = None):
+                 rerun: bool = True, compression: str = "lz4", rerun_recording: str | None = None):
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         meta = dict(metadata or {})

@@ -82,13 +82,13 @@ class RerunStream:
         self.part = self.path.with_name(f".{self.path.name}.part")
         self.rec = rr.RecordingStream("fmlog", recording_id=recording_id or run)
         self._cameras: set[int] = set()
-        self._blueprint_cameras = 0  # camera count of the last blueprint sent
+        self._blueprint_cameras = -1  # camera count of the last blueprint sent (-1: none yet)
         self._times: dict[str, int] = {}  # current value of every timeline
         self._iterates: list[tuple[dict, np.ndarray, dict]] = []  # (times, cost (S,), terms) not sent yet
         self._series: dict[str, int] = {}  # entity -> seed count its SeriesLines names were sent for
         self._problems = 0
         self._blueprint_timeline = tp.TIMELINE_OPT_ITER
-        self.rec.save(self.part, default_blueprint=blueprint(0))
+        self.rec.save(self.part)  # the blueprint follows at the first flush, once the cameras are known
         self.rec.send_recording_name(run)
         self.rec.send_property("fmlog", rr.AnyValues(**{k: v if isinstance(v, str) else json.dumps(v)
                                                          for k, v in metadata.items()}))
@@ -228,10 +228,11 @@ class RerunStream:
             self.rec.send_blueprint(blueprint(n, timeline))
 
     def flush(self) -> None:
-        """Start writing what is batched (not waiting for it: the stage ends; `close` waits)."""
+        """A stage ended: send what this stream buffers (iterations, the blueprint). Rerun's own batcher
+        writes to the file within its flush tick (RERUN_FLUSH_TICK_SECS, 0.2 s by default), so a killed
+        run loses at most that last batch; an explicit flush per stage cost more than it bought."""
         self._send_iterates()
         self._send_blueprint()
-        self.rec.flush(timeout_sec=0.0)
 
     def close(self) -> None:
         self._send_iterates()
