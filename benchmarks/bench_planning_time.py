@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import statistics
+import time
 from pathlib import Path
 
 import numpy as np
@@ -95,6 +95,7 @@ def main(argv=None) -> int:
            "bare": dataclasses.replace(plan.optimizer_config(()), record_stride=10**6)}
     made = {name: make_initializer(name, checkpoint_dir=args.checkpoints) for name in inits}
     times = {(i, k): [] for i in inits for k in ("seed", "planner", "bare")}
+    cpu = {(i, k): [] for i in inits for k in ("seed", "planner", "bare")}  # process CPU time of the same calls
     n = 0
     problems = (dataset_problems(args.data, args.problems) if args.data
                 else sampled_problems(args.per_family, args.first_seed, args.cache))
@@ -103,21 +104,28 @@ def main(argv=None) -> int:
         goal = torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32)
         cond = SeedCondition(start.numpy(), goal.numpy(), points)
         for name in (inits if n % 2 == 0 else inits[::-1]):
+            c0 = time.process_time()
             sr = made[name].sample(cond, plan.num_seeds, torch.Generator().manual_seed(n))
+            cpu[(name, "seed")].append(time.process_time() - c0)
             times[(name, "seed")].append(sr.time_s)
             for kind in (("planner", "bare") if n % 2 == 0 else ("bare", "planner")):
+                c0 = time.process_time()
                 res = optimize(sr.trajectories_rad.float(), start, goal, field, cfg[kind], torch.Generator().manual_seed(n))
+                cpu[(name, kind)].append(time.process_time() - c0)
                 times[(name, kind)].append(res.time_s)
         n += 1
+        if n % 20 == 0:
+            print(f"... {n} problems", flush=True)
     where = f"from {args.data}" if args.data else f"{args.per_family} per family"
     print(f"{n} problems ({where}), {args.iters} iterations, 10 seeds, "
           f"{torch.get_num_threads()} torch threads; medians [ms]")
-    print(f"{'initializer':14s} {'seed':>7s} {'optimize':>9s} {'seed+opt':>9s} {'opt bare':>9s} {'seed+bare':>9s}")
-    for name in inits:
-        s = np.array(times[(name, "seed")])
-        o, b = np.array(times[(name, "planner")]), np.array(times[(name, "bare")])
-        print(f"{name:14s} {1e3 * np.median(s):7.1f} {1e3 * np.median(o):9.1f} {1e3 * np.median(s + o):9.1f} "
-              f"{1e3 * np.median(b):9.1f} {1e3 * np.median(s + b):9.1f}")
+    for label, table in (("wall", times), ("process CPU (all threads)", cpu)):
+        print(f"{label}: {'initializer':14s} {'seed':>7s} {'optimize':>9s} {'seed+opt':>9s} {'opt bare':>9s} {'seed+bare':>9s}")
+        for name in inits:
+            s = np.array(table[(name, "seed")])
+            o, b = np.array(table[(name, "planner")]), np.array(table[(name, "bare")])
+            print(f"{' ' * len(label)}  {name:14s} {1e3 * np.median(s):7.1f} {1e3 * np.median(o):9.1f} "
+                  f"{1e3 * np.median(s + o):9.1f} {1e3 * np.median(b):9.1f} {1e3 * np.median(s + b):9.1f}")
     print(f"target: {inits[0]} + {args.iters} (seed+opt, planner's bookkeeping) <= 100 ms median")
     return 0
 

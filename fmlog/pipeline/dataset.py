@@ -20,6 +20,7 @@ from fmlog.pipeline.presets import split_of
 from fmlog.record import topics as tp
 
 SPLITS = ("train", "val", "unseen")
+PARALLEL_MIN_BYTES = 64 * 2**20  # below this, starting reader processes costs more than it saves
 
 
 @dataclass
@@ -87,9 +88,32 @@ def dataset_info(folder) -> dict:
     return info
 
 
-def load_dataset(folder, val_fraction: float | None = None) -> ExpertDataset:
-    """Read a dataset folder written by `fmlog generate` (val_fraction: the preset's by default)."""
-    from fmlog.record.read import iter_bundles, mcap_paths
+def _expert_bundles(path) -> tuple[list, list[str]]:
+    """Every /dataset/expert bundle of one file and the texts of the warnings reading it raised."""
+    from fmlog.record.read import iter_bundles
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        bundles = list(iter_bundles([path], tp.DATASET_EXPERT))
+    return bundles, [str(w.message) for w in caught]
+
+
+def _read_files(paths: list, workers: int) -> list[tuple[list, list[str]]]:
+    """`_expert_bundles` of every file, in file order; over `workers` processes when that pays."""
+    if workers <= 1 or len(paths) < 2 or sum(p.stat().st_size for p in paths) < PARALLEL_MIN_BYTES:
+        return [_expert_bundles(p) for p in paths]
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(min(workers, len(paths)), mp_context=mp.get_context("spawn")) as pool:
+        return list(pool.map(_expert_bundles, paths))
+
+
+def load_dataset(folder, val_fraction: float | None = None, workers: int = 1) -> ExpertDataset:
+    """Read a dataset folder written by `fmlog generate` (val_fraction: the preset's by default).
+
+    workers > 1 reads the shard files in that many processes (folders over PARALLEL_MIN_BYTES)."""
+    from fmlog.record.read import mcap_paths
 
     folder = Path(folder)
     if not folder.exists():
@@ -98,17 +122,16 @@ def load_dataset(folder, val_fraction: float | None = None) -> ExpertDataset:
         val_fraction = float(dataset_info(folder).get("preset", {}).get("val_fraction", 0.2))
     t0 = time.perf_counter()
     seen, rows = set(), []
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        for b in iter_bundles(mcap_paths(folder), tp.DATASET_EXPERT):
+    for bundles, messages in _read_files(mcap_paths(folder), workers):
+        for b in bundles:
             pid = b.attrs["problem_id"]
             if pid in seen:
                 continue
             seen.add(pid)
             rows.append(b)
-    for w in caught:
-        if "unfinished" not in str(w.message) and ".part" not in str(w.message):
-            warnings.warn(w.message, stacklevel=2)
+        for m in messages:
+            if "unfinished" not in m and ".part" not in m:
+                warnings.warn(m, stacklevel=2)
     if not rows:
         raise RecordingError(f"{folder}: no {tp.DATASET_EXPERT} problems in its recordings; run `fmlog generate --out {folder}`")
     env = np.array([int(b.attrs["env"]) for b in rows])

@@ -11,6 +11,7 @@ from pathlib import Path
 def add_arguments(p) -> None:
     p.add_argument("folder", help="dataset folder written by `fmlog generate`")
     p.add_argument("--out", required=True, help="Parquet file to write")
+    p.add_argument("--workers", type=int, default=2, help="reader processes for large folders (default 2)")
 
 
 def run(args) -> int:
@@ -18,7 +19,11 @@ def run(args) -> int:
     from fmlog.pipeline.run_dir import check_out_file
 
     check_out_file(args.out, suffixes=(".parquet",))
-    ds = load_dataset(args.folder)
+    if args.workers < 1:
+        from fmlog.errors import ConfigError
+
+        raise ConfigError(f"--workers {args.workers}: need >= 1")
+    ds = load_dataset(args.folder, workers=args.workers)
     t0 = time.perf_counter()
     frame = to_frame(ds)
     out = Path(args.out)

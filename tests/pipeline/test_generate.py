@@ -29,6 +29,20 @@ def test_smoke_dataset_has_kept_problems_with_six_clouds(smoke_dataset):
     np.testing.assert_allclose(ds.trajectories_rad[:, -1], ds.goal_rad, atol=1e-2)
 
 
+def test_parallel_read_equals_the_serial_one(smoke_dataset, monkeypatch):
+    """Reader processes (used for large folders) give the same dataset, in the same order."""
+    import fmlog.pipeline.dataset as dataset
+
+    from fmlog.record.read import mcap_paths
+
+    assert len(mcap_paths(smoke_dataset)) >= 2  # one shard per env: the pool has files to share
+    serial = load_dataset(smoke_dataset)
+    monkeypatch.setattr(dataset, "PARALLEL_MIN_BYTES", 0)
+    parallel = load_dataset(smoke_dataset, workers=2)
+    assert list(parallel.problem_id) == list(serial.problem_id) and list(parallel.split) == list(serial.split)
+    assert np.array_equal(parallel.clouds, serial.clouds) and np.array_equal(parallel.trajectories_rad, serial.trajectories_rad)
+
+
 def test_dataset_command_writes_one_row_per_problem_and_camera(smoke_dataset, tmp_path):
     out = tmp_path / "ds.parquet"
     proc = fmlog("dataset", smoke_dataset, "--out", out)
