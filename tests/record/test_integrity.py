@@ -117,9 +117,13 @@ def test_rrd_zeroed_chunk_is_corrupt_and_salvage_keeps_the_rest(small_run, tmp_p
     import struct
 
     data = bytearray(rrd.read_bytes())
-    pos = 12  # file header; then frames (kind u64, length u64, payload): zero the header of the third
-    for _ in range(3):
-        pos += 16 + struct.unpack_from("<QQ", data, pos)[1]
+    pos, chunks = 12, 0  # file header; then frames (kind u64, length u64, payload): zero the 3rd chunk's header
+    while True:
+        kind, length = struct.unpack_from("<QQ", data, pos)
+        chunks += kind == 2
+        if chunks == 3:
+            break
+        pos += 16 + length
     data[pos: pos + 16] = bytes(16)  # (.rrd chunks carry no checksum: damage inside a payload may decode)
     path = tmp_path / "run.rrd"
     path.write_bytes(bytes(data))
