@@ -87,6 +87,8 @@ class RerunStream:
         self._iterates: list[tuple[dict, np.ndarray, dict]] = []  # (times, cost (S,), terms) not sent yet
         self._series: dict[str, int] = {}  # entity -> seed count its SeriesLines names were sent for
         self._problems = 0
+        self._metric_keys: dict[str, tuple] = {}  # stage -> numeric keys of its first row
+        self._metric_named: set[str] = set()
         self._blueprint_timeline = tp.TIMELINE_OPT_ITER
         self.rec.save(self.part)  # the blueprint follows at the first flush, once the cameras are known
         self.rec.send_recording_name(run)
@@ -212,9 +214,22 @@ class RerunStream:
                                       columns=rr.Scalars.columns(scalars=np.concatenate(values)).partition([S] * len(run)))
 
     def metrics(self, stage: str, summary: dict) -> None:
-        for k, v in summary.items():
-            if isinstance(v, (bool, int, float, np.number)) and not isinstance(v, str):
-                self.rec.log(f"{tp.METRICS}/{stage}/{k}", rr.Scalars(float(v)))
+        """The numeric values of one stage summary as one multi-series entity `/metrics/<stage>` (one
+        log call, series named by key). A later row of the stage with other keys goes to
+        `/metrics/<stage>/<key>` entities instead (a series entity keeps its dimension)."""
+        keys = tuple(k for k, v in summary.items() if isinstance(v, (bool, int, float, np.number)) and not isinstance(v, str))
+        if not keys:
+            return
+        values = np.array([float(summary[k]) for k in keys])
+        first = self._metric_keys.setdefault(stage, keys)
+        if first == keys:
+            if stage not in self._metric_named:
+                self._metric_named.add(stage)
+                self.rec.log(f"{tp.METRICS}/{stage}", rr.SeriesLines(names=list(keys)), static=True)
+            self.rec.log(f"{tp.METRICS}/{stage}", rr.Scalars(values))
+            return
+        for k, v in zip(keys, values):
+            self.rec.log(f"{tp.METRICS}/{stage}/{k}", rr.Scalars(v))
 
     def log(self, text: str, level: str) -> None:
         self.rec.log(tp.LOG, rr.TextLog(text, level=level.upper()))
