@@ -161,7 +161,7 @@ def plan_both(problem, perception, seeds, initializers, cameras) -> dict:
     return out
 
 
-def measure_problem(env: int, seed: int, initializers: dict, cameras: int) -> dict:
+def measure_problem(env: int, seed: int, initializers: dict, cameras: int, overrides: dict) -> dict:
     import dataclasses
 
     from fmlog.pipeline.expert_problem import problem_seed
@@ -175,6 +175,8 @@ def measure_problem(env: int, seed: int, initializers: dict, cameras: int) -> di
     cfg = PlanConfig(render=RenderConfig(width=160, height=120, num_cameras=max(1, cameras)))
     if cameras > 1:
         cfg = dataclasses.replace(cfg, perception_cameras=cameras)
+    if overrides:
+        cfg = dataclasses.replace(cfg, reconstruct=dataclasses.replace(cfg.reconstruct, **overrides))
     rec = CaptureRecorder()
     perception = perceive(problem, cfg, rec, seeds)
     row = {"env": env, "seed": seed, "problem_id": problem.problem_id, "cameras": cameras,
@@ -271,11 +273,21 @@ def main(argv=None) -> int:
     ap.add_argument("--cameras", type=int, default=1, help="views fused by perception (1 = the paper's setting)")
     ap.add_argument("--out", type=Path, default=Path("recordings/perception_gap.jsonl"))
     ap.add_argument("--compare", type=Path, nargs=2, metavar=("A", "B"))
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="override a ReconstructConfig field (repeatable; numbers and strings)")
     args = ap.parse_args(argv)
     if args.compare:
         compare(*args.compare)
         return 0
     from fmlog.seed import make_initializer
+
+    overrides = {}
+    for item in args.set:
+        name, _, value = item.partition("=")
+        try:
+            overrides[name] = float(value) if name != "mesh_method" and name != "method" else value
+        except ValueError:
+            overrides[name] = value
 
     torch.set_num_threads(1)
     initializers = {name: make_initializer(name) for name in INITS}
@@ -288,7 +300,7 @@ def main(argv=None) -> int:
             if (env, seed) in done:
                 continue
             t = time.perf_counter()
-            row = measure_problem(env, seed, initializers, args.cameras)
+            row = measure_problem(env, seed, initializers, args.cameras, overrides)
             with args.out.open("a") as f:
                 f.write(json.dumps(row) + "\n")
             print(f"env {env} seed {seed}: {time.perf_counter() - t:.1f} s", flush=True)

@@ -1,6 +1,6 @@
 """One planning problem through the whole chain, recorded.
 
-render -> segment -> reconstruct (perception, from one camera of the six) -> seed -> optimize ->
+render -> segment -> reconstruct (perception, from one camera of the six, or several fused) -> seed -> optimize ->
 check (ground truth, every optimized seed). `perceive` and `seed_and_optimize` are separate so
 evaluation can perceive once and try every initializer on the same collision field.
 """
@@ -21,7 +21,7 @@ from fmlog.optimize.result import concat_results
 from fmlog.pipeline.preflight import MAX_ITERATIONS, MAX_SEED, MAX_SEEDS
 from fmlog.pipeline.rng import StageSeeds
 from fmlog.pipeline.rows import CheckRow, PlanRow
-from fmlog.reconstruct import ReconstructConfig, reconstruct
+from fmlog.reconstruct import ObservedView, ReconstructConfig, reconstruct
 from fmlog.robot import load_ur5e
 from fmlog.robot.ik import IkConfig
 from fmlog.render import RenderConfig, render
@@ -40,6 +40,7 @@ class PlanConfig:
     num_seeds: int = 10
     iterations: int = 25
     camera: int = 0  # the view the planner perceives from (all cameras are rendered and recorded)
+    perception_cameras: int = 1  # views fused by the reconstruction: camera, camera + 1, ... (1 = the paper's setting)
     run_seed: int = 0
     checkpoint_dir: str | None = None  # None: the checkpoints shipped in fmlog/seed/checkpoints
     device: str = "cpu"
@@ -63,6 +64,7 @@ class PlanConfig:
         _need_int(self, "record_stride", 1)
         _need_int(self, "camera", 0)
         _need_int(self, "num_goals", 1)
+        _need_int(self, "perception_cameras", 1)
         if self.camera >= self.render.num_cameras:
             raise ConfigError(f"PlanConfig.camera = {self.camera}: allowed 0..{self.render.num_cameras - 1} "
                               f"(render.num_cameras = {self.render.num_cameras})", field="PlanConfig.camera")
@@ -92,6 +94,7 @@ class Perception:
     points: np.ndarray
     sdf: object  # fmlog.field.VoxelSdf
     times_s: dict[str, float] = field(default_factory=dict)
+    mesh: object = None  # trimesh.Trimesh of the reconstructed obstacle surface (base frame [m]), or None
 
 
 @dataclass
@@ -143,33 +146,59 @@ def ee_paths(q_rad: np.ndarray) -> np.ndarray:
     return load_ur5e().tool_positions(q_rad).astype(np.float32)
 
 
-def perceive(problem: Problem, config: PlanConfig, rec, seeds: StageSeeds, cameras: int | None = None) -> Perception:
-    """Render the cameras, segment `config.camera`'s view, reconstruct the collision field."""
+def perception_cameras(config: PlanConfig, num_rendered: int) -> list[int]:
+    """The camera indices perception fuses: `config.camera` and the next `config.perception_cameras - 1` (cyclic)."""
+    return [(config.camera + i) % num_rendered for i in range(min(config.perception_cameras, num_rendered))]
+
+
+def _robot_configurations(problem: Problem, goals_rad) -> np.ndarray:
+    """(F, 6) [rad]: the start and every goal the robot is known to stand at (its volume there is free)."""
+    goals = goals_rad if goals_rad is not None else problem.goal_rad
+    q = [np.asarray(problem.start_rad, dtype=np.float64)[None]]
+    if goals is not None:
+        q.append(np.asarray(goals, dtype=np.float64).reshape(-1, 6))
+    return np.concatenate(q)
+
+
+def perceive(problem: Problem, config: PlanConfig, rec, seeds: StageSeeds, cameras: int | None = None,
+             goals_rad=None) -> Perception:
+    """Render the cameras, segment the perceived views, reconstruct the collision field from them.
+
+    `config.camera`'s labelled cloud conditions the seeds; the reconstruction fuses
+    `config.perception_cameras` views (1: the paper's setting) and frees the robot's volume at the
+    start and at the goals: goals_rad (G, 6) [rad] (a pose goal's IK goals), else problem.goal_rad.
+    `cameras` overrides the number of rendered cameras.
+    """
     times = {}
-    rcfg = config.render if cameras is None else dataclasses.replace(config.render, num_cameras=cameras)
+    n_render = config.render.num_cameras if cameras is None else cameras
+    rcfg = dataclasses.replace(config.render, num_cameras=max(n_render, config.perception_cameras))
     with rec.stage("render"):
         rendered = render(problem, rcfg, seeds.numpy("render"))
         times["render"] = rendered.time_s
         for i, v in enumerate(rendered.views):
             rec.camera(i, v.depth_m, v.segmentation, v.K, v.T_base_cam)
         rec.metrics("render", rendered.summary())
-    view = rendered.views[config.camera]
+    used = perception_cameras(config, len(rendered.views))
     with rec.stage("segment"):
-        seg = segment(view.depth_m, view.segmentation, view.K, view.T_base_cam, problem.start_rad,
-                      config.segment, seeds.numpy("segment"), camera=f"camera {config.camera}")
-        times["segment"] = seg.time_s
+        segs = [segment(rendered.views[c].depth_m, rendered.views[c].segmentation, rendered.views[c].K,
+                        rendered.views[c].T_base_cam, problem.start_rad, config.segment, seeds.numpy("segment"),
+                        camera=f"camera {c}") for c in used]
+        times["segment"] = sum(s.time_s for s in segs)
+        seg = segs[0]
         rec.points(tp.PERCEPTION_POINTS_FULL, seg.xyz_m, seg.labels, camera=config.camera)
         rec.points(tp.PERCEPTION_POINTS, seg.points[:, :3], seg.points[:, 3].astype(np.int32))
         rec.metrics("segment", seg.summary())
     with rec.stage("reconstruct"):
-        rc = reconstruct(seg.obstacle_xyz_m, view.T_base_cam, config.reconstruct)
+        views = [ObservedView(rendered.views[c].depth_m, rendered.views[c].K, rendered.views[c].T_base_cam,
+                              s.obstacle_xyz_m, name=f"camera {c}") for c, s in zip(used, segs)]
+        rc = reconstruct(views, config.reconstruct, robot_q_rad=_robot_configurations(problem, goals_rad))
         times["reconstruct"] = rc.time_s
         if len(rc.mesh_triangles):
             rec.mesh(tp.PERCEPTION_MESH, rc.mesh_vertices_m, rc.mesh_triangles)
         rec.arrays(tp.PERCEPTION_SDF, {"voxel_m": float(rc.sdf.voxel_m)}, origin_m=np.asarray(rc.sdf.origin_m, dtype=np.float64),
                    sdf_m=np.asarray(rc.sdf.sdf_m, dtype=np.float32))
         rec.metrics("reconstruct", rc.summary())
-    return Perception(points=seg.points.astype(np.float32), sdf=rc.sdf, times_s=times)
+    return Perception(points=seg.points.astype(np.float32), sdf=rc.sdf, times_s=times, mesh=rc.mesh)
 
 
 def _goal_groups(problem: Problem, goals) -> tuple[np.ndarray, tuple[int, ...] | None]:

@@ -39,7 +39,8 @@ def plan_to_dir(problem: Problem, config: PlanConfig, out: Path, record: bool = 
             with rec.set_problem(problem.problem_id):
                 rec.scene(problem)
                 goals = plan_goals(problem, config, rec, seeds)  # IK first: a bad pose fails before perception
-                perception = perceive(problem, config, rec, seeds)
+                perception = perceive(problem, config, rec, seeds,
+                                      goals_rad=None if goals is None else goals.goals_rad)
                 outcome = seed_and_optimize(problem, perception, config, rec, seeds, goals=goals)
     best = outcome.verdicts[outcome.best_seed]
     return {"problem_id": problem.problem_id, "init": config.init, "success": outcome.success,

@@ -10,45 +10,62 @@ from dataclasses import dataclass
 
 from fmlog.errors import ConfigError
 
-METHODS = ("extrude",)
+METHODS = ("carve", "extrude")
 SDF_METHODS = ("edt", "raycast")
+MESH_METHODS = ("tsdf", "voxels", "none")
 
 
 @dataclass(frozen=True)
 class ReconstructConfig:
     """Obstacle reconstruction settings.
 
-    method "extrude": every observed obstacle point marks the voxels on its view ray from
-    surface_offset_m to extrude_m behind it (space just behind a seen surface is probably solid).
+    method "carve" (default): occupancy is a band of band_m behind each observed obstacle point (on
+    its view ray, from surface_offset_m), minus every voxel that some camera's rays prove free (the
+    voxel lies in front of the measured depth, or a pixel saw nothing, over its whole image
+    footprint) and minus the robot's own volume at the configurations it is known to occupy (its
+    spheres grown by robot_clearance_m). method "extrude": the band alone (the older reconstruction,
+    band_m deep, nothing carved).
     sdf_method "edt": signed Euclidean distance transform of the occupancy (scipy);
-    "raycast": open3d RaycastingScene.compute_signed_distance on the voxel-surface mesh.
+    "raycast": open3d RaycastingScene.compute_signed_distance on the occupancy's voxel-surface mesh.
+    mesh_method "tsdf": open3d TSDF integration of the obstacle-labelled depth (mesh_voxel_m voxels,
+    truncation mesh_trunc_m), cleaned with trimesh (merged vertices, no degenerate faces, components
+    under min_component_faces dropped); "voxels": the occupancy's closed voxel surface; "none".
     """
 
     voxel_m: float = 0.03
     origin_m: tuple[float, float, float] = (-0.96, -0.96, -0.06)
     shape: tuple[int, int, int] = (64, 64, 40)
-    method: str = "extrude"
-    extrude_m: float = 0.1
-    surface_offset_m: float = 0.015  # extrusion starts this far behind each seen point (half a voxel)
+    method: str = "carve"
+    band_m: float = 0.1
+    surface_offset_m: float = 0.015  # the band starts this far behind each seen point (half a voxel)
+    robot_clearance_m: float = 0.03  # the robot's spheres are cleared this much beyond their radius (one voxel)
     sdf_method: str = "edt"
+    mesh_method: str = "tsdf"
+    mesh_voxel_m: float = 0.02
+    mesh_trunc_m: float = 0.04
+    min_component_faces: int = 20
     min_points: int = 1
-    build_mesh: bool = True
 
     def __post_init__(self):
         if not 0.001 <= self.voxel_m <= 0.5:
             raise ConfigError(f"ReconstructConfig.voxel_m={self.voxel_m}: allowed [0.001, 0.5] m")
         if len(self.origin_m) != 3 or len(self.shape) != 3 or min(self.shape) < 2:
             raise ConfigError(f"ReconstructConfig origin_m={self.origin_m}, shape={self.shape}: need 3 values, sides >= 2")
-        if self.method not in METHODS:
-            raise ConfigError(f"ReconstructConfig.method={self.method!r}: allowed {METHODS}")
-        if self.sdf_method not in SDF_METHODS:
-            raise ConfigError(f"ReconstructConfig.sdf_method={self.sdf_method!r}: allowed {SDF_METHODS}")
-        if not 0.0 <= self.extrude_m <= 1.0:
-            raise ConfigError(f"ReconstructConfig.extrude_m={self.extrude_m}: allowed [0, 1] m")
+        for name, allowed in (("method", METHODS), ("sdf_method", SDF_METHODS), ("mesh_method", MESH_METHODS)):
+            if getattr(self, name) not in allowed:
+                raise ConfigError(f"ReconstructConfig.{name}={getattr(self, name)!r}: allowed {allowed}")
+        if not 0.0 <= self.band_m <= 1.0:
+            raise ConfigError(f"ReconstructConfig.band_m={self.band_m}: allowed [0, 1] m")
         if not 0.0 <= self.surface_offset_m <= self.voxel_m:
             raise ConfigError(f"ReconstructConfig.surface_offset_m={self.surface_offset_m}: allowed [0, voxel_m]")
-        if self.min_points < 1:
-            raise ConfigError(f"ReconstructConfig.min_points={self.min_points}: need >= 1")
+        if not 0.0 <= self.robot_clearance_m <= 0.1:
+            raise ConfigError(f"ReconstructConfig.robot_clearance_m={self.robot_clearance_m}: allowed [0, 0.1] m")
+        if not 0.002 <= self.mesh_voxel_m <= 0.1 or not self.mesh_voxel_m <= self.mesh_trunc_m <= 0.5:
+            raise ConfigError(f"ReconstructConfig mesh_voxel_m={self.mesh_voxel_m}, mesh_trunc_m={self.mesh_trunc_m}: "
+                              "allowed 0.002 <= mesh_voxel_m <= 0.1 and mesh_voxel_m <= mesh_trunc_m <= 0.5 [m]")
+        if self.min_points < 1 or self.min_component_faces < 0:
+            raise ConfigError(f"ReconstructConfig min_points={self.min_points}, min_component_faces="
+                              f"{self.min_component_faces}: need min_points >= 1, min_component_faces >= 0")
 
     @property
     def upper_m(self) -> tuple[float, float, float]:

@@ -1,34 +1,47 @@
-"""The reconstruct verb: one view's obstacle points -> occupancy, a mesh and a `VoxelSdf`.
+"""The reconstruct verb: the cameras' evidence -> occupancy, a surface mesh and a `VoxelSdf`.
 
 Fourth stage of the data flow (segment -> reconstruct -> optimize). The optimizer queries the
-resulting `fmlog.field.VoxelSdf` as its collision field.
+resulting `fmlog.field.VoxelSdf` as its collision field; the mesh is what the recordings show and
+what `mesh.ply` holds.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import trimesh
 
 from fmlog.errors import PerceptionError
 from fmlog.field import FREE_DISTANCE_M, VoxelSdf
+from fmlog.reconstruct.carve import free_along_view, robot_volume, voxel_centres
 from fmlog.reconstruct.config import ReconstructConfig
+from fmlog.reconstruct.mesh import clean_mesh, mesh_arrays, tsdf_mesh
+from fmlog.reconstruct.views import ObservedView
 from fmlog.reconstruct.voxels import edt_sdf, extrude_occupancy, raycast_sdf, surface_mesh
 
 
 @dataclass(frozen=True)
 class ReconstructResult:
-    """occupancy (X, Y, Z) bool; mesh_vertices_m (V, 3) float32 [m]; mesh_triangles (F, 3) int32
-    (the closed voxel surface, empty when config.build_mesh is False unless sdf_method needs it);
+    """occupancy (X, Y, Z) bool; mesh: trimesh.Trimesh in the base frame [m] (empty with mesh_method
+    "none"); mesh_vertices_m (V, 3) float32 and mesh_triangles (F, 3) int32, the same mesh as arrays;
     sdf: VoxelSdf on the config's grid."""
 
     occupancy: np.ndarray
+    mesh: trimesh.Trimesh
     mesh_vertices_m: np.ndarray
     mesh_triangles: np.ndarray
     sdf: VoxelSdf
     num_points_in_grid: int
+    num_views: int
+    band_voxels: int
+    carved_voxels: int  # band voxels removed because a view saw through them
+    robot_voxels: int  # band voxels removed because the robot occupies them
+    mesh_components: int
     occupancy_s: float
+    carve_s: float
     mesh_s: float
     sdf_s: float
     time_s: float
@@ -37,50 +50,84 @@ class ReconstructResult:
         return {
             "time_s": self.time_s,
             "occupancy_s": self.occupancy_s,
+            "carve_s": self.carve_s,
             "mesh_s": self.mesh_s,
             "sdf_s": self.sdf_s,
+            "views": self.num_views,
             "points_in_grid": self.num_points_in_grid,
+            "band_voxels": self.band_voxels,
+            "carved_voxels": self.carved_voxels,
+            "robot_voxels": self.robot_voxels,
             "occupied_voxels": int(self.occupancy.sum()),
             "triangles": int(len(self.mesh_triangles)),
+            "mesh_components": self.mesh_components,
         }
 
 
-def _check(obstacle_xyz_m: np.ndarray, T_base_cam: np.ndarray, config: ReconstructConfig) -> None:
-    if obstacle_xyz_m.ndim != 2 or obstacle_xyz_m.shape[1] != 3:
-        raise PerceptionError(f"reconstruct: obstacle_xyz_m shape {obstacle_xyz_m.shape}: expected (M, 3)")
-    if T_base_cam.shape != (4, 4) or not np.all(np.isfinite(T_base_cam)):
-        raise PerceptionError(f"reconstruct: T_base_cam shape {T_base_cam.shape}: expected finite (4, 4)")
-    finite = int(np.all(np.isfinite(obstacle_xyz_m), axis=1).sum())
-    if finite < config.min_points:
-        raise PerceptionError(
-            f"reconstruct: {finite} finite obstacle points of {len(obstacle_xyz_m)}; need min_points={config.min_points}"
-        )
+def _occupancy(views, robot_q_rad, config: ReconstructConfig):
+    """Band occupancy, minus what the views prove free, minus the robot; (occ, band, carved, robot, t_band, t_carve)."""
+    t0 = time.perf_counter()
+    band = np.zeros(config.shape, dtype=bool)
+    for v in views:
+        if len(v.obstacle_xyz_m):
+            band |= extrude_occupancy(v.obstacle_xyz_m, v.eye_m, config.band_m, config.origin_m, config.voxel_m,
+                                      config.shape, config.surface_offset_m)
+    t1 = time.perf_counter()
+    occ, carved, robot = band, 0, 0
+    if config.method == "carve":
+        free = np.zeros(band.size, dtype=bool)
+        centres = voxel_centres(tuple(config.origin_m), config.voxel_m, tuple(config.shape))
+        cand = np.flatnonzero(band.reshape(-1))  # only band voxels can be carved
+        for v in views:
+            free[cand] |= free_along_view(v, centres[cand], config.voxel_m)
+        free = free.reshape(config.shape)
+        carved = int((band & free).sum())
+        occ = band & ~free
+        if robot_q_rad is not None and len(robot_q_rad):
+            from fmlog.robot import load_ur5e
+
+            spheres = load_ur5e().spheres(np.asarray(robot_q_rad, dtype=np.float64)).reshape(-1, 4)
+            body = robot_volume(spheres, config.robot_clearance_m, config.origin_m, config.voxel_m, config.shape)
+            robot = int((occ & body).sum())
+            occ = occ & ~body
+    return occ, int(band.sum()), carved, robot, t1 - t0, time.perf_counter() - t1
 
 
-def reconstruct(obstacle_xyz_m, T_base_cam, config: ReconstructConfig) -> ReconstructResult:
-    """Reconstruct the obstacles seen from one camera.
+def reconstruct(views: Sequence[ObservedView], config: ReconstructConfig, robot_q_rad=None) -> ReconstructResult:
+    """Reconstruct the obstacles seen by one or more cameras.
 
-    obstacle_xyz_m (M, 3) [m] base frame (non-finite rows are dropped); T_base_cam (4, 4) the
-    camera that saw them (its centre sets the extrusion direction).
+    views: the cameras' depth images, poses and obstacle points (`ObservedView`); robot_q_rad (F, 6)
+    [rad]: configurations the robot is known to occupy (start and goal), whose volume is free by
+    definition (method "carve" only).
     """
     t0 = time.perf_counter()
-    xyz = np.asarray(obstacle_xyz_m, dtype=np.float64)
-    T_base_cam = np.asarray(T_base_cam, dtype=np.float64)
-    _check(xyz, T_base_cam, config)
-    xyz = xyz[np.all(np.isfinite(xyz), axis=1)]
+    views = list(views)
+    if not views:
+        raise PerceptionError("reconstruct: no views; need at least one ObservedView")
+    n_points = sum(len(v.obstacle_xyz_m) for v in views)
+    if n_points < config.min_points:
+        raise PerceptionError(f"reconstruct: {n_points} finite obstacle points over {len(views)} view(s); "
+                              f"need min_points={config.min_points}")
+    if robot_q_rad is not None and np.asarray(robot_q_rad).reshape(-1, 6).shape[0] * 6 != np.asarray(robot_q_rad).size:
+        raise PerceptionError(f"reconstruct: robot_q_rad shape {np.shape(robot_q_rad)}: expected (F, 6)")
     lo, hi = np.asarray(config.origin_m), np.asarray(config.upper_m)
-    in_grid = int(np.all((xyz >= lo) & (xyz < hi), axis=1).sum())
-    occ = extrude_occupancy(xyz, T_base_cam[:3, 3], config.extrude_m, config.origin_m, config.voxel_m, config.shape,
-                            config.surface_offset_m)
+    in_grid = int(sum(np.all((v.obstacle_xyz_m >= lo) & (v.obstacle_xyz_m < hi), axis=1).sum() for v in views))
+    q = None if robot_q_rad is None else np.asarray(robot_q_rad, dtype=np.float64).reshape(-1, 6)
+    occ, n_band, n_carved, n_robot, t_band, t_carve = _occupancy(views, q, config)
     t1 = time.perf_counter()
-    verts, tris = np.zeros((0, 3), np.float32), np.zeros((0, 3), np.int32)
-    if config.build_mesh or config.sdf_method == "raycast":
-        verts, tris = surface_mesh(occ, config.origin_m, config.voxel_m)
+    mesh, n_parts = trimesh.Trimesh(), 0
+    if config.mesh_method == "tsdf":
+        mesh, n_parts = clean_mesh(tsdf_mesh(views, config.mesh_voxel_m, config.mesh_trunc_m), config.min_component_faces)
+    elif config.mesh_method == "voxels":
+        mesh, n_parts = clean_mesh(trimesh.Trimesh(*surface_mesh(occ, config.origin_m, config.voxel_m), process=False), 0)
+    verts, tris = mesh_arrays(mesh)
     t2 = time.perf_counter()
     if config.sdf_method == "edt":
         sdf = edt_sdf(occ, config.voxel_m, FREE_DISTANCE_M)
     else:
-        sdf = raycast_sdf(verts, tris, config.origin_m, config.voxel_m, config.shape, FREE_DISTANCE_M)
+        sdf = raycast_sdf(*surface_mesh(occ, config.origin_m, config.voxel_m), config.origin_m, config.voxel_m,
+                          config.shape, FREE_DISTANCE_M)
     t3 = time.perf_counter()
     field = VoxelSdf(np.asarray(config.origin_m), config.voxel_m, sdf)
-    return ReconstructResult(occ, verts, tris, field, in_grid, t1 - t0, t2 - t1, t3 - t2, time.perf_counter() - t0)
+    return ReconstructResult(occ, mesh, verts, tris, field, in_grid, len(views), n_band, n_carved, n_robot, n_parts,
+                             t_band, t_carve, t2 - t1, t3 - t2, time.perf_counter() - t0)

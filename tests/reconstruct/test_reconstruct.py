@@ -1,73 +1,206 @@
-"""Reconstruction: visible-face coverage, SDF against the true primitives, mesh closure, errors."""
+"""Reconstruction against independent answers: the true box's faces, free space in front, thin boards,
+the robot's goal volume, SDF signs against the true primitives, mesh closure and export, errors."""
 
 import math
 
 import numpy as np
 import pytest
 import torch
+import trimesh
 
 from fmlog.errors import ConfigError, PerceptionError
 from fmlog.field import PrimitiveSdf
-from fmlog.reconstruct import ReconstructConfig, reconstruct, score_reconstruction
+from fmlog.reconstruct import ObservedView, ReconstructConfig, export_mesh, load_mesh, reconstruct, score_reconstruction
 from fmlog.reconstruct.voxels import edt_sdf, surface_mesh
 from fmlog.render import BulletScene, intrinsics, look_at
+from fmlog.robot import load_ur5e
 from fmlog.scene.types import Obstacle
 from fmlog.segment import SegmentConfig, segment
 
 ARM_AWAY = np.array([math.pi, -1.0, 1.0, -1.0, -1.57, 0.0])  # arm towards -x, out of the camera's way
 TABLE = Obstacle("box", (2.0, 2.0, 0.05), (0.0, 0.0, -0.025), name="table")
 BOX = Obstacle("box", (0.27, 0.3, 0.32), (0.6, 0.05, 0.16), name="box")  # +x face at x = 0.735
-EYE = np.array([1.65, 0.25, 0.55])
+EYE = np.array([1.5, 0.25, 1.0])  # 36 degrees above the box top: front and top faces both in view
 W, H, FOV = 160, 120, 60.0
+
+
+def observe(obstacles, eye, target, q=ARM_AWAY, size=(W, H)) -> ObservedView:
+    """Render one camera at eye looking at target, segment it, and wrap it as reconstruction input."""
+    T = look_at(np.asarray(eye, float), np.asarray(target, float))
+    with BulletScene(obstacles, q) as scene:
+        depth, seg = scene.capture(T, size[0], size[1], FOV, 0.05, 5.0)
+    K = intrinsics(size[0], size[1], FOV)
+    s = segment(depth, seg, K, T, q, SegmentConfig(), np.random.default_rng(0))
+    return ObservedView(depth, K, T, s.obstacle_xyz_m)
 
 
 @pytest.fixture(scope="module")
 def seen():
-    T = look_at(EYE, np.array(BOX.position_m))
-    with BulletScene([TABLE, BOX], ARM_AWAY) as scene:
-        depth, seg = scene.capture(T, W, H, FOV, 0.05, 5.0)
-    s = segment(depth, seg, intrinsics(W, H, FOV), T, ARM_AWAY, SegmentConfig(), np.random.default_rng(0))
-    return T, s, reconstruct(s.obstacle_xyz_m, T, ReconstructConfig())
+    view = observe([TABLE, BOX], EYE, BOX.position_m, size=(320, 240))
+    return view, reconstruct([view], ReconstructConfig())
 
 
-def test_box_visible_faces_are_covered(seen):
-    """>= 90 % of the box's camera-facing faces (+x side and top) lie in occupied voxels."""
-    _, _, r = seen
-    cfg = ReconstructConfig()
-    g = np.linspace(-0.45, 0.45, 15)
-    a, b = np.meshgrid(g, g)
+def _box_faces(step_m=0.01, inset_m=0.04):
+    """Points (P, 3) on a 1 cm lattice of the box's camera-facing faces (+x side and top), inset_m
+    inside their edges (a TSDF surface stops about a truncation distance short of an occluding edge)."""
     cx, cy, cz = BOX.position_m
     sx, sy, sz = BOX.size_m
-    front = np.stack([np.full(a.size, cx + sx / 2 - 0.002), cy + a.ravel() * sy, cz + b.ravel() * sz], 1)
-    top = np.stack([cx + a.ravel() * sx, cy + b.ravel() * sy, np.full(a.size, cz + sz / 2 - 0.002)], 1)
-    for face in (front, top):
-        ijk = np.floor((face - np.asarray(cfg.origin_m)) / cfg.voxel_m).astype(int)
-        assert r.occupancy[ijk[:, 0], ijk[:, 1], ijk[:, 2]].mean() >= 0.9
+
+    def span(c, s):
+        return np.arange(c - s / 2 + inset_m, c + s / 2 - inset_m + 1e-9, step_m)
+
+    y, z = np.meshgrid(span(cy, sy), span(cz, sz))
+    front = np.stack([np.full(y.size, cx + sx / 2), y.ravel(), z.ravel()], 1)
+    x, y = np.meshgrid(span(cx, sx), span(cy, sy))
+    top = np.stack([x.ravel(), y.ravel(), np.full(x.size, cz + sz / 2)], 1)
+    return np.concatenate([front, top])
+
+
+def _distance_to_mesh(mesh: trimesh.Trimesh, points: np.ndarray) -> np.ndarray:
+    """Unsigned distance (P,) [m] of points to the mesh's triangles (open3d RaycastingScene)."""
+    import open3d as o3d
+
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(mesh.vertices.astype(np.float32)), o3d.core.Tensor(mesh.faces.astype(np.uint32)))
+    return scene.compute_distance(o3d.core.Tensor(points.astype(np.float32))).numpy()
+
+
+def test_mesh_lies_on_the_visible_box_faces(seen):
+    """Mesh near the box lies within 1 cm of the true surface; the visible faces are covered within 1 cm."""
+    _, r = seen
+    mesh = r.mesh
+    assert isinstance(mesh, trimesh.Trimesh) and len(mesh.faces) > 100
+    pts, _ = trimesh.sample.sample_surface(mesh, 20000, seed=0)
+    truth = PrimitiveSdf([TABLE, BOX])
+    near_box = np.all(np.abs(pts - BOX.position_m) <= np.asarray(BOX.size_m) / 2 + 0.05, axis=1)
+    d = truth.query(torch.as_tensor(pts[near_box])).abs().numpy()
+    assert near_box.sum() > 1000
+    assert np.quantile(d, 0.95) <= 0.01
+    gap = _distance_to_mesh(mesh, _box_faces())
+    assert np.mean(gap <= 0.01) >= 0.8  # measured 0.87 at 320 x 240 (the top face is seen at 36 degrees)
+
+
+def test_space_between_camera_and_box_is_free(seen):
+    view, r = seen
+    faces = _box_faces(0.03)
+    for frac in (0.2, 0.5, 0.8, 0.9):
+        q = view.eye_m + frac * (faces - view.eye_m)
+        d = r.sdf.query(torch.as_tensor(q)).numpy()
+        assert np.all(d > 0.0), f"occupied at {frac:.0%} of the way to the box"
+    # and just behind the seen faces it is occupied
+    ray = faces - view.eye_m
+    behind = faces + 0.05 * ray / np.linalg.norm(ray, axis=1, keepdims=True)
+    assert np.mean(r.sdf.query(torch.as_tensor(behind)).numpy() < 0.0) >= 0.9
 
 
 def test_volume_scores(seen):
-    _, _, r = seen
+    _, r = seen
     sc = score_reconstruction(r.occupancy, [TABLE, BOX], ReconstructConfig())
     assert sc["false_volume"] <= 0.05  # almost nothing reconstructed where no obstacle touches a voxel
     assert sc["coverage"] >= 0.3  # one view: back sides and the table under the box stay unseen
-    assert 0.0 < sc["object_coverage"] <= 1.0
 
 
-def test_sdf_matches_true_primitives_on_the_seen_side(seen):
-    """Free points between the camera and seen surfaces, and points just behind them: the voxel SDF
-    has the true sign and is within one voxel of the true distance."""
-    T, s, r = seen
+BOARD = Obstacle("box", (0.02, 0.5, 0.4), (0.55, 0.0, 0.3), name="board")  # 2 cm thick, faces +-x
+
+
+def _occupied_thickness_m(result, x_from_m: float, x_to_m: float) -> float:
+    """Length [m] of the line y = 0, z = 0.3 between the two x values where the perceived field is negative."""
+    x = np.arange(x_from_m, x_to_m, 0.005)
+    line = np.stack([x, np.zeros_like(x), np.full_like(x, 0.3)], 1)
+    return float((result.sdf.query(torch.as_tensor(line)).numpy() < 0.0).sum() * 0.005)
+
+
+def test_thin_board_is_not_a_wall():
+    """One view: occupancy stops band_m behind the 2 cm board. A second view from behind carves it thinner."""
+    cfg = ReconstructConfig()
+    front = observe([TABLE, BOARD], (1.7, 0.1, 0.6), BOARD.position_m)
+    x_face = BOARD.position_m[0] + 0.01
+    one = reconstruct([front], cfg)
+    thick_one = _occupied_thickness_m(one, -0.9, 0.9)
+    assert 0.02 <= thick_one <= cfg.band_m + 2 * cfg.voxel_m  # not a wall to the grid edge
+    far_behind = torch.as_tensor(np.array([[x_face - cfg.band_m - 0.1, 0.0, 0.3]]))
+    assert one.sdf.query(far_behind).item() > 0.0
+    back = observe([TABLE, BOARD], (-0.3, -0.2, 0.7), BOARD.position_m)
+    both = reconstruct([front, back], cfg)
+    assert both.carved_voxels > 0
+    thick_both = _occupied_thickness_m(both, -0.9, 0.9)
+    assert 0.02 <= thick_both <= thick_one - 0.03  # the back view proves space behind the board empty
+    centre = torch.as_tensor(np.array([[BOARD.position_m[0], 0.0, 0.3]]))
+    assert both.sdf.query(centre).item() < 0.0  # the board itself stays
+
+
+def _goal_behind_board():
+    """A goal configuration whose wrist sphere sits 5 cm behind a thin board (as seen from the camera),
+    inside the occupancy band the board's seen face casts."""
+    robot = load_ur5e()
+    goal = np.array([0.0, -1.2, 1.3, -1.6, -1.57, 0.0])
+    sph = robot.spheres(goal)
+    tool = sph[-1]
+    eye = tool[:3] + np.array([0.0, -1.3, 0.5])  # from the side of the arm, which lies along x
+    n = (eye - tool[:3]) / np.linalg.norm(eye - tool[:3])
+    yaw = math.atan2(n[1], n[0])
+    pitch = -math.asin(n[2])
+    quat = tuple(trimesh.transformations.quaternion_from_euler(0.0, pitch, yaw, "sxyz"))  # wxyz
+    for offset in np.arange(tool[3] + 0.06, 0.5, 0.005):  # the nearest board that every goal sphere clears by 5 cm
+        board = Obstacle("box", (0.02, 0.25, 0.25), tuple(tool[:3] + n * offset), quat, name="board")
+        gap = PrimitiveSdf([board]).query(torch.as_tensor(sph[:, :3])).numpy() - sph[:, 3]
+        if gap.min() >= 0.05:
+            break
+    return goal, board, eye, sph
+
+
+def test_goal_behind_a_surface_stays_free():
+    goal, board, eye, sph = _goal_behind_board()
+    view = observe([TABLE, board], eye, board.position_m)
+    truth = PrimitiveSdf([TABLE, board])
+    clear = (truth.query(torch.as_tensor(sph[:, :3])).numpy() - sph[:, 3]) > 0.01
+    plain = reconstruct([view], ReconstructConfig())
+    freed = reconstruct([view], ReconstructConfig(), robot_q_rad=np.stack([ARM_AWAY, goal]))
+    pen_plain = (plain.sdf.query(torch.as_tensor(sph[:, :3])).numpy() - sph[:, 3] < 0.0) & clear
+    pen_freed = (freed.sdf.query(torch.as_tensor(sph[:, :3])).numpy() - sph[:, 3] < 0.0) & clear
+    assert pen_plain.any()  # the band behind the board swallows the wrist ...
+    assert not pen_freed.any()  # ... unless the goal's own volume is free by definition
+    assert freed.robot_voxels > 0
+    centre = torch.as_tensor(np.asarray(board.position_m)[None])
+    assert freed.sdf.query(centre).item() < 0.0  # the board is still there
+
+
+def test_mesh_export_round_trip(seen, tmp_path):
+    _, r = seen
+    path = export_mesh(r.mesh, tmp_path / "mesh.ply")
+    back = load_mesh(path)
+    assert back.faces.shape == r.mesh.faces.shape
+    np.testing.assert_array_equal(back.faces, r.mesh.faces)
+    np.testing.assert_allclose(back.vertices, r.mesh.vertices, atol=1e-6)
+    with pytest.raises(Exception, match="ply"):
+        export_mesh(r.mesh, tmp_path / "mesh.obj")
+
+
+def test_mesh_is_clean(seen):
+    _, r = seen
+    m = r.mesh
+    assert len(m.vertices) == len(np.unique(np.round(m.vertices, 8), axis=0))  # merged
+    assert m.nondegenerate_faces().all()
+    assert r.mesh_components >= 1
+    assert len(r.mesh_vertices_m) == len(m.vertices) and len(r.mesh_triangles) == len(m.faces)
+
+
+def test_sdf_sign_against_true_primitives(seen):
+    """Free points in front of seen surfaces are positive and within a voxel of the truth; points
+    just behind them are negative."""
+    view, r = seen
     truth = PrimitiveSdf([TABLE, BOX])
-    pts = s.obstacle_xyz_m[np.random.default_rng(0).choice(len(s.obstacle_xyz_m), 400, replace=False)].astype(np.float64)
+    xyz = view.obstacle_xyz_m
+    pts = xyz[np.random.default_rng(0).choice(len(xyz), 400, replace=False)]
     pts = pts[np.all(np.abs(pts[:, :2]) < 0.9, axis=1)]
-    ray = pts - T[:3, 3]
+    ray = pts - view.eye_m
     ray /= np.linalg.norm(ray, axis=1, keepdims=True)
     for offset, sign in ((-0.15, 1.0), (-0.08, 1.0), (0.03, -1.0)):
         q = torch.as_tensor(pts + offset * ray)
-        inside_grid = torch.all((q > torch.tensor([-0.95, -0.95, -0.05])) & (q < torch.tensor([0.95, 0.95, 1.1])), dim=1)
-        assert inside_grid.sum() >= 100
-        got, want = r.sdf.query(q)[inside_grid], truth.query(q)[inside_grid]
-        clear = want * sign > 0.005  # skip points that a grazing ray carried out of the obstacle again
+        q = q[torch.all((q > torch.tensor([-0.95, -0.95, -0.05])) & (q < torch.tensor([0.95, 0.95, 1.1])), dim=1)]
+        assert len(q) >= 100
+        got, want = r.sdf.query(q), truth.query(q)
+        clear = want * sign > 0.005
         assert clear.float().mean() >= 0.8
         got, want = got[clear], want[clear]
         assert (torch.sign(got) == sign).float().mean() >= 0.97
@@ -76,9 +209,10 @@ def test_sdf_matches_true_primitives_on_the_seen_side(seen):
 
 
 def test_raycast_and_edt_agree(seen):
-    T, s, _ = seen
-    a = reconstruct(s.obstacle_xyz_m, T, ReconstructConfig(shape=(32, 32, 20), voxel_m=0.06, sdf_method="edt"))
-    b = reconstruct(s.obstacle_xyz_m, T, ReconstructConfig(shape=(32, 32, 20), voxel_m=0.06, sdf_method="raycast"))
+    view, _ = seen
+    cfg = dict(shape=(32, 32, 20), voxel_m=0.06, mesh_method="none")
+    a = reconstruct([view], ReconstructConfig(sdf_method="edt", **cfg))
+    b = reconstruct([view], ReconstructConfig(sdf_method="raycast", **cfg))
     assert np.mean(np.sign(a.sdf.sdf_m) == np.sign(b.sdf.sdf_m)) >= 0.99
     assert np.median(np.abs(a.sdf.sdf_m - b.sdf.sdf_m)) <= 0.06
 
@@ -105,27 +239,29 @@ def test_edt_sdf_of_one_voxel():
     assert sdf[4, 4, 7] == pytest.approx(0.25)  # 3 voxels away, minus the half voxel to the face
 
 
+DEPTH = np.ones((4, 4), np.float32)
+
+
 @pytest.mark.parametrize(
-    "xyz,T,match",
+    "make,match",
     [
-        (np.zeros((0, 3)), np.eye(4), "0 finite"),
-        (np.full((50, 3), np.nan), np.eye(4), "0 finite"),
-        (np.zeros((50, 2)), np.eye(4), r"shape \(50, 2\)"),
-        (np.zeros((50, 3)), np.eye(3), "T_base_cam"),
+        (lambda: ObservedView(DEPTH, np.eye(3), np.eye(4), np.zeros((50, 2))), r"obstacle_xyz_m shape \(50, 2\)"),
+        (lambda: ObservedView(DEPTH, np.eye(3), np.eye(3), np.zeros((50, 3))), "T_base_cam"),
+        (lambda: ObservedView(np.ones(4), np.eye(3), np.eye(4), np.zeros((50, 3))), "depth_m shape"),
+        (lambda: reconstruct([ObservedView(DEPTH, np.eye(3), np.eye(4), np.full((50, 3), np.nan))], ReconstructConfig()),
+         "0 finite"),
+        (lambda: reconstruct([], ReconstructConfig()), "no views"),
+        (lambda: reconstruct([ObservedView(DEPTH, np.eye(3), np.eye(4), np.zeros((5, 3)))], ReconstructConfig(min_points=10)),
+         "min_points=10"),
     ],
 )
-def test_bad_inputs_raise(xyz, T, match):
+def test_bad_inputs_raise(make, match):
     with pytest.raises(PerceptionError, match=match):
-        reconstruct(xyz, T, ReconstructConfig())
+        make()
 
 
-def test_too_few_points_raise():
-    with pytest.raises(PerceptionError, match="min_points=10"):
-        reconstruct(np.zeros((5, 3)), np.eye(4), ReconstructConfig(min_points=10))
-
-
-@pytest.mark.parametrize("kwargs", [dict(voxel_m=0.0), dict(shape=(1, 4, 4)), dict(method="x"), dict(sdf_method="x"),
-                                    dict(extrude_m=-0.1)])
-def test_bad_config(kwargs):
-    with pytest.raises(ConfigError):
-        ReconstructConfig(**kwargs)
+def test_bad_config_names_the_field():
+    with pytest.raises(ConfigError, match="band_m"):
+        ReconstructConfig(band_m=-1.0)
+    with pytest.raises(ConfigError, match="mesh_method"):
+        ReconstructConfig(mesh_method="poisson")

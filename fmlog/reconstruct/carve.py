@@ -1,0 +1,57 @@
+"""Space the observations prove free: voxels in front of every camera's measured depth, and the robot's own volume.
+
+Works on the reconstruction grid's voxel centres (P = X * Y * Z, flat, x slowest). A voxel is free
+along a view when its corners and centre all lie in front of the depth measured at the pixels they
+project to. Pixels with no return (+inf) are empty all along their ray; NaN / <= 0 pixels prove nothing.
+"""
+
+from __future__ import annotations
+
+import functools
+import numpy as np
+
+from fmlog.reconstruct.views import ObservedView
+
+
+@functools.lru_cache(maxsize=8)
+def voxel_centres(origin_m: tuple, voxel_m: float, shape: tuple) -> np.ndarray:
+    """(X * Y * Z, 3) float64 [m] voxel centres, x slowest (read-only, cached per grid)."""
+    axes = [origin_m[i] + (np.arange(n) + 0.5) * voxel_m for i, n in enumerate(shape)]
+    out = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    out.setflags(write=False)
+    return out
+
+
+_CORNERS = np.array([[i, j, k] for i in (-0.5, 0.5) for j in (-0.5, 0.5) for k in (-0.5, 0.5)] + [[0.0, 0.0, 0.0]])
+
+
+def free_along_view(view: ObservedView, centres_m: np.ndarray, voxel_m: float, margin_m: float = 0.005) -> np.ndarray:
+    """(P,) bool: voxels whose 8 corners and centre all project into the image and lie more than
+    margin_m in front of the depth measured at their own pixel (so a voxel that a seen surface
+    passes through, or that straddles an object's silhouette, is not carved)."""
+    depth = view.depth_m.astype(np.float32, copy=True)
+    depth[~(depth > 0)] = 0.0  # NaN and <= 0 carve nothing; +inf (no return) carves the whole ray
+    H, W = depth.shape
+    free = np.ones(len(centres_m), dtype=bool)
+    for offset in _CORNERS:
+        u, v, z = view.project(centres_m + offset * voxel_m)
+        inside = (z > 0.0) & (u >= 0) & (u < W) & (v >= 0) & (v < H)
+        free &= inside
+        idx = np.flatnonzero(free)
+        free[idx] = z[idx] + margin_m < depth[v[idx], u[idx]]
+    return free
+
+
+def robot_volume(spheres: np.ndarray, clearance_m: float, origin_m, voxel_m: float, shape) -> np.ndarray:
+    """(X, Y, Z) bool: voxels whose centre lies within radius + clearance_m of any sphere (K, 4) [m] (xyz, radius)."""
+    out = np.zeros(shape, dtype=bool)
+    origin, dims = np.asarray(origin_m, dtype=np.float64), np.asarray(shape)
+    for c, r in zip(spheres[:, :3], spheres[:, 3] + clearance_m):
+        lo = np.clip(np.floor((c - r - origin) / voxel_m).astype(int), 0, dims)
+        hi = np.clip(np.ceil((c + r - origin) / voxel_m).astype(int) + 1, 0, dims)
+        if np.any(hi <= lo):
+            continue
+        axes = [origin[i] + (np.arange(lo[i], hi[i]) + 0.5) * voxel_m - c[i] for i in range(3)]
+        d2 = axes[0][:, None, None] ** 2 + axes[1][None, :, None] ** 2 + axes[2][None, None, :] ** 2
+        out[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]] |= d2 <= r * r
+    return out
