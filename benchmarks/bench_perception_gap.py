@@ -31,6 +31,7 @@ it runs unchanged against older code (`PYTHONPATH=<old checkout>`).
 from __future__ import annotations
 
 import argparse
+import inspect
 import json
 import math
 import time
@@ -170,7 +171,12 @@ def measure_problem(env: int, seed: int, initializers: dict, cameras: int, overr
     from fmlog.render import RenderConfig
     from fmlog.scene import sample_problem
 
-    problem = sample_problem(env, seed)
+    if "in_collision" in inspect.signature(sample_problem).parameters:  # newer sampler: rejects colliding poses
+        from fmlog.check import configs_in_collision
+
+        problem = sample_problem(env, seed, in_collision=configs_in_collision)
+    else:
+        problem = sample_problem(env, seed)
     seeds = StageSeeds.derive(problem_seed(env, seed))
     cfg = PlanConfig(render=RenderConfig(width=160, height=120, num_cameras=max(1, cameras)))
     if cameras > 1:

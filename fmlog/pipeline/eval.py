@@ -44,6 +44,7 @@ class EvalConfig:
     checkpoint_dir: str | None = None
     render: RenderConfig = RenderConfig(width=160, height=120, num_cameras=1)
     record_stride: int = 25
+    cameras: int = 1  # views fused by the reconstruction (1 = the paper's setting)
     device: str = "cpu"
 
     def __post_init__(self):
@@ -71,7 +72,8 @@ class EvalConfig:
 
     def plan_config(self, init: str) -> PlanConfig:
         return PlanConfig(init=init, num_seeds=self.num_seeds, iterations=max(self.budgets), camera=0,
-                          checkpoint_dir=self.checkpoint_dir, device=self.device, record_stride=self.record_stride,
+                          perception_cameras=self.cameras, checkpoint_dir=self.checkpoint_dir, device=self.device,
+                          record_stride=self.record_stride,
                           render=self.render)
 
 

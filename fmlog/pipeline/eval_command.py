@@ -28,6 +28,8 @@ def add_arguments(p) -> None:
                    help="at most N problems per split, the first N by sha256(problem_id) (0 = all)")
     p.add_argument("--checkpoints", default=None, help="folder with fm/ and transformer/ (default: shipped)")
     p.add_argument("--out", required=True, help="evaluation folder, e.g. recordings/eval/<run>/")
+    p.add_argument("--cameras", type=int, default=1,
+                   help="views fused by the reconstruction, 1..6 (default 1, the paper's setting)")
     p.add_argument("--workers", type=int, default=1)
     from fmlog.pipeline.generate_command import add_backend_arguments
 
@@ -104,10 +106,12 @@ def run(args) -> int:
     info = dataset_info(args.data)
     r = info.get("preset", {}).get("render", {})
     render = RenderConfig(width=int(r.get("width", 160)), height=int(r.get("height", 120)), num_cameras=1)
+    if not 1 <= args.cameras <= 6:
+        raise ConfigError(f"--cameras {args.cameras}: allowed 1..6")
     config = EvalConfig(inits=tuple(x.strip() for x in args.inits.split(",") if x.strip()),
                         budgets=_ints(args.iters, "--iters"), splits=tuple(x.strip() for x in args.splits.split(",")),
                         num_seeds=args.seeds, limit_per_env=args.limit, max_per_split=args.max_per_split,
-                        checkpoint_dir=args.checkpoints, render=render)
+                        checkpoint_dir=args.checkpoints, render=render, cameras=args.cameras)
     from fmlog.pipeline.eval import load_initializers
 
     load_initializers(config)  # fail fast (unknown initializer, missing checkpoint) before any worker starts

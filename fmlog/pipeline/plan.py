@@ -64,7 +64,7 @@ class PlanConfig:
         _need_int(self, "record_stride", 1)
         _need_int(self, "camera", 0)
         _need_int(self, "num_goals", 1)
-        _need_int(self, "perception_cameras", 1)
+        _need_int(self, "perception_cameras", 1, 6)
         if self.camera >= self.render.num_cameras:
             raise ConfigError(f"PlanConfig.camera = {self.camera}: allowed 0..{self.render.num_cameras - 1} "
                               f"(render.num_cameras = {self.render.num_cameras})", field="PlanConfig.camera")

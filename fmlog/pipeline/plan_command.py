@@ -16,7 +16,7 @@ from fmlog.seed.registry import NAMES_HELP
 
 # PlanConfig field -> the flag that sets it (the CLI names the flag in a ConfigError about the field)
 FLAGS = {"PlanConfig.init": "--init", "PlanConfig.num_seeds": "--seeds", "PlanConfig.iterations": "--iters",
-         "PlanConfig.camera": "--camera", "PlanConfig.run_seed": "--seed",
+         "PlanConfig.camera": "--camera", "PlanConfig.perception_cameras": "--cameras", "PlanConfig.run_seed": "--seed",
          "PlanConfig.num_goals": "--goals"}
 
 
@@ -29,6 +29,8 @@ def add_arguments(p) -> None:
     p.add_argument("--out", required=True, help="run folder (e.g. recordings/<run>/)")
     p.add_argument("--seed", type=int, default=0, help="run seed for cameras, sampling and particles (default 0)")
     p.add_argument("--camera", type=int, default=0, help="which of the rendered cameras to plan from (default 0)")
+    p.add_argument("--cameras", type=int, default=1,
+                   help="views fused by the reconstruction: --camera and the next K-1 (default 1, the paper's setting)")
     p.add_argument("--checkpoints", default=None, help="folder holding fm/ and transformer/ checkpoints")
     p.add_argument("--device", default="cpu", help="cpu, cuda or auto (default cpu)")
     p.add_argument("--goal-pose", default=None, metavar="X,Y,Z,QW,QX,QY,QZ",
@@ -49,7 +51,7 @@ def run(args) -> int:
     from fmlog.scene.io import tool_pose_from_text
 
     config = PlanConfig(init=args.init, num_seeds=args.seeds, iterations=args.iters, camera=args.camera,
-                        run_seed=args.seed, checkpoint_dir=pf.check_checkpoint_dir(args.checkpoints),
+                        perception_cameras=args.cameras, run_seed=args.seed, checkpoint_dir=pf.check_checkpoint_dir(args.checkpoints),
                         device=pf.check_device(args.device), num_goals=args.goals)
     pose = tool_pose_from_text(args.goal_pose) if args.goal_pose is not None else None
     problem = load_problem(args.problem, in_collision=configs_in_collision)

@@ -1,4 +1,4 @@
-"""`plan_to_dir`: one problem planned into a run folder (problem.json, config.json, run.mcap, run.rrd).
+"""`plan_to_dir`: one problem planned into a run folder (problem.json, config.json, run.mcap, run.rrd, mesh.ply).
 
 The library half of `fmlog plan` (and of `fmlog demo` and the planning benchmark): it wires the
 recorder around `plan.perceive` / `plan.seed_and_optimize` and lays out the folder that `fmlog
@@ -13,7 +13,8 @@ from fmlog.configs import to_dict
 from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
 from fmlog.pipeline.pose_goal import plan_goals, reached_sampler_pick
 from fmlog.pipeline.rng import StageSeeds
-from fmlog.pipeline.run_dir import CONFIG_FILE, PROBLEM_FILE, RECORDING_NAME, check_run_out, staged_run_dir, write_json
+from fmlog.pipeline.run_dir import (CONFIG_FILE, MESH_FILE, PROBLEM_FILE, RECORDING_NAME, check_run_out, staged_run_dir,
+                                   write_json)
 from fmlog.scene.types import Problem
 
 
@@ -24,7 +25,9 @@ def plan_to_dir(problem: Problem, config: PlanConfig, out: Path, record: bool = 
     (`run_dir.staged_run_dir`): a failed or killed re-plan leaves the previous run as it was.
     record=False runs with a NullRecorder (for overhead measurements); problem.json and config.json
     are written either way.
+    A recorded run also holds mesh.ply, the reconstructed obstacle surface (not written with record=False).
     """
+    from fmlog.reconstruct import export_mesh
     from fmlog.record import NullRecorder, Recorder
     from fmlog.scene import save_problem
 
@@ -41,6 +44,8 @@ def plan_to_dir(problem: Problem, config: PlanConfig, out: Path, record: bool = 
                 goals = plan_goals(problem, config, rec, seeds)  # IK first: a bad pose fails before perception
                 perception = perceive(problem, config, rec, seeds,
                                       goals_rad=None if goals is None else goals.goals_rad)
+                if record and perception.mesh is not None and len(perception.mesh.faces):
+                    export_mesh(perception.mesh, stage / MESH_FILE)
                 outcome = seed_and_optimize(problem, perception, config, rec, seeds, goals=goals)
     best = outcome.verdicts[outcome.best_seed]
     return {"problem_id": problem.problem_id, "init": config.init, "success": outcome.success,
@@ -48,7 +53,8 @@ def plan_to_dir(problem: Problem, config: PlanConfig, out: Path, record: bool = 
             "best_seed": outcome.best_seed, "num_feasible": int(outcome.feasible.sum()),
             "num_seeds": int(len(outcome.feasible)), "best_verdict": best.reason,
             "times_s": {k: round(v, 6) for k, v in outcome.times_s.items()},
-            "recordings": [str(out / f"{RECORDING_NAME}{s}") for s in (".mcap", ".rrd")] if record else []}
+            "recordings": [str(out / f"{RECORDING_NAME}{s}") for s in (".mcap", ".rrd")] if record else [],
+            "mesh": str(out / MESH_FILE) if (out / MESH_FILE).exists() else None}
 
 
 def _goal_report(problem: Problem, goals, outcome) -> dict:

@@ -1,4 +1,5 @@
-"""Layout of a planning run folder (problem.json, config.json, run.mcap, run.rrd) and the checks
+"""Layout of a planning run folder (problem.json, config.json, run.mcap, run.rrd,
+mesh.ply) and the checks
 every command makes on its output path before it writes anything.
 
 A plan writes its new run beside the folder it will replace (`.<name>.partial/`) and swaps it in
@@ -22,6 +23,7 @@ PROBLEM_FILE = "problem.json"
 CONFIG_FILE = "config.json"
 RECORDING_NAME = "run"
 PARTIAL_SUFFIX = ".partial"
+MESH_FILE = "mesh.ply"  # the reconstructed obstacle surface (base frame [m]), beside the recordings
 
 
 def write_json(path: Path, data: dict) -> None:

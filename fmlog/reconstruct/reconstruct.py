@@ -119,7 +119,7 @@ def reconstruct(views: Sequence[ObservedView], config: ReconstructConfig, robot_
     if config.mesh_method == "tsdf":
         mesh, n_parts = clean_mesh(tsdf_mesh(views, config.mesh_voxel_m, config.mesh_trunc_m), config.min_component_faces)
     elif config.mesh_method == "voxels":
-        mesh, n_parts = clean_mesh(trimesh.Trimesh(*surface_mesh(occ, config.origin_m, config.voxel_m), process=False), 0)
+        mesh, n_parts = trimesh.Trimesh(*surface_mesh(occ, config.origin_m, config.voxel_m), process=False), 0
     verts, tris = mesh_arrays(mesh)
     t2 = time.perf_counter()
     if config.sdf_method == "edt":

@@ -7,6 +7,7 @@ import json
 import polars as pl
 
 from fmlog.pipeline.rows import CheckRow, PlanRow, polars_schema
+from fmlog.reconstruct import load_mesh
 from fmlog.record.read import read_arrays, read_metrics
 
 from pipeline_cli import fmlog
@@ -35,6 +36,8 @@ def test_plan_records_every_stage_and_replays_identically(tmp_path, smoke_checkp
         for col, dtype in polars_schema(row_type).items():
             assert rows.schema[col] == dtype and rows[col].null_count() == 0, col
     assert len(read_arrays(run / "run.mcap", "/optimize/iterate")) == 5  # iterations 0..4
+    mesh = load_mesh(run / "mesh.ply")  # the reconstructed surface beside the recording, as recorded
+    assert result["mesh"] == str(run / "mesh.ply") and len(mesh.faces) > 0
     replay = json.loads(fmlog("replay", run).stdout)
     assert replay["identical"] is True and replay["seeds_identical"] is True
 
