@@ -243,11 +243,14 @@ def report(rows: list[dict]) -> None:
           f"goal {fo['goal']:.2f} L of {po['goal']:.2f} L perceived")
     print(f"robot spheres at start/goal clear by > 1 cm penetrating the perceived field: {pen}/{clear} = "
           f"{100 * pen / max(clear, 1):.1f} %")
-    keys = sorted({k for r in rows for k in r["reconstruct"] if k.endswith("_s")})
-    seg = [r["segment"].get("segment_time_s", math.nan) for r in rows]
-    parts = "  ".join(f"{k.removeprefix('reconstruct_')} {1e3 * np.median([r['reconstruct'].get(k, math.nan) for r in rows]):.1f}"
-                      for k in keys)
-    total = [r["segment"].get("segment_time_s", 0) + r["reconstruct"].get("reconstruct_time_s", 0) for r in rows]
+    def unprefixed(summary: dict, stage: str) -> dict:  # older summaries prefix their keys with the stage
+        return {k.removeprefix(f"{stage}_"): v for k, v in summary.items()}
+
+    rec = [unprefixed(r["reconstruct"], "reconstruct") for r in rows]
+    seg = [unprefixed(r["segment"], "segment").get("time_s", math.nan) for r in rows]
+    keys = sorted({k for r in rec for k in r if k.endswith("_s")})
+    parts = "  ".join(f"{k} {1e3 * np.median([r.get(k, math.nan) for r in rec]):.1f}" for k in keys)
+    total = [s + r.get("time_s", 0) for s, r in zip(seg, rec)]
     print(f"perception median ms: segment {1e3 * np.nanmedian(seg):.1f}  {parts}  (segment + reconstruct: median "
           f"{1e3 * np.median(total):.1f}, p90 {1e3 * np.percentile(total, 90):.1f}, min {1e3 * np.min(total):.1f})")
 
