@@ -97,6 +97,7 @@ def run(args) -> int:
 
     pf.check_int(args.seeds, "--seeds", 1, pf.MAX_SEEDS)
     pf.check_int(args.workers, "--workers", 1, pf.MAX_WORKERS)
+    pf.check_int(args.cameras, "--cameras", 1, 6)
     for budget in _ints(args.iters, "--iters"):
         pf.check_int(budget, "--iters", 0, pf.MAX_ITERATIONS)
     pf.check_int(args.limit, "--limit", 0, pf.MAX_PROBLEMS_PER_ENV)
@@ -106,8 +107,6 @@ def run(args) -> int:
     info = dataset_info(args.data)
     r = info.get("preset", {}).get("render", {})
     render = RenderConfig(width=int(r.get("width", 160)), height=int(r.get("height", 120)), num_cameras=1)
-    if not 1 <= args.cameras <= 6:
-        raise ConfigError(f"--cameras {args.cameras}: allowed 1..6")
     config = EvalConfig(inits=tuple(x.strip() for x in args.inits.split(",") if x.strip()),
                         budgets=_ints(args.iters, "--iters"), splits=tuple(x.strip() for x in args.splits.split(",")),
                         num_seeds=args.seeds, limit_per_env=args.limit, max_per_split=args.max_per_split,

@@ -126,7 +126,8 @@ def test_a_replan_replaces_the_run_only_when_it_finished(work, tmp_path):
     assert main(["recordings", "salvage", str(tmp_path / ".A.partial")]) == 0
     assert main(PLAN + ["--problem", str(work / "p.json"), "--out", str(tmp_path / "A")]) == 0
     assert not (tmp_path / ".A.partial").exists()
-    assert sorted(p.name for p in (tmp_path / "A").iterdir()) == ["config.json", "problem.json", "run.mcap", "run.rrd"]
+    names = sorted(p.name for p in (tmp_path / "A").iterdir())
+    assert names == ["config.json", "mesh.ply", "problem.json", "run.mcap", "run.rrd"]
     from fmlog.record import read_metrics
 
     assert read_metrics(tmp_path / "A")["run"].n_unique() == 1
