@@ -41,10 +41,10 @@ LOG = "/log"
 # topic -> (MCAP schema, Rerun archetype(s), description)
 TOPICS: dict[str, tuple[str, str, str]] = {
     RUN_METADATA: ("MCAP metadata record \"fmlog\"", "TextDocument", "run id, version, git revision, resolved config; static"),
-    SCENE_PROBLEM: ("fmlog.ArrayBundle", "TextDocument", "start/goal [rad] + problem JSON (env, seed, obstacles); static"),
-    SCENE_OBSTACLES: ("foxglove.SceneUpdate", "Boxes3D, Cylinders3D, Ellipsoids3D", "true obstacle primitives; static"),
-    SCENE_ROBOT: ("foxglove.SceneUpdate", "Capsules3D", "robot collision capsules at the start configuration; static"),
-    SCENE_GOAL: ("foxglove.SceneUpdate", "Capsules3D, Points3D", "robot at the goal configuration + end-effector marker; static"),
+    SCENE_PROBLEM: ("fmlog.ArrayBundle", "TextDocument", "start/goal [rad] + problem JSON (env, seed, obstacles); per problem"),
+    SCENE_OBSTACLES: ("foxglove.SceneUpdate", "Boxes3D, Cylinders3D, Ellipsoids3D", "true obstacle primitives; per problem (Rerun: on the problem timeline)"),
+    SCENE_ROBOT: ("foxglove.SceneUpdate", "Capsules3D", "robot collision capsules at the start configuration; per problem"),
+    SCENE_GOAL: ("foxglove.SceneUpdate", "Capsules3D, Points3D", "robot at the goal configuration + end-effector marker; per problem"),
     CAMERA + "/<i>/depth": ("foxglove.RawImage (32FC1)", "DepthImage", "depth [m], (H, W) float32"),
     CAMERA + "/<i>/segmentation": ("foxglove.RawImage (32SC1)", "SegmentationImage", "class ids (H, W) int32, see SEGMENTATION_CLASSES"),
     CAMERA + "/<i>/calibration": ("foxglove.CameraCalibration", "Pinhole", "intrinsics K (3, 3), image size"),
@@ -56,7 +56,7 @@ TOPICS: dict[str, tuple[str, str, str]] = {
     SEED_TRAJECTORIES: ("fmlog.ArrayBundle", "LineStrips3D", "initializer seeds q (S, T, D) [rad] + end-effector paths"),
     OPTIMIZE_ITERATE: ("fmlog.ArrayBundle", "Scalars, LineStrips3D", "per-iteration cost (S,), cost terms, optional q; timeline opt_iter"),
     OPTIMIZE_RESULT: ("fmlog.ArrayBundle", "LineStrips3D", "optimized trajectories q (S, T, D) [rad]"),
-    IK_SOLUTIONS: ("foxglove.SceneUpdate", "Capsules3D, Arrows3D", "robot at each distinct collision-free IK solution of a goal pose (goals opaque), the asked tool pose; static"),
+    IK_SOLUTIONS: ("foxglove.SceneUpdate", "Capsules3D, Arrows3D", "robot at each distinct collision-free IK solution of a goal pose (goals opaque), the asked tool pose; per problem"),
     IK_RESULT: ("fmlog.ArrayBundle", "-", "goal pose T_base_tool (4, 4), solutions q (M, 6) [rad], errors, which are goals"),
     CHECK_VERDICT: ("fmlog.ArrayBundle", "-", "ground-truth feasibility per seed (+ budget, verdict details)"),
     PLAN_INPUTS: ("fmlog.ArrayBundle", "-", "what replay needs: start, goal, cloud (N, 4), seeds, stage seeds"),
