@@ -6,6 +6,10 @@ distance volume and extracts its zero level set by marching cubes. The result is
 `trimesh.Trimesh` (vertices in the base frame [m]): duplicate vertices merged, degenerate faces
 dropped, split into connected components of which those smaller than `min_component_faces` go.
 `export_mesh` / `load_mesh` write and read it as binary PLY.
+
+Why `VoxelBlockGrid` (open3d 0.20): the legacy `ScalableTSDFVolume` extracted no triangles from these
+views, `UniformTSDFVolume` works but costs ~10x (it allocates the whole cube); one view gives each
+voxel weight 1, so extraction needs weight_threshold < 1 (the default 3.0 extracts nothing).
 """
 
 from __future__ import annotations

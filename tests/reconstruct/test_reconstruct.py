@@ -17,7 +17,7 @@ from fmlog.robot import load_ur5e
 from fmlog.scene.types import Obstacle
 from fmlog.segment import SegmentConfig, segment
 
-ARM_AWAY = np.array([math.pi, -1.0, 1.0, -1.0, -1.57, 0.0])  # arm towards -x, out of the camera's way
+ARM_AWAY = np.array([math.pi, -1.0, 1.0, -1.0, -1.57, 0.0])  # arm towards +x, tool above the box (self-filtered)
 TABLE = Obstacle("box", (2.0, 2.0, 0.05), (0.0, 0.0, -0.025), name="table")
 BOX = Obstacle("box", (0.27, 0.3, 0.32), (0.6, 0.05, 0.16), name="box")  # +x face at x = 0.735
 EYE = np.array([1.5, 0.25, 1.0])  # 36 degrees above the box top: front and top faces both in view
