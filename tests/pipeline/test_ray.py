@@ -46,6 +46,9 @@ def test_eval_on_ray_equals_the_local_pool(smoke_dataset, tmp_path):
     fmlog(*args, "--backend", "ray", "--out", tmp_path / "ray")
     cols = ["problem_id", "init", "budget", "success", "num_feasible", "num_seeds"]
     local, ray_rows = (load_eval(tmp_path / d).select(cols).sort(cols[:3]) for d in ("local", "ray"))
-    assert local.height == 2 * 2 * 2 and local.equals(ray_rows)
+    assert local.height == 2 * 2 * 2
+    assert local.equals(ray_rows), f"local rows\n{local}\nray rows\n{ray_rows}"
     a, b = _optimized(tmp_path / "local"), _optimized(tmp_path / "ray")
-    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+    assert a.keys() == b.keys()
+    differ = [k for k in a if not np.array_equal(a[k], b[k])]
+    assert not differ, f"optimized trajectories differ for {differ}"
