@@ -9,10 +9,8 @@ are all listed, flagged.
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
-from fmlog.errors import RecordingError
 
 CHECKPOINT_KEYS = ("path", "epoch", "shipped_epoch", "selection", "dataset_hash", "git_revision")
 
@@ -20,7 +18,7 @@ CHECKPOINT_KEYS = ("path", "epoch", "shipped_epoch", "selection", "dataset_hash"
 def eval_provenance(paths_or_dir) -> dict:
     """{"datasets": [(path, hash)], "subset_rules": [...], "checkpoints": {kind: [summary]},
     "git_revisions": [...]}: the distinct values over the eval recordings (files or folders)."""
-    from fmlog.record.read import mcap_paths, read_metadata
+    from fmlog.record.read import command_metadata
 
     out = {"datasets": [], "subset_rules": [], "checkpoints": {}, "git_revisions": []}
 
@@ -28,15 +26,7 @@ def eval_provenance(paths_or_dir) -> dict:
         if v not in lst:
             lst.append(v)
 
-    for path in mcap_paths(paths_or_dir):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            try:
-                meta = read_metadata(path)
-            except RecordingError:
-                continue
-        if meta.get("command") != "eval":
-            continue
+    for _path, meta in command_metadata(paths_or_dir, "eval"):
         add(out["datasets"], (str(meta.get("data", "?")), str(meta.get("dataset_hash", "not recorded"))))
         add(out["subset_rules"], str(meta.get("subset_rule", "not recorded")))
         add(out["git_revisions"], str(meta.get("git_revision", "unknown")))

@@ -63,23 +63,14 @@ def _pathless(v):
 def check_resume(out_dir, meta: dict) -> None:
     """ConfigError if `out_dir` already holds eval recordings made from another dataset (content
     hash) or other checkpoints: their rows would mix into one table."""
-    import warnings
     from pathlib import Path
 
-    from fmlog.errors import ConfigError, RecordingError
-    from fmlog.record.read import mcap_paths, read_metadata
+    from fmlog.errors import ConfigError
+    from fmlog.record.read import command_metadata
 
     if not Path(out_dir).exists():
         return
-    for path in mcap_paths(out_dir):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            try:
-                old = read_metadata(path)
-            except RecordingError:
-                continue
-        if old.get("command") != "eval":
-            continue
+    for path, old in command_metadata(out_dir, "eval"):
         for key in ("dataset_hash", "checkpoints"):
             if key in old and _pathless(old[key]) != _pathless(meta[key]):
                 raise ConfigError(f"{path}: recorded {key} {json.dumps(old[key])[:200]} differs from this run's "

@@ -124,6 +124,22 @@ def read_metadata(path) -> dict:
     return {k: _maybe_json(v) for k, v in values.items()}
 
 
+def command_metadata(paths_or_dir, command: str):
+    """(path, metadata) of every readable recording under `paths_or_dir` written by `fmlog <command>`;
+    files whose metadata cannot be read are skipped (verify reports them)."""
+    import warnings
+
+    for path in mcap_paths(paths_or_dir):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                meta = read_metadata(path)
+            except RecordingError:
+                continue
+        if meta.get("command") == command:
+            yield path, meta
+
+
 def _prefixed(stage: str, *keys: str) -> dict[str, str]:
     return {f"{stage}_{k}": k for k in keys}
 
