@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterator
 
+from fmlog.record import mcap_records as _fast
+
 MAGIC = b"\x89MCAP0\r\n"
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_MESSAGE_INDEX = 1, 2, 3, 4, 5, 6, 7
 OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA, OP_DATA_END = 8, 0x0B, 0x0C, 0x0F
@@ -101,12 +103,22 @@ class _Summary:
     expected: int | None
 
 
+_FAST_PARSERS = {OP_CHANNEL: _fast.channel, OP_MESSAGE: _fast.message, OP_CHUNK: _fast.chunk,
+                 OP_MESSAGE_INDEX: _fast.message_index, OP_CHUNK_INDEX: _fast.chunk_index,
+                 OP_STATISTICS: _fast.statistics}
+
+
 def _u64(data, pos: int) -> int:
     return struct.unpack_from("<Q", data, pos)[0]
 
 
 def parse_record(op: int, content: bytes):
-    """One record's content -> mcap record object; raises on any inconsistency (bytes left over, short data)."""
+    """One record's content -> mcap record object; raises on any inconsistency (bytes left over, short data).
+
+    The six frequent records go through `mcap_records`' struct parsers, the rest through the library."""
+    fast = _FAST_PARSERS.get(op)
+    if fast is not None:
+        return fast(content)
     from mcap import records as R
     from mcap.data_stream import ReadDataStream
 
