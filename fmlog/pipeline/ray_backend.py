@@ -39,13 +39,16 @@ class _ShardWorker:
         torch.set_num_threads(1)
         self.work = work
         self.state = setup() if setup is not None else None
-        self.rec = Recorder(out_dir, name=shard, metadata=metadata)
+        from fmlog.pipeline.shards import ShardFiles
+
+        self.files = ShardFiles(lambda part: Recorder(out_dir, name=shard if part == 0 else f"{shard}-{part}",
+                                                      metadata=metadata))
 
     def process(self, item) -> dict:
-        return self.work(item, self.rec, self.state)
+        return self.work(item, self.files.next(), self.state)
 
     def close(self) -> bool:
-        self.rec.close()
+        self.files.close()
         return True
 
 

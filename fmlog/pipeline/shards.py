@@ -16,15 +16,44 @@ from typing import Callable
 from fmlog.errors import ConfigError, FmlogError
 
 
-def shard_recorder(out_dir, shards: list[str], k: int, metadata: dict):
-    """The Recorder of shard k: the shards of one run share one Rerun recording (their folder opens as
-    one view), and worker k numbers its problems k+1, k+1+n, ... (items are dealt out round-robin), so
-    the `problem` timeline follows the run's item order."""
+MAX_PROBLEMS_PER_SHARD = 1000
+"""Items per shard file. MCAP channel ids are 16-bit and every (topic, problem) has its own channel
+(a generate problem ~33 channels, an eval problem ~19), so one file holds at most ~2,000 generate
+problems: a worker moves on to a new file (`<shard>-1`, `<shard>-2`, ...) after this many items."""
+
+
+def shard_recorder(out_dir, shards: list[str], k: int, metadata: dict, part: int = 0):
+    """The Recorder of shard k (file `part` of it): the shards of one run share one Rerun recording
+    (their folder opens as one view), and worker k numbers its problems k+1, k+1+n, ... (items are
+    dealt out round-robin), so the `problem` timeline follows the run's item order."""
     from fmlog.record import Recorder
 
-    rec = Recorder(out_dir, name=shards[k], metadata=metadata, rerun_recording=shards[k].rsplit("-w", 1)[0])
-    rec.number_problems(k + 1, len(shards))
+    name = shards[k] if part == 0 else f"{shards[k]}-{part}"
+    rec = Recorder(out_dir, name=name, metadata=metadata, rerun_recording=shards[k].rsplit("-w", 1)[0])
+    rec.number_problems(k + 1 + part * MAX_PROBLEMS_PER_SHARD * len(shards), len(shards))
     return rec
+
+
+class ShardFiles:
+    """The recorder for each next item of one worker, starting a new file every MAX_PROBLEMS_PER_SHARD
+    items; `make(part)` opens file `part` (a Recorder)."""
+
+    def __init__(self, make: Callable):
+        self.make, self.rec, self.items, self.part = make, None, 0, 0
+
+    def next(self):
+        if self.rec is not None and self.items == MAX_PROBLEMS_PER_SHARD:
+            self.rec.close()
+            self.rec, self.items, self.part = None, 0, self.part + 1
+        if self.rec is None:
+            self.rec = self.make(self.part)
+        self.items += 1
+        return self.rec
+
+    def close(self) -> None:
+        if self.rec is not None:
+            self.rec.close()
+            self.rec = None
 
 
 def _worker(work, setup, items, out_dir: str, shards: list[str], k: int, metadata: dict, queue) -> None:
@@ -32,14 +61,15 @@ def _worker(work, setup, items, out_dir: str, shards: list[str], k: int, metadat
 
     torch.set_num_threads(1)
     parent = os.getppid()
+    files = ShardFiles(lambda part: shard_recorder(out_dir, shards, k, metadata, part))
     try:
         state = setup() if setup is not None else None
-        with shard_recorder(out_dir, shards, k, metadata) as rec:
-            for item in items:
-                if os.getppid() != parent:  # the driver died: stop, leaving a salvageable shard
-                    break
-                queue.put(work(item, rec, state))
+        for item in items:
+            if os.getppid() != parent:  # the driver died: stop, leaving a salvageable shard
+                break
+            queue.put(work(item, files.next(), state))
     finally:
+        files.close()
         queue.put(None)
 
 

@@ -18,6 +18,7 @@ from fmlog.record import foxglove as fx
 from fmlog.record import schema as own
 
 CHUNK_SIZE = 64 * 1024
+MAX_CHANNELS = 65535  # MCAP channel ids are uint16
 PROFILE = "fmlog"
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 
@@ -53,6 +54,12 @@ class McapStream:
     def _channel_id(self, topic: str, schema_name: str, problem_id: str) -> int:
         key = (topic, problem_id)
         if key not in self._channels:
+            if len(self._channels) >= MAX_CHANNELS:
+                from fmlog.errors import RecordingError
+
+                raise RecordingError(f"{self.path}: an MCAP file holds at most {MAX_CHANNELS} channels (16-bit ids) "
+                                     f"and this one has one per (topic, problem); record fewer problems per file "
+                                     f"(fmlog's shards start a new file every 1,000 problems)")
             self._channels[key] = self._writer.register_channel(
                 topic=topic, message_encoding="protobuf", schema_id=self._schema_id(schema_name),
                 metadata={"run": self.run, "problem_id": problem_id})
