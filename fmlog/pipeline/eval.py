@@ -6,6 +6,8 @@ each budget, read off the one run (the optimizer's schedule does not depend on t
 this equals separate runs; tested in tests/optimize). A problem counts as solved at a budget when
 at least one of its seeds is feasible. Results are `/metrics` rows of stage "eval" (one per
 problem x initializer x budget); `/eval/problem` marks a problem finished, so a crashed run resumes.
+A problem counts as failed for `--rrd failures` when any initializer fails it at the largest budget
+(every failure row of the tables can then be looked at in the .rrd).
 """
 
 from __future__ import annotations
@@ -147,6 +149,7 @@ def evaluate_problem(item: dict, rec, initializers: dict, config: EvalConfig) ->
             solved = _plan_every_init(problem, goals, base, rec, initializers, config, seeds)
         rec.arrays(tp.EVAL_PROBLEM, {**base, "solved": solved}, done=np.ones(1, dtype=bool))
         rec.flush()
+        rec.end_problem(failed=not all(solved.values()))
     return {**base, **{f"solved_{k}": v for k, v in solved.items()}}
 
 
@@ -197,8 +200,11 @@ def _work(item, rec, state, config: EvalConfig) -> dict:
 
 
 def evaluate(ds, config: EvalConfig, out_dir, workers: int = 1, progress: bool = True,
-             metadata: dict | None = None, backend: str = "local", address: str | None = None) -> dict:
-    """Evaluate the unfinished problems of `ds` into `out_dir`; returns counts and time."""
+             metadata: dict | None = None, backend: str = "local", address: str | None = None,
+             rrd: str = "all") -> dict:
+    """Evaluate the unfinished problems of `ds` into `out_dir`; returns counts and time.
+
+    rrd: "all" | "failures" (problems some initializer failed at the largest budget) | "none"."""
     import functools
 
     t0 = time.perf_counter()
@@ -208,6 +214,6 @@ def evaluate(ds, config: EvalConfig, out_dir, workers: int = 1, progress: bool =
     todo = [it for it in items if it["problem_id"] not in done]
     run_sharded(todo, functools.partial(_work, config=config), out_dir, "eval", dict(metadata or {}),
                 workers=workers, setup=functools.partial(load_initializers, config), progress=progress, desc="eval",
-                backend=backend, address=address)
+                backend=backend, address=address, rrd=rrd)
     return {"problems": len(items), "already_done": len(items) - len(todo), "evaluated": len(todo),
             "time_s": time.perf_counter() - t0, "config": dataclasses.asdict(config)}

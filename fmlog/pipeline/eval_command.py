@@ -1,4 +1,5 @@
-"""`fmlog eval --data recordings/<dataset>/ --splits seen,unseen --inits ... --iters 0,5,25,100 --out recordings/eval/<run>/`."""
+"""`fmlog eval --data recordings/<dataset>/ --splits seen,unseen --inits ... --iters 0,5,25,100 --out recordings/eval/<run>/
+[--rrd all|failures|none]`."""
 
 from __future__ import annotations
 
@@ -31,9 +32,10 @@ def add_arguments(p) -> None:
     p.add_argument("--cameras", type=int, default=1,
                    help="views fused by the reconstruction, 1..6 (default 1, the paper's setting)")
     p.add_argument("--workers", type=int, default=1)
-    from fmlog.pipeline.generate_command import add_backend_arguments
+    from fmlog.pipeline.generate_command import add_backend_arguments, add_rrd_argument
 
     add_backend_arguments(p)
+    add_rrd_argument(p, "failures: the problems some initializer fails at the largest budget")
     p.add_argument("--no-progress", action="store_true")
 
 
@@ -111,8 +113,13 @@ def run(args) -> int:
     check_resume(args.out, meta)
     if args.address is not None and args.backend != "ray":
         raise ConfigError(f"--address {args.address!r} needs --backend ray")
+    from fmlog.pipeline.generate_command import rrd_resume_note
+
+    note = rrd_resume_note(args.out, "eval", args.rrd)
+    if note:
+        print(note, file=sys.stderr)
     report = evaluate(ds, config, args.out, workers=args.workers, progress=not args.no_progress, metadata=meta,
-                      backend=args.backend, address=args.address)
+                      backend=args.backend, address=args.address, rrd=args.rrd)
     json.dump({k: v for k, v in report.items() if k != "config"}, sys.stdout, indent=2)
     print()
     print(f"tables: fmlog tables {args.out}", file=sys.stderr)

@@ -169,4 +169,5 @@ def generate_one(env: int, seed: int, preset: GeneratePreset, rec) -> dict:
         summary = {"env": env, "seed": seed, "kept": clouds is not None, "reason": reason, **times}
         rec.metrics("problem", summary)
         rec.flush()
+        rec.end_problem(failed=clouds is None)
     return summary

@@ -83,8 +83,11 @@ def _work(item, rec, state, preset: GeneratePreset) -> dict:
 
 
 def generate(envs, preset: GeneratePreset, out_dir, base_seed: int = 0, workers: int = 1, progress: bool = True,
-             metadata: dict | None = None, backend: str = "local", address: str | None = None) -> GenerateReport:
-    """Complete the dataset in `out_dir` for `envs` to the preset's sizes (backend: "local" or "ray")."""
+             metadata: dict | None = None, backend: str = "local", address: str | None = None,
+             rrd: str = "all") -> GenerateReport:
+    """Complete the dataset in `out_dir` for `envs` to the preset's sizes (backend: "local" or "ray").
+
+    rrd: "all" | "failures" (the problems not kept: a `/dataset/failure`) | "none"."""
     import functools
 
     t0 = time.perf_counter()
@@ -99,7 +102,7 @@ def generate(envs, preset: GeneratePreset, out_dir, base_seed: int = 0, workers:
         work = functools.partial(_work, preset=preset)
         summaries = run_sharded(items, work, out_dir, "shard", dict(metadata or {}), workers=workers,
                                 progress=progress, desc=f"generate ({preset.name})", backend=backend,
-                                address=address)
+                                address=address, rrd=rrd)
         report.new_problems += len(summaries)
     done = scan(out_dir)
     for (env, _), kept in done.items():

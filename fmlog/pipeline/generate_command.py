@@ -1,5 +1,5 @@
 """`fmlog generate --env 1..7 --problems N --seed S --out recordings/<dataset>/ --workers W --preset paper|cpu|smoke
-[--backend ray [--address ADDR]]`."""
+[--backend ray [--address ADDR]] [--rrd all|failures|none]`."""
 
 from __future__ import annotations
 
@@ -49,7 +49,30 @@ def add_arguments(p) -> None:
                         "cell with an approach direction, drawer, bin, ...), goal_rad = the sampler's IK pick")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     add_backend_arguments(p)
+    add_rrd_argument(p, "failures: the problems not kept (expert failed, infeasible or perception failed)")
     p.add_argument("--no-progress", action="store_true")
+
+
+def add_rrd_argument(p, failures: str) -> None:
+    """--rrd all|failures|none (shared by generate and eval; `failures` says what fails there)."""
+    from fmlog.record.rrd_filter import RRD_CHOICES, RRD_HELP
+
+    p.add_argument("--rrd", default="all", choices=RRD_CHOICES, help=f"{RRD_HELP}; {failures}")
+
+
+def rrd_resume_note(out, command: str, rrd: str) -> str | None:
+    """A line for stderr when `out` already holds `command` shards recorded with another --rrd: a resume
+    works (the MCAP holds every problem whatever the choice; each shard's metadata says its own), but the
+    folder's .rrd files then follow more than one rule."""
+    from fmlog.record.read import command_metadata
+
+    if not Path(out).exists():
+        return None
+    old = sorted({str(meta.get("rrd", "all")) for _, meta in command_metadata(out, command)} - {rrd})
+    if not old:
+        return None
+    return (f"note: {out} holds shards recorded with --rrd {', '.join(old)}; the shards of this run use --rrd {rrd} "
+            "(the MCAP holds every problem either way)")
 
 
 def add_backend_arguments(p) -> None:
@@ -92,8 +115,12 @@ def run(args) -> int:
     write_json(info, meta)
     if args.address is not None and args.backend != "ray":
         raise ConfigError(f"--address {args.address!r} needs --backend ray")
+    note = rrd_resume_note(out, "generate", args.rrd)
+    if note:
+        print(note, file=sys.stderr)
     report = generate(envs, preset, out, base_seed=args.seed, workers=args.workers,
-                      progress=not args.no_progress, metadata=meta, backend=args.backend, address=args.address)
+                      progress=not args.no_progress, metadata=meta, backend=args.backend, address=args.address,
+                      rrd=args.rrd)
     summary = report.summary()
     if summary["kept"]:
         from fmlog.pipeline.dataset import content_hash, load_dataset

@@ -31,7 +31,7 @@ def _import_ray():
 class _ShardWorker:
     """One worker: its own recorder shard, its setup state, items one at a time."""
 
-    def __init__(self, work, setup, out_dir: str, shard: str, metadata: dict):
+    def __init__(self, work, setup, out_dir: str, shard: str, metadata: dict, rrd: str = "all"):
         import torch
 
         from fmlog.record import Recorder
@@ -42,7 +42,7 @@ class _ShardWorker:
         from fmlog.pipeline.shards import ShardFiles
 
         self.files = ShardFiles(lambda part: Recorder(out_dir, name=shard if part == 0 else f"{shard}-{part}",
-                                                      metadata=metadata))
+                                                      metadata=metadata, rrd=rrd))
 
     def process(self, item) -> dict:
         return self.work(item, self.files.next(), self.state)
@@ -70,13 +70,13 @@ def _init(ray, workers: int, address: str | None) -> bool:
 
 
 def run_ray(items: list, work: Callable, out_dir, shards: list[str], metadata: dict, setup: Callable | None,
-            bar, address: str | None = None) -> list[dict]:
+            bar, address: str | None = None, rrd: str = "all") -> list[dict]:
     """Process `items` on one Ray actor per shard name; returns the summaries in arrival order."""
     ray = _import_ray()
     started = _init(ray, len(shards), address)
     try:
         actor_cls = ray.remote(num_cpus=1, max_restarts=0)(_ShardWorker)
-        actors = [actor_cls.remote(work, setup, str(out_dir), shard, metadata) for shard in shards]
+        actors = [actor_cls.remote(work, setup, str(out_dir), shard, metadata, rrd) for shard in shards]
         todo = list(reversed(items))
         pending = {}
         for a in actors:

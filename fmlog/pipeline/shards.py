@@ -22,14 +22,15 @@ MAX_PROBLEMS_PER_SHARD = 1000
 problems: a worker moves on to a new file (`<shard>-1`, `<shard>-2`, ...) after this many items."""
 
 
-def shard_recorder(out_dir, shards: list[str], k: int, metadata: dict, part: int = 0):
+def shard_recorder(out_dir, shards: list[str], k: int, metadata: dict, part: int = 0, rrd: str = "all"):
     """The Recorder of shard k (file `part` of it): the shards of one run share one Rerun recording
     (their folder opens as one view), and worker k numbers its problems k+1, k+1+n, ... (items are
-    dealt out round-robin), so the `problem` timeline follows the run's item order."""
+    dealt out round-robin), so the `problem` timeline follows the run's item order. rrd: which problems
+    its .rrd holds (`Recorder`)."""
     from fmlog.record import Recorder
 
     name = shards[k] if part == 0 else f"{shards[k]}-{part}"
-    rec = Recorder(out_dir, name=name, metadata=metadata, rerun_recording=shards[k].rsplit("-w", 1)[0])
+    rec = Recorder(out_dir, name=name, metadata=metadata, rerun_recording=shards[k].rsplit("-w", 1)[0], rrd=rrd)
     rec.number_problems(k + 1 + part * MAX_PROBLEMS_PER_SHARD * len(shards), len(shards))
     return rec
 
@@ -56,12 +57,12 @@ class ShardFiles:
             self.rec = None
 
 
-def _worker(work, setup, items, out_dir: str, shards: list[str], k: int, metadata: dict, queue) -> None:
+def _worker(work, setup, items, out_dir: str, shards: list[str], k: int, metadata: dict, rrd: str, queue) -> None:
     import torch
 
     torch.set_num_threads(1)
     parent = os.getppid()
-    files = ShardFiles(lambda part: shard_recorder(out_dir, shards, k, metadata, part))
+    files = ShardFiles(lambda part: shard_recorder(out_dir, shards, k, metadata, part, rrd))
     try:
         state = setup() if setup is not None else None
         for item in items:
@@ -78,10 +79,11 @@ BACKENDS = ("local", "ray")
 
 def run_sharded(items: list, work: Callable, out_dir, prefix: str, metadata: dict, workers: int = 1,
                 setup: Callable | None = None, progress: bool = True, desc: str = "", backend: str = "local",
-                address: str | None = None) -> list[dict]:
+                address: str | None = None, rrd: str = "all") -> list[dict]:
     """Process `items` over `workers` processes (spawned; backend "local") or Ray actors (backend
     "ray", on the cluster at `address`, or a local instance of `workers` CPUs when None); returns
-    the summaries in arrival order."""
+    the summaries in arrival order. rrd: "all" | "failures" | "none", which problems the shards' .rrd
+    files hold (`work` ends each problem with `rec.end_problem(failed=...)`)."""
     from tqdm import tqdm
 
     if backend not in BACKENDS:
@@ -97,18 +99,18 @@ def run_sharded(items: list, work: Callable, out_dir, prefix: str, metadata: dic
         if backend == "ray":
             from fmlog.pipeline.ray_backend import run_ray
 
-            return run_ray(items, work, out_dir, shards, metadata, setup, bar, address)
-        return _run_local(items, work, out_dir, shards, metadata, setup, bar, desc or prefix)
+            return run_ray(items, work, out_dir, shards, metadata, setup, bar, address, rrd)
+        return _run_local(items, work, out_dir, shards, metadata, setup, bar, desc or prefix, rrd)
 
 
-def _run_local(items, work, out_dir, shards, metadata, setup, bar, desc: str) -> list[dict]:
+def _run_local(items, work, out_dir, shards, metadata, setup, bar, desc: str, rrd: str) -> list[dict]:
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")
     n = len(shards)
     queue = ctx.Queue()
     procs = [ctx.Process(target=_worker, daemon=True,
-                         args=(work, setup, items[k::n], str(out_dir), shards, k, metadata, queue))
+                         args=(work, setup, items[k::n], str(out_dir), shards, k, metadata, rrd, queue))
              for k in range(n)]
     for p in procs:
         p.start()

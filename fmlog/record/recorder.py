@@ -2,8 +2,10 @@
 
 One recorder per run writes `run_dir/<name>.mcap` (protobuf, for analysis) and
 `run_dir/<name>.rrd` (for the Rerun viewer) under the same topic names (see `TOPICS`). Messages
-carry the run id and the current problem id (`set_problem`). `NullRecorder` has the same API and
-does nothing, for overhead measurements and for runs that record nothing.
+carry the run id and the current problem id (`set_problem`). `rrd="failures"` keeps in the .rrd
+only the problems the pipeline ends as failed (`end_problem`), `rrd="none"` writes no .rrd
+(`fmlog.record.rrd_filter`). `NullRecorder` has the same API and does nothing, for overhead
+measurements and for runs that record nothing.
 """
 
 from __future__ import annotations
@@ -37,17 +39,23 @@ class Recorder:
 
     metadata: resolved config, seeds, ... (JSON-able); version, git revision and run id are added.
     compression: MCAP chunk compression, "lz4" (default: a fraction of zstd's CPU time) | "zstd" | "none".
+    rrd: which problems the .rrd holds, "all" | "failures" | "none" (`fmlog.record.rrd_filter`);
+    rerun=False is rrd="none". The choice is added to the metadata under "rrd".
     """
 
     def __init__(self, run_dir, name: str = "run", metadata: dict | None = None, mcap: bool = True,
-                 rerun: bool = True, compression: str = "lz4", rerun_recording: str | None = None):
+                 rerun: bool = True, compression: str = "lz4", rerun_recording: str | None = None,
+                 rrd: str = "all"):
+        from fmlog.record.rrd_filter import check_rrd
+
+        rrd = check_rrd(rrd) if rerun else "none"
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         meta = dict(metadata or {})
         self.run = str(meta.pop("run_id", None) or
                        f"{name}-{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:6]}")
         self.metadata = {"run": self.run, "fmlog_version": fmlog.__version__, "git_revision": git_revision(),
-                         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(), **meta}
+                         "created": _dt.datetime.now(_dt.timezone.utc).isoformat(), **meta, "rrd": rrd}
         self.problem_id = ""
         self._stage_index, self._stage = 0, ""
         self._stage_t0, self._stage_rows = 0.0, 0
@@ -55,7 +63,7 @@ class Recorder:
         self._problem_index, self._problem_first, self._problem_step = 0, 1, 1
         self._last_t = 0
         self._closed = False
-        self._mcap = self._rerun = None
+        self._mcap = self._rerun = self._held = None
         for existing in (self.run_dir / f"{name}.mcap", self.run_dir / f"{name}.rrd"):
             if existing.exists():
                 raise RecordingError(f"{existing} exists; pick another run name or directory")
@@ -65,11 +73,15 @@ class Recorder:
             self._mcap = McapStream(self.run_dir / f"{name}.mcap", self.run, compression=compression)
             self._mcap.metadata("fmlog", {k: v if isinstance(v, str) else json.dumps(v, default=str)
                                           for k, v in self.metadata.items()})
-        if rerun:
+        if rrd != "none":
             from fmlog.record.rerun_stream import RerunStream
 
             self._rerun = RerunStream(self.run_dir / f"{name}.rrd", self.run, self.metadata, rerun_recording)
             self._rerun.set_time(tp.TIMELINE_STAGE, 0)
+            if rrd == "failures":
+                from fmlog.record.rrd_filter import HeldRerun
+
+                self._rerun = self._held = HeldRerun(self._rerun)
 
     # ---- plumbing ---------------------------------------------------------------------------
     @property
@@ -126,6 +138,12 @@ class Recorder:
         if self._rerun is not None:
             self._rerun.new_problem(self._problem_index)
         return _Restore(self, prev)
+
+    def end_problem(self, failed: bool) -> None:
+        """The pipeline's word on the problem `set_problem` started: with rrd="failures" its Rerun calls
+        (held since then) are written if it `failed`, else dropped; a no-op for "all" and "none"."""
+        if self._held is not None:
+            self._held.end_problem(keep=bool(failed))
 
     def scene(self, problem) -> None:
         """The problem's scene (per problem in Rerun, on the `problem` timeline): /scene/problem, /scene/obstacles, /scene/robot (start), /scene/goal."""
@@ -339,6 +357,7 @@ class NullRecorder:
         return _Restore(self, self.problem_id)
 
     def number_problems(self, first: int, step: int = 1) -> None: ...
+    def end_problem(self, failed: bool) -> None: ...
 
     def scene(self, problem) -> None: ...
     def ik_solutions(self, T_base_tool, q_rad, goal_index, position_error_m, rotation_error_rad, attrs=None) -> None: ...

@@ -116,6 +116,7 @@ class RerunStream:
                 self.rec.log(root, rr.Clear(recursive=True))
 
     def scene(self, problem) -> None:
+        self.rec.log(tp.SCENE_PROBLEM, rr.TextDocument(problem.problem_id))  # which problem the view shows
         obs = problem.obstacles
         for kind in ("box", "cylinder", "sphere"):
             sel = [o for o in obs if o.kind == kind]
