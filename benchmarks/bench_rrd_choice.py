@@ -5,8 +5,8 @@ alternated, as subprocesses, side by side in one benchmark run.
         --inits linear-batch --iters 0,25 --workers 1
 
 Everything after `--` is the fmlog command line, minus `--rrd`, `--out` and `--no-progress` (added
-here; each run writes into a fresh temporary folder). Prints, per choice, the median over rounds of
-the process tree's CPU time (user + sys of the command and its worker processes, Rerun's threads
+here; each run writes into a fresh temporary folder). Prints, per choice, the median (and the
+minimum: contention on a shared machine only adds) over rounds of the process tree's CPU time (user + sys of the command and its worker processes, Rerun's threads
 included; load-independent where the machine is shared) and wall time, the ratio to `all`, the
 problems the .rrd holds and its bytes. CPU includes the fixed start-up (imports, model loading),
 so the per-problem saving is also printed. A figure-printing script, not a test.
@@ -68,12 +68,14 @@ def main() -> None:
            for c in CHOICES}
     base = med["all"]
     print(f"fmlog {' '.join(command)}  ({args.rounds} rounds, alternated; median)")
-    print(f"{'--rrd':<9} {'cpu [s]':>8} {'vs all':>7} {'saved/problem [s]':>18} {'wall [s]':>9} {'vs all':>7} {'.rrd [MB]':>10}")
+    low = {c: min(x["cpu_s"] for x in runs[c]) for c in CHOICES}
+    print(f"{'--rrd':<9} {'cpu [s]':>8} {'vs all':>7} {'saved/problem [s]':>18} {'min cpu [s]':>12} {'vs all':>7} "
+          f"{'wall [s]':>9} {'vs all':>7} {'.rrd [MB]':>10}")
     for c in CHOICES:
         m = med[c]
         saved = (base["cpu_s"] - m["cpu_s"]) / max(m["problems"], 1)
-        print(f"{c:<9} {m['cpu_s']:8.2f} {m['cpu_s'] / base['cpu_s']:7.3f} {saved:18.3f} {m['wall_s']:9.2f} "
-              f"{m['wall_s'] / base['wall_s']:7.3f} {m['rrd_bytes'] / 1e6:10.2f}")
+        print(f"{c:<9} {m['cpu_s']:8.2f} {m['cpu_s'] / base['cpu_s']:7.3f} {saved:18.3f} {low[c]:12.2f} "
+              f"{low[c] / low['all']:7.3f} {m['wall_s']:9.2f} {m['wall_s'] / base['wall_s']:7.3f} {m['rrd_bytes'] / 1e6:10.2f}")
 
 
 if __name__ == "__main__":
