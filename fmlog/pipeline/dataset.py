@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from fmlog.errors import RecordingError
-from fmlog.pipeline.presets import split_of
 from fmlog.record import topics as tp
 
 SPLITS = ("train", "val", "unseen")
@@ -88,31 +87,53 @@ def dataset_info(folder) -> dict:
     return info
 
 
-def _expert_bundles(path) -> tuple[list, list[str]]:
-    """Every /dataset/expert bundle of one file and the texts of the warnings reading it raised."""
+_ARRAYS = ("trajectory_rad", "start_rad", "goal_rad", "clouds")
+
+
+@dataclass
+class _FileRows:
+    """The /dataset/expert problems of one file, stacked: what a reader process sends back (a few large
+    arrays pickle ~50x faster than a thousand bundles)."""
+
+    problem_id: list
+    env: list
+    seed: list
+    problems: list
+    arrays: dict  # name -> (m, ...) stacked, or None for a file without problems
+    warnings: list
+
+
+def _read_file(path) -> _FileRows:
+    """Every /dataset/expert bundle of one file, stacked, with the texts of the warnings reading it raised."""
     from fmlog.record.read import iter_bundles
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         bundles = list(iter_bundles([path], tp.DATASET_EXPERT))
-    return bundles, [str(w.message) for w in caught]
+    arrays = {k: np.stack([b.arrays[k] for b in bundles]) for k in _ARRAYS} if bundles else None
+    return _FileRows([b.attrs["problem_id"] for b in bundles], [int(b.attrs["env"]) for b in bundles],
+                     [int(b.attrs["seed"]) for b in bundles], [b.attrs["problem"] for b in bundles], arrays,
+                     [str(w.message) for w in caught])
 
 
-def _read_files(paths: list, workers: int) -> list[tuple[list, list[str]]]:
-    """`_expert_bundles` of every file, in file order; over `workers` processes when that pays."""
+def _read_files(paths: list, workers: int) -> list[_FileRows]:
+    """`_read_file` of every file, in file order; over `workers` processes when that pays."""
     if workers <= 1 or len(paths) < 2 or sum(p.stat().st_size for p in paths) < PARALLEL_MIN_BYTES:
-        return [_expert_bundles(p) for p in paths]
+        return [_read_file(p) for p in paths]
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
+    big_first = sorted(range(len(paths)), key=lambda i: -paths[i].stat().st_size)  # balance the workers
     with ProcessPoolExecutor(min(workers, len(paths)), mp_context=mp.get_context("spawn")) as pool:
-        return list(pool.map(_expert_bundles, paths))
+        done = dict(zip(big_first, pool.map(_read_file, [paths[i] for i in big_first])))
+    return [done[i] for i in range(len(paths))]
 
 
 def load_dataset(folder, val_fraction: float | None = None, workers: int = 1) -> ExpertDataset:
     """Read a dataset folder written by `fmlog generate` (val_fraction: the preset's by default).
 
     workers > 1 reads the shard files in that many processes (folders over PARALLEL_MIN_BYTES)."""
+    from fmlog.pipeline.presets import split_of  # here: a reader process need not import torch and pybullet
     from fmlog.record.read import mcap_paths
 
     folder = Path(folder)
@@ -121,33 +142,39 @@ def load_dataset(folder, val_fraction: float | None = None, workers: int = 1) ->
     if val_fraction is None:
         val_fraction = float(dataset_info(folder).get("preset", {}).get("val_fraction", 0.2))
     t0 = time.perf_counter()
-    seen, rows = set(), []
-    for bundles, messages in _read_files(mcap_paths(folder), workers):
-        for b in bundles:
-            pid = b.attrs["problem_id"]
-            if pid in seen:
-                continue
-            seen.add(pid)
-            rows.append(b)
-        for m in messages:
+    seen, pids, envs, seeds, problems, parts = set(), [], [], [], [], {k: [] for k in _ARRAYS}
+    for rows in _read_files(mcap_paths(folder), workers):
+        keep = []
+        for j, pid in enumerate(rows.problem_id):
+            if pid not in seen:  # first occurrence wins
+                seen.add(pid)
+                keep.append(j)
+        if keep:
+            pids += [rows.problem_id[j] for j in keep]
+            envs += [rows.env[j] for j in keep]
+            seeds += [rows.seed[j] for j in keep]
+            problems += [rows.problems[j] for j in keep]
+            every = len(keep) == len(rows.problem_id)
+            for k in _ARRAYS:
+                parts[k].append(rows.arrays[k] if every else rows.arrays[k][keep])
+        for m in rows.warnings:
             if "unfinished" not in m and ".part" not in m:
                 warnings.warn(m, stacklevel=2)
-    if not rows:
+    if not pids:
         raise RecordingError(f"{folder}: no {tp.DATASET_EXPERT} problems in its recordings; run `fmlog generate --out {folder}`")
-    env = np.array([int(b.attrs["env"]) for b in rows])
-    seed = np.array([int(b.attrs["seed"]) for b in rows])
-    split = np.empty(len(rows), dtype=object)
+    env, seed = np.array(envs), np.array(seeds)
+    split = np.empty(len(pids), dtype=object)
     for e in np.unique(env):
         idx = np.flatnonzero(env == e)
         order = idx[np.argsort(seed[idx], kind="stable")]
         for rank, i in enumerate(order):
             split[i] = split_of(int(e), rank, len(order), val_fraction)
+    cat = {k: parts[k][0] if len(parts[k]) == 1 else np.concatenate(parts[k]) for k in _ARRAYS}
     return ExpertDataset(
-        problem_id=np.array([b.attrs["problem_id"] for b in rows]), env=env, seed=seed, split=split.astype(str),
-        trajectories_rad=np.stack([b.arrays["trajectory_rad"] for b in rows]).astype(np.float32, copy=False),
-        start_rad=np.stack([b.arrays["start_rad"] for b in rows]), goal_rad=np.stack([b.arrays["goal_rad"] for b in rows]),
-        clouds=np.stack([b.arrays["clouds"] for b in rows]).astype(np.float32, copy=False),
-        problems=[b.attrs["problem"] for b in rows], read_time_s=time.perf_counter() - t0)
+        problem_id=np.array(pids), env=env, seed=seed, split=split.astype(str),
+        trajectories_rad=cat["trajectory_rad"].astype(np.float32, copy=False), start_rad=cat["start_rad"],
+        goal_rad=cat["goal_rad"], clouds=cat["clouds"].astype(np.float32, copy=False),
+        problems=problems, read_time_s=time.perf_counter() - t0)
 
 
 def to_frame(ds: ExpertDataset):
