@@ -45,6 +45,7 @@ def main() -> None:
 
     rcfg, scfg = RenderConfig(width=args.width, height=args.height), SegmentConfig()
     timed = {"old": ReconstructConfig(method="extrude", mesh_method="voxels"), "new": ReconstructConfig(),
+             "new, 2 cm mesh": ReconstructConfig(mesh_voxel_m=0.02, mesh_trunc_m=0.04),
              "new, no mesh": ReconstructConfig(mesh_method="none")}
     stats: dict[int, dict[str, list]] = defaultdict(lambda: defaultdict(list))
     for env in args.families:

@@ -41,8 +41,8 @@ class ReconstructConfig:
     robot_clearance_m: float = 0.03  # the robot's spheres are cleared this much beyond their radius (one voxel)
     sdf_method: str = "edt"
     mesh_method: str = "tsdf"
-    mesh_voxel_m: float = 0.02
-    mesh_trunc_m: float = 0.04
+    mesh_voxel_m: float = 0.03
+    mesh_trunc_m: float = 0.06
     min_component_faces: int = 20
     min_points: int = 1
 
