@@ -1,15 +1,15 @@
 #!/usr/bin/env bash
 # The commands that made the shipped checkpoints (fmlog/seed/checkpoints/{fm,transformer}) and the
 # README's result tables: the paper-size expert dataset, both learned initializers at the `cpu`
-# model size trained on it side by side (one thread each, <= 45 min each on 2 cores, early stopping
+# model size trained on it side by side (one thread each; 27.6 min FM, 57.5 min Transformer on 2 cores; early stopping
 # on seen-validation loss, the best-validation epoch shipped), then the evaluation OF THE SHIPPED
-# CHECKPOINTS on a fixed subset of the validation split and the tables.
-#   pipelines/ship_cpu_on_paper.sh [stage: all|data|train|eval|tables] [MAX_PER_SPLIT] [WORKERS]
+# CHECKPOINTS on the validation split (all of it by default; MAX_PER_SPLIT = N takes the first N of each split by sha256(problem_id)) and the tables.
+#   pipelines/ship_cpu_on_paper.sh [stage: all|data|train|eval|tables] [MAX_PER_SPLIT (0 = all)] [WORKERS]
 # Every step is resumable: run the same command again after an interruption.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 STAGE=${1:-all}
-MAX=${2:-600}
+MAX=${2:-0}
 WORKERS=${3:-2}
 FMLOG=${FMLOG:-.venv/bin/fmlog}
 DATA=recordings/paper
