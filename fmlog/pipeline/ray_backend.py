@@ -39,10 +39,9 @@ class _ShardWorker:
         torch.set_num_threads(1)
         self.work = work
         self.state = setup() if setup is not None else None
-        from fmlog.pipeline.shards import ShardFiles
+        from fmlog.pipeline.shards import ShardFiles, part_name
 
-        self.files = ShardFiles(lambda part: Recorder(out_dir, name=shard if part == 0 else f"{shard}-{part}",
-                                                      metadata=metadata, rrd=rrd))
+        self.files = ShardFiles(lambda part: Recorder(out_dir, name=part_name(shard, part), metadata=metadata, rrd=rrd))
 
     def process(self, item) -> dict:
         return self.work(item, self.files.next(), self.state)

@@ -22,6 +22,11 @@ MAX_PROBLEMS_PER_SHARD = 1000
 problems: a worker moves on to a new file (`<shard>-1`, `<shard>-2`, ...) after this many items."""
 
 
+def part_name(shard: str, part: int) -> str:
+    """The file name of part `part` of a worker's shard: `<shard>`, then `<shard>-1`, `<shard>-2`, ..."""
+    return shard if part == 0 else f"{shard}-{part}"
+
+
 def shard_recorder(out_dir, shards: list[str], k: int, metadata: dict, part: int = 0, rrd: str = "all"):
     """The Recorder of shard k (file `part` of it): the shards of one run share one Rerun recording
     (their folder opens as one view), and worker k numbers its problems k+1, k+1+n, ... (items are
@@ -29,8 +34,7 @@ def shard_recorder(out_dir, shards: list[str], k: int, metadata: dict, part: int
     its .rrd holds (`Recorder`)."""
     from fmlog.record import Recorder
 
-    name = shards[k] if part == 0 else f"{shards[k]}-{part}"
-    rec = Recorder(out_dir, name=name, metadata=metadata, rerun_recording=shards[k].rsplit("-w", 1)[0], rrd=rrd)
+    rec = Recorder(out_dir, name=part_name(shards[k], part), metadata=metadata, rerun_recording=shards[k].rsplit("-w", 1)[0], rrd=rrd)
     rec.number_problems(k + 1 + part * MAX_PROBLEMS_PER_SHARD * len(shards), len(shards))
     return rec
 

@@ -122,12 +122,11 @@ def parse_record(op: int, content: bytes):
     from mcap import records as R
     from mcap.data_stream import ReadDataStream
 
-    classes = {OP_HEADER: R.Header, OP_FOOTER: R.Footer, OP_SCHEMA: R.Schema, OP_CHANNEL: R.Channel,
-               OP_CHUNK: R.Chunk, OP_MESSAGE_INDEX: R.MessageIndex, OP_CHUNK_INDEX: R.ChunkIndex,
-               OP_STATISTICS: R.Statistics, OP_METADATA: R.Metadata, OP_DATA_END: R.DataEnd,
-               0x09: R.Attachment, 0x0A: R.AttachmentIndex, 0x0D: R.MetadataIndex, 0x0E: R.SummaryOffset}
+    classes = {OP_HEADER: R.Header, OP_FOOTER: R.Footer, OP_SCHEMA: R.Schema, OP_METADATA: R.Metadata,
+               OP_DATA_END: R.DataEnd, 0x09: R.Attachment, 0x0A: R.AttachmentIndex, 0x0D: R.MetadataIndex,
+               0x0E: R.SummaryOffset}
     stream = ReadDataStream(io.BytesIO(content))
-    record = R.Message.read(stream, len(content)) if op == OP_MESSAGE else classes[op].read(stream)
+    record = classes[op].read(stream)
     if stream.count != len(content):
         raise ValueError(f"record of opcode {op} has {len(content) - stream.count} unread bytes")
     return record
