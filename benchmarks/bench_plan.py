@@ -1,9 +1,16 @@
 """Planning run recorded (MCAP + Rerun) vs unrecorded (NullRecorder), side by side.
 
-    .venv/bin/python benchmarks/bench_plan.py [--problems 6] [--repeats 2] [--init linear-batch] [--iters 25]
+    OMP_NUM_THREADS=2 .venv/bin/python benchmarks/bench_plan.py [--problems 10] [--repeats 2] [--init linear-batch]
+        [--iters 25] [--writers process,inline]
 
-Alternates recorded and unrecorded runs of the same problems (same seeds, so the same work) and
-prints per-stage medians and the overhead ratio of recording. A figure-printing script, not a test.
+Runs every problem `--repeats` times unrecorded and once per recorder writer (`Recorder(writer=)`:
+"process", the default of `fmlog plan`, and "inline"), the kinds in a rotating order so each sees the
+same machine load; same seeds, so the same planning work. Before timing, one run of each kind warms
+the process up: the first recorded run also starts the writer process and the first run imports
+open3d, and both are printed apart (that is what a one-shot `fmlog plan` pays, beside its imports).
+Prints the median, quartiles, and the overhead of recording: the ratio of medians and the median of
+the per-run ratios against the unrecorded run of the same problem and repeat. A figure-printing
+script, not a test.
 """
 
 from __future__ import annotations
@@ -14,6 +21,8 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from fmlog.check import configs_in_collision
 from fmlog.pipeline.plan import PlanConfig
 from fmlog.pipeline.plan_run import plan_to_dir
@@ -22,30 +31,52 @@ from fmlog.scene import sample_problem
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--problems", type=int, default=6)
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--problems", type=int, default=10)
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--init", default="linear-batch")
     ap.add_argument("--iters", type=int, default=25)
     ap.add_argument("--checkpoints", default=None)
+    ap.add_argument("--writers", default="process,inline", help="recorded kinds to time: process, inline")
     ap.add_argument("--device", default="cpu", help="cpu or cuda: the same code times the planner on a GPU")
     args = ap.parse_args()
+    writers = [w for w in args.writers.split(",") if w]
     config = PlanConfig(init=args.init, iterations=args.iters, checkpoint_dir=args.checkpoints, device=args.device,
                         render=RenderConfig(width=160, height=120))
-    walls = {True: [], False: []}
+    kinds = ["unrecorded", *writers]
+    walls: dict[str, dict[tuple[int, int], float]] = {k: {} for k in kinds}
     with tempfile.TemporaryDirectory() as tmp:
+        def run(problem, kind: str, name: str) -> float:
+            t0 = time.perf_counter()
+            plan_to_dir(problem, config, Path(tmp) / name, record=kind != "unrecorded",
+                        writer=kind if kind != "unrecorded" else "inline")
+            return time.perf_counter() - t0
+
+        warm = sample_problem(1, 499, in_collision=configs_in_collision)
+        first = {k: run(warm, k, f"warm-{k}") for k in kinds}
+        n = 0
         for i in range(args.problems):
             problem = sample_problem(1 + i % 7, 500 + i, in_collision=configs_in_collision)
             for r in range(args.repeats):
-                for record in ((True, False) if r % 2 == 0 else (False, True)):
-                    t0 = time.perf_counter()
-                    plan_to_dir(problem, config, Path(tmp) / f"p{i}-{r}-{record}", record=record)
-                    walls[record].append(time.perf_counter() - t0)
-    rec, bare = statistics.median(walls[True]), statistics.median(walls[False])
+                for j in range(len(kinds)):
+                    kind = kinds[(n + j) % len(kinds)]
+                    walls[kind][(i, r)] = run(problem, kind, f"p{i}-{r}-{kind}")
+                n += 1
+    bare = walls["unrecorded"]
     print(f"planning run ({args.init}, {args.iters} iterations, 6 cameras at 160x120, device {args.device}), "
-          f"{len(walls[True])} runs each")
-    print(f"  unrecorded median {bare:.3f} s   recorded (MCAP + Rerun) median {rec:.3f} s")
-    print(f"  recording overhead: {100 * (rec / bare - 1):+.1f} %  (target <= +10 %)")
+          f"{len(bare)} runs of each kind after one warm-up run each")
+    print(f"  {'kind':12s} {'median':>8s} {'p25':>8s} {'p75':>8s} {'overhead (medians)':>19s} {'overhead (paired)':>18s}"
+          f" {'first run':>10s}")
+    for kind in kinds:
+        w = np.array(list(walls[kind].values()))
+        line = f"  {kind:12s} {np.median(w):8.3f} {np.percentile(w, 25):8.3f} {np.percentile(w, 75):8.3f}"
+        if kind != "unrecorded":
+            paired = statistics.median(walls[kind][key] / bare[key] - 1 for key in bare)
+            line += f" {100 * (np.median(w) / np.median(list(bare.values())) - 1):+18.1f}% {100 * paired:+17.1f}%"
+        else:
+            line += " " * 39
+        print(line + f" {first[kind]:9.3f}s")
+    print("  target: recording overhead <= +10 % (`fmlog plan` records with writer=process)")
 
 
 if __name__ == "__main__":

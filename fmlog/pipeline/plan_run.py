@@ -18,13 +18,14 @@ from fmlog.pipeline.run_dir import (CONFIG_FILE, MESH_FILE, PROBLEM_FILE, RECORD
 from fmlog.scene.types import Problem
 
 
-def plan_to_dir(problem: Problem, config: PlanConfig, out: Path, record: bool = True) -> dict:
+def plan_to_dir(problem: Problem, config: PlanConfig, out: Path, record: bool = True, writer: str = "process") -> dict:
     """Plan `problem` into run folder `out`; returns the JSON-able result (verdict, times, recordings).
 
     The run is written in `.<out>.partial/` beside `out` and replaces `out` only when it has finished
     (`run_dir.staged_run_dir`): a failed or killed re-plan leaves the previous run as it was.
     record=False runs with a NullRecorder (for overhead measurements); problem.json and config.json
-    are written either way.
+    are written either way. writer: `Recorder(writer=)`, "process" (default: the files are encoded and
+    written by a writer process, beside the planner) or "inline".
     A recorded run also holds mesh.ply, the reconstructed obstacle surface (not written with record=False).
     """
     from fmlog.reconstruct import export_mesh
@@ -37,7 +38,7 @@ def plan_to_dir(problem: Problem, config: PlanConfig, out: Path, record: bool = 
     with staged_run_dir(out) as stage:  # the old run (if any) stays until this one has finished
         save_problem(problem, stage / PROBLEM_FILE)
         write_json(stage / CONFIG_FILE, to_dict(config))
-        rec = Recorder(stage, name=RECORDING_NAME, metadata=meta) if record else NullRecorder()
+        rec = Recorder(stage, name=RECORDING_NAME, metadata=meta, writer=writer) if record else NullRecorder()
         with rec:
             with rec.set_problem(problem.problem_id):
                 rec.scene(problem)

@@ -143,6 +143,20 @@ def capsules_update(entity_id: str, p0, p1, radii, t_ns: int, rgba, metadata: di
     return up
 
 
+def robot_update(entity_id: str, q_rad, t_ns: int, rgba, metadata: dict) -> SceneUpdate:
+    """The UR5e at q_rad (6,) [rad] as posed capsules (`capsules_update`)."""
+    from fmlog.record.geometry import robot_capsules
+
+    p0, p1, r, _ = robot_capsules(q_rad)
+    return capsules_update(entity_id, p0, p1, r, t_ns, rgba, metadata)
+
+
+def serialized(build, *args) -> bytes:
+    """build(*args).SerializeToString(): the encoder `Recorder` hands the MCAP stream, so a message is
+    built where the stream runs (in this process or in the writer process)."""
+    return build(*args).SerializeToString()
+
+
 def mesh_update(entity_id: str, vertices_m: np.ndarray, triangles: np.ndarray, t_ns: int) -> SceneUpdate:
     up = SceneUpdate()
     e = _entity(up, entity_id, t_ns, {"vertices_dtype": np.asarray(vertices_m).dtype.str,

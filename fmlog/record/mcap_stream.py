@@ -71,10 +71,17 @@ class McapStream:
         self._seq += 1
         self.num_messages += 1
 
-    def close(self) -> None:
-        """Finish (summary + index), fsync, rename `.part` to the final name."""
+    def encode_write(self, topic: str, schema_name: str, encode, args: tuple, t_ns: int, problem_id: str = "") -> None:
+        """`write` the bytes of encode(*args) (the recorder hands encoders, not bytes, so that a writer
+        process does the encoding)."""
+        self.write(topic, schema_name, encode(*args), t_ns, problem_id)
+
+    def close(self, final: bool = True) -> None:
+        """Finish (summary + index), fsync, rename `.part` to the final name (final=False: keep the
+        `.part` name, for a run that ended without closing its recorder)."""
         self._writer.finish()
         self._file.flush()
         os.fsync(self._file.fileno())
         self._file.close()
-        os.replace(self.part, self.path)
+        if final:
+            os.replace(self.part, self.path)

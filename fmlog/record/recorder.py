@@ -6,6 +6,12 @@ carry the run id and the current problem id (`set_problem`). `rrd="failures"` ke
 only the problems the pipeline ends as failed (`end_problem`), `rrd="none"` writes no .rrd
 (`fmlog.record.rrd_filter`). `NullRecorder` has the same API and does nothing, for overhead
 measurements and for runs that record nothing.
+
+The recorder stamps, validates and orders every message in the caller's thread; the encoding
+(protobuf, Arrow), compression and file writes happen in its two streams, which run here
+(`writer="inline"`) or in a writer process beside the planner (`writer="process"`, what `fmlog plan`
+uses; `fmlog.record.writer_process`). MCAP messages reach the stream as an encoder and its
+arguments, so either way the bytes are built where the stream runs.
 """
 
 from __future__ import annotations
@@ -25,6 +31,8 @@ from fmlog.record import schema as own
 from fmlog.record import topics as tp
 from fmlog.revision import git_revision
 
+WRITERS = ("inline", "process")
+
 
 def _shape(name: str, arr, ndim: int, last: int | None = None) -> np.ndarray:
     a = np.asarray(arr)
@@ -41,14 +49,20 @@ class Recorder:
     compression: MCAP chunk compression, "lz4" (default: a fraction of zstd's CPU time) | "zstd" | "none".
     rrd: which problems the .rrd holds, "all" | "failures" | "none" (`fmlog.record.rrd_filter`);
     rerun=False is rrd="none". The choice is added to the metadata under "rrd".
+    writer: where the two files are encoded and written: "inline" (in this thread) or "process" (a
+    writer process shared by this process's recorders, `fmlog.record.writer_process`: the encoding
+    runs on another core, which is what takes recording off a planning run's wall clock; `close()`
+    waits for the files). Messages are stamped, validated and ordered here either way.
     """
 
     def __init__(self, run_dir, name: str = "run", metadata: dict | None = None, mcap: bool = True,
                  rerun: bool = True, compression: str = "lz4", rerun_recording: str | None = None,
-                 rrd: str = "all"):
+                 rrd: str = "all", writer: str = "inline"):
         from fmlog.record.rrd_filter import check_rrd
 
         rrd = check_rrd(rrd) if rerun else "none"
+        if writer not in WRITERS:
+            raise RecordingError(f"Recorder.writer = {writer!r}: allowed {', '.join(WRITERS)}")
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         meta = dict(metadata or {})
@@ -67,21 +81,29 @@ class Recorder:
         for existing in (self.run_dir / f"{name}.mcap", self.run_dir / f"{name}.rrd"):
             if existing.exists():
                 raise RecordingError(f"{existing} exists; pick another run name or directory")
+        if writer == "process":
+            from fmlog.record.writer_process import StreamProxy
+
+            def build(path, factory, *args, **kwargs):
+                return StreamProxy(path, factory, path, *args, **kwargs)
+        else:
+            def build(path, factory, *args, **kwargs):
+                return factory(path, *args, **kwargs)
         if mcap:
             from fmlog.record.mcap_stream import McapStream
 
-            self._mcap = McapStream(self.run_dir / f"{name}.mcap", self.run, compression=compression)
+            self._mcap = build(self.run_dir / f"{name}.mcap", McapStream, self.run, compression=compression)
             self._mcap.metadata("fmlog", {k: v if isinstance(v, str) else json.dumps(v, default=str)
                                           for k, v in self.metadata.items()})
         if rrd != "none":
             from fmlog.record.rerun_stream import RerunStream
+            from fmlog.record.rrd_filter import held_rerun_stream
 
-            self._rerun = RerunStream(self.run_dir / f"{name}.rrd", self.run, self.metadata, rerun_recording)
+            self._rerun = build(self.run_dir / f"{name}.rrd", held_rerun_stream if rrd == "failures" else RerunStream,
+                                self.run, self.metadata, rerun_recording, flush_stages=writer == "process")
             self._rerun.set_time(tp.TIMELINE_STAGE, 0)
             if rrd == "failures":
-                from fmlog.record.rrd_filter import HeldRerun
-
-                self._rerun = self._held = HeldRerun(self._rerun)
+                self._held = self._rerun
 
     # ---- plumbing ---------------------------------------------------------------------------
     @property
@@ -92,15 +114,17 @@ class Recorder:
         self._last_t = max(time.time_ns(), self._last_t + 1)
         return self._last_t
 
-    def _write(self, topic: str, schema_name: str, data: bytes, t_ns: int | None = None) -> None:
+    def _write(self, topic: str, schema_name: str, encode, *args, t_ns: int | None = None) -> None:
+        """One MCAP message: the bytes of encode(*args), built where the stream runs (`writer`)."""
         if self._closed:
             raise RecordingError(f"recorder of run {self.run} is closed; {topic} was not written")
         if self._mcap is not None:
-            self._mcap.write(topic, schema_name, data, self._now() if t_ns is None else t_ns, self.problem_id)
+            self._mcap.encode_write(topic, schema_name, encode, args, self._now() if t_ns is None else t_ns,
+                                    self.problem_id)
 
     def _bundle(self, topic: str, attrs: dict | None, arrays: dict) -> None:
         if self._mcap is not None:
-            self._write(topic, own.ARRAY_BUNDLE, own.encode_bundle(self.run, self.problem_id, attrs, arrays))
+            self._write(topic, own.ARRAY_BUNDLE, own.encode_bundle, self.run, self.problem_id, attrs, arrays)
 
     # ---- API ----------------------------------------------------------------------------------
     @contextlib.contextmanager
@@ -148,7 +172,6 @@ class Recorder:
     def scene(self, problem) -> None:
         """The problem's scene (per problem in Rerun, on the `problem` timeline): /scene/problem, /scene/obstacles, /scene/robot (start), /scene/goal."""
         from fmlog.record import foxglove as fx
-        from fmlog.record.geometry import robot_capsules
 
         attrs = {"env": problem.env, "seed": problem.seed, "version": problem.version,
                  "problem_id": problem.problem_id,
@@ -162,16 +185,15 @@ class Recorder:
         self._bundle(tp.SCENE_PROBLEM, attrs, arrays)
         if self._mcap is not None:
             t = self._now()
-            self._write(tp.SCENE_OBSTACLES, "foxglove.SceneUpdate",
-                        fx.obstacles_update(problem.obstacles, t).SerializeToString(), t)
+            self._write(tp.SCENE_OBSTACLES, "foxglove.SceneUpdate", fx.serialized, fx.obstacles_update,
+                        problem.obstacles, t, t_ns=t)
             robots = [(tp.SCENE_ROBOT, problem.start_rad, (1.0, 0.55, 0.0, 1.0))]
             if problem.goal_rad is not None:
                 robots.append((tp.SCENE_GOAL, problem.goal_rad, (0.3, 0.85, 0.45, 0.4)))
             for topic, q, rgba in robots:
-                p0, p1, r, _ = robot_capsules(q)
-                up = fx.capsules_update(topic.rsplit("/", 1)[1], p0, p1, r, t, rgba,
-                                        {"q_rad": np.asarray(q, dtype=float).tolist()})
-                self._write(topic, "foxglove.SceneUpdate", up.SerializeToString(), t)
+                q = np.asarray(q, dtype=float)
+                self._write(topic, "foxglove.SceneUpdate", fx.serialized, fx.robot_update, topic.rsplit("/", 1)[1],
+                            q, t, rgba, {"q_rad": q.tolist()}, t_ns=t)
         if self._rerun is not None:
             self._rerun.scene(problem)
 
@@ -182,7 +204,6 @@ class Recorder:
         solutions the planner aims at. MCAP: /ik/result (arrays) + /ik/solutions (a robot per solution);
         Rerun: /ik/solutions/<m> robots (goals opaque) and the pose's axes."""
         from fmlog.record import foxglove as fx
-        from fmlog.record.geometry import robot_capsules
 
         T = _shape("T_base_tool", T_base_tool, 2, 4).astype(np.float64)
         q = _shape("q_rad", q_rad, 2, 6).astype(np.float64)
@@ -194,10 +215,9 @@ class Recorder:
         if self._mcap is not None:
             t = self._now()
             for m, qm in enumerate(q):
-                p0, p1, r, _ = robot_capsules(qm)
                 rgba = (0.25, 0.6, 1.0, 0.9) if m in goals else (0.6, 0.6, 0.7, 0.25)
-                up = fx.capsules_update(f"ik_{m}", p0, p1, r, t, rgba, {"q_rad": qm.tolist(), "goal": bool(m in goals)})
-                self._write(tp.IK_SOLUTIONS, "foxglove.SceneUpdate", up.SerializeToString(), t)
+                self._write(tp.IK_SOLUTIONS, "foxglove.SceneUpdate", fx.serialized, fx.robot_update, f"ik_{m}", qm, t,
+                            rgba, {"q_rad": qm.tolist(), "goal": bool(m in goals)}, t_ns=t)
         if self._rerun is not None:
             self._rerun.ik_solutions(T, q, goals)
 
@@ -210,13 +230,13 @@ class Recorder:
         if self._mcap is not None:
             t, frame = self._now(), f"camera_{int(i)}"
             h, w = depth_m.shape
-            self._write(tp.camera_topic(i, "pose"), "foxglove.FrameTransform",
-                        fx.frame_transform(T_base_cam, fx.BASE_FRAME, frame, t).SerializeToString(), t)
-            self._write(tp.camera_topic(i, "calibration"), "foxglove.CameraCalibration",
-                        fx.calibration(K, w, h, frame, t).SerializeToString(), t)
-            self._write(tp.camera_topic(i, "depth"), "foxglove.RawImage", fx.image(depth_m, frame, t).SerializeToString(), t)
-            self._write(tp.camera_topic(i, "segmentation"), "foxglove.RawImage",
-                        fx.image(segmentation, frame, t).SerializeToString(), t)
+            self._write(tp.camera_topic(i, "pose"), "foxglove.FrameTransform", fx.serialized, fx.frame_transform,
+                        np.asarray(T_base_cam), fx.BASE_FRAME, frame, t, t_ns=t)
+            self._write(tp.camera_topic(i, "calibration"), "foxglove.CameraCalibration", fx.serialized, fx.calibration,
+                        np.asarray(K), w, h, frame, t, t_ns=t)
+            self._write(tp.camera_topic(i, "depth"), "foxglove.RawImage", fx.serialized, fx.image, depth_m, frame, t, t_ns=t)
+            self._write(tp.camera_topic(i, "segmentation"), "foxglove.RawImage", fx.serialized, fx.image, segmentation,
+                        frame, t, t_ns=t)
         if self._rerun is not None:
             self._rerun.camera(i, depth_m, segmentation, K, T_base_cam)
 
@@ -233,7 +253,8 @@ class Recorder:
         topic = topic if camera is None else f"{topic}/{int(camera)}"
         if self._mcap is not None:
             t = self._now()
-            self._write(topic, "foxglove.PointCloud", fx.point_cloud(xyz_m, labels, fx.BASE_FRAME, t).SerializeToString(), t)
+            self._write(topic, "foxglove.PointCloud", fx.serialized, fx.point_cloud, xyz_m, np.asarray(labels),
+                        fx.BASE_FRAME, t, t_ns=t)
         if self._rerun is not None:
             self._rerun.points(topic, xyz_m, labels)
 
@@ -244,7 +265,8 @@ class Recorder:
         vertices_m, triangles = _shape("vertices_m", vertices_m, 2, 3), _shape("triangles", triangles, 2, 3)
         if self._mcap is not None:
             t = self._now()
-            self._write(topic, "foxglove.SceneUpdate", fx.mesh_update("mesh", vertices_m, triangles, t).SerializeToString(), t)
+            self._write(topic, "foxglove.SceneUpdate", fx.serialized, fx.mesh_update, "mesh", vertices_m, triangles, t,
+                        t_ns=t)
         if self._rerun is not None:
             self._rerun.mesh(topic, vertices_m, triangles)
 
@@ -293,7 +315,7 @@ class Recorder:
             self._stage_rows += 1
             summary = {**summary, "wall_time_s": time.perf_counter() - self._stage_t0, "stage_index": self._stage_index}
         if self._mcap is not None:
-            self._write(tp.METRICS, own.METRICS, own.encode_metrics(self.run, self.problem_id, stage, summary))
+            self._write(tp.METRICS, own.METRICS, own.encode_metrics, self.run, self.problem_id, stage, summary)
         if self._rerun is not None:
             self._rerun.metrics(stage, summary)
 
@@ -302,7 +324,7 @@ class Recorder:
 
         if self._mcap is not None:
             t = self._now()
-            self._write(tp.LOG, "foxglove.Log", fx.log(text, level, self.run, t).SerializeToString(), t)
+            self._write(tp.LOG, "foxglove.Log", fx.serialized, fx.log, text, level, self.run, t, t_ns=t)
         if self._rerun is not None:
             self._rerun.log(text, level)
 
@@ -315,9 +337,18 @@ class Recorder:
         if self._closed:
             return
         self._closed = True
+        errors = []
+        for s in (self._mcap, self._rerun):
+            if s is not None and hasattr(type(s), "begin_close"):  # a writer process finishes both files at once
+                s.begin_close()
         for s in (self._mcap, self._rerun):
             if s is not None:
-                s.close()
+                try:
+                    s.close()
+                except RecordingError as err:  # finish the other file before saying so
+                    errors.append(err)
+        if errors:
+            raise errors[0]
 
     def __enter__(self):
         return self

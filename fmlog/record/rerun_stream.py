@@ -77,8 +77,10 @@ class RerunStream:
     of the stage it was in (the MCAP, the system of record, keeps every message).
     """
 
-    def __init__(self, path: Path, run: str, metadata: dict, recording_id: str | None = None):
+    def __init__(self, path: Path, run: str, metadata: dict, recording_id: str | None = None,
+                 flush_stages: bool = False):
         self.path = Path(path)
+        self.flush_stages = flush_stages  # flush Rerun's batcher at every stage's end (cheap in a writer process)
         self.part = self.path.with_name(f".{self.path.name}.part")
         self.rec = rr.RecordingStream("fmlog", recording_id=recording_id or run)
         self._cameras: set[int] = set()
@@ -246,13 +248,19 @@ class RerunStream:
     def flush(self) -> None:
         """A stage ended: send what this stream buffers (iterations, the blueprint). Rerun's own batcher
         writes to the file within its flush tick (RERUN_FLUSH_TICK_SECS, 0.2 s by default), so a killed
-        run loses at most that last batch; an explicit flush per stage cost more than it bought."""
+        run loses at most that last batch. An explicit flush per stage (`flush_stages`) costs the planner
+        time when it runs in the planner's thread; in the writer process it runs beside the planner and
+        leaves less for close to wait on."""
         self._send_iterates()
         self._send_blueprint()
+        if self.flush_stages:
+            self.rec.flush()
 
-    def close(self) -> None:
+    def close(self, final: bool = True) -> None:
+        """Send what is buffered, finish the file, rename it from `.part` (final=False: keep that name)."""
         self._send_iterates()
         self._send_blueprint()
         self.rec.flush()
         self.rec.disconnect()
-        os.replace(self.part, self.path)
+        if final:
+            os.replace(self.part, self.path)

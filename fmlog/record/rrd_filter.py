@@ -75,9 +75,9 @@ class HeldRerun:
         for name, args, kwargs in held:
             getattr(self.stream, name)(*args, **kwargs)
 
-    def close(self) -> None:
+    def close(self, final: bool = True) -> None:
         self.end_problem(keep=True)
-        self.stream.close()
+        self.stream.close(final)
 
     def __getattr__(self, name):
         if name not in self._CALLS:
@@ -90,3 +90,11 @@ class HeldRerun:
             self._held.append((name, _snapshot(args), _snapshot(kwargs)))
 
         return held_or_direct
+
+
+def held_rerun_stream(path, run: str, metadata: dict, recording_id: str | None = None,
+                      flush_stages: bool = False) -> HeldRerun:
+    """A `RerunStream` at `path` wrapped in `HeldRerun` (a factory the writer process can call)."""
+    from fmlog.record.rerun_stream import RerunStream
+
+    return HeldRerun(RerunStream(path, run, metadata, recording_id, flush_stages))

@@ -4,12 +4,13 @@ Kept apart from the object API in `model.py`. The torch functions work on any de
 input has; the numpy one serves per-configuration callers (the expert's OMPL validity checks),
 where torch's per-op overhead dominates. Both build T_{i-1,i} = Rz(q_i) Tz(d_i) Tx(a_i) Rx(alpha_i)
 from the same entries (`_dh_entries`) and chain 3x4 [R | t] blocks (`_chain_3x4`).
+The torch functions import torch when called, so numpy-only users (the recording writer process,
+`fmlog.record.writer_process`) never load it.
 """
 
 from __future__ import annotations
 
 import numpy as np
-import torch
 
 from fmlog.robot.geometry import DH_A_M, DH_ALPHA_RAD, DH_D_M
 
@@ -34,6 +35,8 @@ def _chain_3x4(A, eye, stack):
 
 def dh_link_transforms_3x4(q: torch.Tensor) -> torch.Tensor:
     """Per-joint DH transforms without the constant last row. q: (..., 6) [rad] -> (..., 6, 3, 4)."""
+    import torch
+
     c = lambda v: torch.as_tensor(v, dtype=q.dtype, device=q.device)  # noqa: E731
     alpha = c(DH_ALPHA_RAD)
     entries = _dh_entries(torch.cos(q), torch.sin(q), torch.cos(alpha), torch.sin(alpha), c(DH_A_M), c(DH_D_M),
@@ -43,12 +46,16 @@ def dh_link_transforms_3x4(q: torch.Tensor) -> torch.Tensor:
 
 def _homogeneous(T_3x4: torch.Tensor) -> torch.Tensor:
     """(..., 3, 4) -> (..., 4, 4) with the last row (0, 0, 0, 1)."""
+    import torch
+
     bottom = torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=T_3x4.dtype, device=T_3x4.device)
     return torch.cat([T_3x4, bottom.expand(*T_3x4.shape[:-2], 1, 4)], dim=-2)
 
 
 def frames_3x4(q: torch.Tensor) -> torch.Tensor:
     """T_base_link without the constant last row. q: (..., 6) [rad] -> (..., 7, 3, 4), index 0 = base_link."""
+    import torch
+
     eye = torch.eye(3, 4, dtype=q.dtype, device=q.device).expand(*q.shape[:-1], 3, 4)
     return _chain_3x4(dh_link_transforms_3x4(q), eye, torch.stack)
 
@@ -79,6 +86,8 @@ def points_in_base(T_base_link: torch.Tensor, link_index: torch.Tensor, p_link_m
 
     T_base_link: (..., L, 4, 4); link_index: (K,) long; p_link_m: (K, 3) [m]  ->  (..., K, 3) [m].
     """
+    import torch
+
     T = T_base_link[..., link_index, :, :]  # (..., K, 4, 4)
     return (T[..., :3, :3] @ p_link_m.unsqueeze(-1)).squeeze(-1) + T[..., :3, 3]
 
@@ -89,6 +98,8 @@ def tool_jacobian(T_base_link: torch.Tensor) -> torch.Tensor:
     T_base_link: (..., 7, 4, 4) from `dh_frames` (or (..., 7, 3, 4))  ->  (..., 6, 6), rows
     (v [m/rad], w [rad/rad]), columns the joints; the same layout as pytorch-kinematics' `jacobian_tensor`.
     """
+    import torch
+
     z = T_base_link[..., :6, :3, 2]  # (..., 6, 3) joint axes
     p = T_base_link[..., :6, :3, 3]  # (..., 6, 3) joint origins
     p_tool = T_base_link[..., 6:7, :3, 3]  # (..., 1, 3)

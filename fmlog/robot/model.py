@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+import sys
+
 import numpy as np
-import torch
 
 from fmlog.robot import geometry as g
 from fmlog.robot.kinematics import dh_frames, dh_frames_np, points_in_base
@@ -61,7 +62,7 @@ class UR5e:
         """T_base_link of the DH frames. q: (..., 6) [rad] -> (..., 7, 4, 4); index 6 is tool0.
 
         torch in, torch out (differentiable); anything else is computed in numpy (float64)."""
-        return dh_frames(q) if isinstance(q, torch.Tensor) else dh_frames_np(q)
+        return dh_frames(q) if _is_tensor(q) else dh_frames_np(q)
 
     def fk(self, q):
         """T_base_tool0. q: (..., 6) [rad] -> (..., 4, 4)."""
@@ -69,10 +70,12 @@ class UR5e:
 
     def tool_positions(self, q):
         """tool0 positions (end-effector paths). q: (..., 6) [rad] -> (..., 3) [m]; numpy in float64."""
-        return self.fk(q if isinstance(q, torch.Tensor) else np.asarray(q, dtype=np.float64))[..., :3, 3]
+        return self.fk(q if _is_tensor(q) else np.asarray(q, dtype=np.float64))[..., :3, 3]
 
     def spheres(self, q):
         """Sphere model in the base frame. q: (..., 6) [rad] -> (..., K, 4): centre xyz [m], radius [m]."""
+        import torch
+
         qt, back = _to_torch(q)
         T = dh_frames(qt)
         idx = torch.as_tensor(self.sphere_link_index, device=qt.device)
@@ -87,7 +90,15 @@ class UR5e:
         return np.all((q >= self.joint_limits[:, 0] - tol_rad) & (q <= self.joint_limits[:, 1] + tol_rad), axis=-1)
 
 
+def _is_tensor(q) -> bool:
+    """q is a torch tensor (without importing torch: numpy-only users, like the recording writer, never load it)."""
+    torch = sys.modules.get("torch")
+    return torch is not None and isinstance(q, torch.Tensor)
+
+
 def _to_torch(q):
+    import torch
+
     if isinstance(q, torch.Tensor):
         return q, lambda t: t
     arr = np.asarray(q, dtype=np.float64)

@@ -1,0 +1,281 @@
+"""A writer process for recordings: a `Recorder(writer="process")` hands its streams to a second process.
+
+The MCAP and Rerun streams (`McapStream`, `RerunStream`) of such a recorder live in one writer
+process per Python process, started on first use and shared by every recorder after it. The
+planner's process only pickles each call (name and arguments, arrays copied as they are at the
+call); the writer replays the calls in order, so protobuf and Arrow encoding, chunk compression and
+file writes run on the other core. On two cores that is what takes recording off the planning run's
+wall clock (a writer *thread* would hold the GIL for the same Python work and save nothing).
+
+- Order and back-pressure: one pipe, one feeder thread, a queue of at most `MAX_PENDING` pickled
+  calls. A recorder that runs that far ahead of the writer waits at its next call.
+- `close()` waits until the writer has finished the stream's file (summary, index, rename) and
+  re-raises, as a `RecordingError`, any error the writer met on that stream.
+- A killed planner: the writer reads end-of-file, finishes every file it holds under its `.part`
+  name (nothing it received is lost; `fmlog recordings verify` calls it unfinished) and exits.
+- A dead writer: the recorder's next call raises a `RecordingError` naming the files and the exit code.
+
+Protocol (main -> writer), one pickled tuple per frame of an 8-byte length + payload:
+("open", sid, factory, args, kwargs) | ("call", sid, name, args, kwargs) | ("close", sid).
+Writer -> main: ("closed", sid, None | (error type name, message)).
+"""
+
+from __future__ import annotations
+
+import atexit
+import os
+import pickle
+import queue
+import struct
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+from fmlog.errors import RecordingError
+
+MAX_PENDING = 4096  # pickled calls the recorder may run ahead of the writer
+_FRAME = struct.Struct("<Q")
+_PIPE_BYTES = 1 << 20  # ask the kernel for 1 MiB pipes (F_SETPIPE_SZ); the default 64 KiB stalls on images
+
+
+def _send_frame(fd: int, payload: bytes) -> None:
+    view = memoryview(_FRAME.pack(len(payload)) + payload)
+    while view:
+        view = view[os.write(fd, view):]
+
+
+def _read_exact(stream, n: int) -> bytes | None:
+    """n bytes from a (raw or buffered) binary stream, or None at end-of-file."""
+    parts, left = [], n
+    while left:
+        data = stream.read(left)
+        if not data:
+            return None
+        parts.append(data)
+        left -= len(data)
+    return parts[0] if len(parts) == 1 else b"".join(parts)
+
+
+def _grow_pipe(fd: int) -> None:
+    try:
+        import fcntl
+
+        fcntl.fcntl(fd, 1031, _PIPE_BYTES)  # F_SETPIPE_SZ (Linux); elsewhere the default size works, slower
+    except (ImportError, OSError):
+        pass
+
+
+class WriterProcess:
+    """The main side: the child process, its pipe and the feeder thread. Use `writer()` to get the shared one."""
+
+    def __init__(self):
+        env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+        root = str(Path(__file__).resolve().parents[2])
+        env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+        self.proc = subprocess.Popen([sys.executable, "-m", "fmlog.record.writer_process"], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, env=env, bufsize=0)
+        _grow_pipe(self.proc.stdin.fileno())
+        self._queue: queue.Queue = queue.Queue(maxsize=MAX_PENDING)
+        self._lock = threading.Lock()
+        self._replies: dict[int, tuple | None] = {}
+        self._reply_ready = threading.Condition()
+        self._next_sid = 0
+        self.broken: str | None = None  # why the writer can no longer be reached
+        self._feeder = threading.Thread(target=self._feed, name="fmlog-writer-feeder", daemon=True)
+        self._reader = threading.Thread(target=self._read, name="fmlog-writer-replies", daemon=True)
+        self._feeder.start()
+        self._reader.start()
+
+    @property
+    def alive(self) -> bool:
+        return self.broken is None and self.proc.poll() is None
+
+    def _feed(self) -> None:
+        fd = self.proc.stdin.fileno()
+        while True:
+            payload = self._queue.get()
+            if payload is None:
+                return
+            try:
+                _send_frame(fd, payload)
+            except OSError as err:
+                self._broke(f"the pipe to it failed ({err.strerror or err})")
+                return
+
+    def _read(self) -> None:
+        out = self.proc.stdout
+        while True:
+            head = _read_exact(out, _FRAME.size)
+            body = head and _read_exact(out, _FRAME.unpack(head)[0])
+            if not body:
+                self._broke("it closed its reply pipe")
+                return
+            _, sid, error = pickle.loads(body)
+            with self._reply_ready:
+                self._replies[sid] = error
+                self._reply_ready.notify_all()
+
+    def _broke(self, why: str) -> None:
+        with self._reply_ready:
+            if self.broken is None:
+                code = self.proc.poll()
+                self.broken = why + (f"; it exited with code {code}" if code is not None else "")
+            self._reply_ready.notify_all()
+
+    def send(self, message: tuple) -> None:
+        if not self.alive:
+            raise RecordingError(self._dead_message())
+        self._queue.put(pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL))
+
+    def open(self, factory, args: tuple, kwargs: dict) -> int:
+        with self._lock:
+            self._next_sid += 1
+            sid = self._next_sid
+        self.send(("open", sid, factory, args, kwargs))
+        return sid
+
+    def wait_closed(self, sid: int) -> tuple | None:
+        """Block until the writer has closed stream `sid`; its error (type name, message) or None."""
+        with self._reply_ready:
+            while sid not in self._replies:
+                if self.broken is not None or self.proc.poll() is not None:
+                    raise RecordingError(self._dead_message())
+                self._reply_ready.wait(timeout=0.5)
+            return self._replies.pop(sid)
+
+    def _dead_message(self) -> str:
+        code = self.proc.poll()
+        why = self.broken or (f"it exited with code {code}" if code is not None else "it stopped answering")
+        return (f"the recording writer process (pid {self.proc.pid}) is gone: {why}. The files it was writing keep "
+                f"what reached them, under their .part names; `fmlog recordings salvage` recovers them")
+
+    def shutdown(self) -> None:
+        """Stop the feeder and let the writer exit at end-of-file (it finishes any file still open)."""
+        if self.proc.poll() is None:
+            self._queue.put(None)
+            self._feeder.join(timeout=30)
+            try:
+                self.proc.stdin.close()
+            except OSError:
+                pass
+            try:
+                self.proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+        self._reader.join(timeout=5)
+        self.proc.stdout.close()
+
+
+_SHARED: WriterProcess | None = None
+_SHARED_LOCK = threading.Lock()
+
+
+def writer() -> WriterProcess:
+    """This process's writer, started on first use (and again if the last one died)."""
+    global _SHARED
+    with _SHARED_LOCK:
+        if _SHARED is None or not _SHARED.alive:
+            if _SHARED is None:
+                atexit.register(_shutdown_shared)
+            _SHARED = WriterProcess()
+        return _SHARED
+
+
+def _shutdown_shared() -> None:
+    if _SHARED is not None:
+        _SHARED.shutdown()
+
+
+class StreamProxy:
+    """Stands in for a stream built by `factory(*args, **kwargs)` in the writer process.
+
+    Every method call is forwarded (and returns None); `path` is known here; `close()` waits for the
+    writer to finish the file."""
+
+    def __init__(self, path: Path, factory, *args, **kwargs):
+        self.path = Path(path)
+        self._writer = writer()
+        self._sid = self._writer.open(factory, args, kwargs)
+        self._closed = False
+
+    def begin_close(self) -> None:
+        """Ask the writer to finish the file; `close()` waits for it."""
+        if not self._closed:
+            self._closed = True
+            self._writer.send(("close", self._sid))
+
+    def close(self) -> None:
+        if self._sid is None:
+            return
+        self.begin_close()
+        sid, self._sid = self._sid, None
+        error = self._writer.wait_closed(sid)
+        if error is not None:
+            kind, message = error
+            raise RecordingError(f"writing {self.path} failed in the writer process: {kind}: {message}")
+
+    def __getattr__(self, name):
+        if name.startswith("_"):
+            raise AttributeError(name)
+
+        def forward(*args, **kwargs):
+            if self._closed:
+                raise RecordingError(f"{self.path} is closed; {name} was not written")
+            self._writer.send(("call", self._sid, name, args, kwargs))
+
+        return forward
+
+
+# ---- the writer's side ----------------------------------------------------------------------------
+
+def _serve(inp, out_fd: int) -> None:
+    """Replay framed calls from `inp` until end-of-file; reply to each close on `out_fd`."""
+    streams: dict[int, object] = {}
+    failed: dict[int, BaseException] = {}
+    while True:
+        head = _read_exact(inp, _FRAME.size)
+        body = head and _read_exact(inp, _FRAME.unpack(head)[0])
+        if not body:
+            break  # the recorder's process ended (or was killed): finish what is open, keep .part names
+        message = pickle.loads(body)
+        op, sid = message[0], message[1]
+        try:
+            if op == "open":
+                streams[sid] = message[2](*message[3], **message[4])
+            elif op == "call":
+                if sid in streams and sid not in failed:
+                    getattr(streams[sid], message[2])(*message[3], **message[4])
+            elif op == "close":
+                stream = streams.pop(sid, None)
+                if stream is not None and sid not in failed:
+                    stream.close()
+                err = failed.pop(sid, None)
+                _send_frame(out_fd, pickle.dumps(("closed", sid, None if err is None else
+                                                  (type(err).__name__, str(err)))))
+        except Exception as err:  # noqa: BLE001 - reported to the recorder at close
+            failed.setdefault(sid, err)
+            if op == "close":
+                _send_frame(out_fd, pickle.dumps(("closed", sid, (type(err).__name__, str(err)))))
+    for sid, stream in streams.items():
+        if sid not in failed:
+            try:
+                stream.close(final=False)
+            except Exception as err:  # noqa: BLE001 - nobody is left to tell but stderr
+                print(f"fmlog writer: could not finish {getattr(stream, 'part', '?')}: {err}", file=sys.stderr)
+
+
+def main() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C stops the planner; the writer finishes at end-of-file
+    nice = int(os.environ.get("FMLOG_WRITER_NICE", "19"))
+    if nice:
+        os.nice(nice)  # the planner's threads first: the writer takes the cycles they leave, and catches up at close
+    out_fd = os.dup(sys.stdout.fileno())
+    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # stray prints must not corrupt the reply pipe
+    _serve(sys.stdin.buffer, out_fd)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,139 @@
+"""Recorder(writer="process"): the same files as the inline writer, nothing lost when the planner is
+killed, and a clear error when the writer process dies or fails."""
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fmlog.errors import RecordingError
+from fmlog.record import Recorder, read_arrays, read_metrics
+from fmlog.record import topics as tp
+from fmlog.record import writer_process
+from fmlog.record.repair import scan_file
+from record_example import example_problem
+from rrd_rows import rrd_rows
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _record(d: Path, writer: str, rrd: str = "all") -> tuple[Path, Path]:
+    rng = np.random.default_rng(0)
+    with Recorder(d, name="run", metadata={"config": {"a": 1}}, writer=writer, rrd=rrd) as rec:
+        for p in ("p1", "p2"):
+            with rec.set_problem(p):
+                with rec.stage("scene"):
+                    rec.scene(example_problem())
+                with rec.stage("render"):
+                    for i in range(2):
+                        rec.camera(i, rng.random((48, 64), dtype=np.float32),
+                                   rng.integers(0, 3, (48, 64)).astype(np.int32), np.eye(3), np.eye(4))
+                    rec.points(tp.PERCEPTION_POINTS, rng.random((256, 3), dtype=np.float32), rng.integers(0, 2, 256))
+                with rec.stage("optimize"):
+                    for it in range(12):
+                        rec.iterate(it, rng.random(4), {"smoothness": rng.random(4)},
+                                    q_rad=rng.random((4, 8, 6)) if it % 4 == 0 else None)
+                rec.arrays(tp.CHECK_VERDICT, {"ok": p == "p1"}, feasible=np.array([p == "p1"] * 4))
+                rec.metrics("check", {"success": p == "p1"})
+                rec.end_problem(failed=p == "p2")
+    return d / "run.mcap", d / "run.rrd"
+
+
+@pytest.mark.parametrize("rrd", ["all", "failures"])
+def test_the_writer_process_writes_what_the_inline_writer_writes(tmp_path, rrd):
+    inline = _record(tmp_path / "inline", "inline", rrd)
+    process = _record(tmp_path / "process", "process", rrd)
+    for a, b in zip(inline, process):
+        assert scan_file(b).state == "complete" and scan_file(a).state == "complete"
+    for topic in (tp.OPTIMIZE_ITERATE, tp.CHECK_VERDICT, tp.SCENE_PROBLEM):
+        ia, pa = read_arrays([inline[0]], topic), read_arrays([process[0]], topic)
+        assert len(ia) == len(pa) > 0
+        for x, y in zip(ia, pa):
+            assert x.problem_id == y.problem_id and x.attrs == y.attrs
+            assert x.arrays.keys() == y.arrays.keys()
+            assert all(np.array_equal(x.arrays[k], y.arrays[k]) for k in x.arrays)
+    keys = ["stage", "problem_id", "success"]
+    assert read_metrics([inline[0]]).select(keys).equals(read_metrics([process[0]]).select(keys))
+    for entity in (tp.SCENE_PROBLEM, f"{tp.OPTIMIZE_ITERATE}/cost"):
+        assert len(rrd_rows(inline[1], entity)) == len(rrd_rows(process[1], entity)) > 0
+    # with "failures" only the failed problem (p2) reaches the .rrd, in both
+    assert len(rrd_rows(process[1], tp.SCENE_PROBLEM)) == (2 if rrd == "all" else 1)
+
+
+_KILLED = textwrap.dedent("""
+    import os, signal, sys
+    import numpy as np
+    from fmlog.record import Recorder
+    rec = Recorder(sys.argv[1], name="run", writer="process")
+    with rec.set_problem("p1"):
+        with rec.stage("optimize"):
+            for it in range(40):
+                rec.iterate(it, np.full(3, float(it)), {"goal": np.zeros(3)})
+        rec.metrics("check", {"success": True})
+    from fmlog.record.writer_process import writer
+    print(writer().proc.pid, flush=True)
+    os.kill(os.getpid(), signal.SIGKILL)  # the planner dies without closing its recorder
+""")
+
+
+def test_a_killed_planner_loses_nothing_the_writer_received(tmp_path):
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    run = subprocess.run([sys.executable, "-c", _KILLED, str(tmp_path)], env=env, capture_output=True, text=True,
+                         timeout=120)
+    assert run.returncode == -signal.SIGKILL, run.stderr
+    pid = int(run.stdout.split()[0])
+    for _ in range(600):  # the writer reads end-of-file, finishes both files and exits
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            break
+        time.sleep(0.05)
+    else:
+        pytest.fail(f"writer process {pid} did not exit after its planner was killed")
+    mcap, rrd = tmp_path / ".run.mcap.part", tmp_path / ".run.rrd.part"
+    assert not (tmp_path / "run.mcap").exists(), "a killed run must not look finished"
+    assert scan_file(mcap).state == "unfinished" and scan_file(rrd).state == "unfinished"
+    iterates = read_arrays([mcap], tp.OPTIMIZE_ITERATE)
+    assert [int(b.arrays["cost"][0]) for b in iterates] == list(range(40))
+    assert len(rrd_rows(rrd, f"{tp.OPTIMIZE_ITERATE}/cost")) > 0
+
+
+def test_a_dead_writer_is_a_recording_error_that_names_it(tmp_path):
+    rec = Recorder(tmp_path, name="run", writer="process")
+    proc = writer_process.writer().proc
+    proc.kill()
+    proc.wait(timeout=30)
+    with pytest.raises(RecordingError, match="recording writer process .* is gone"):
+        for it in range(10_000):  # the feeder notices the broken pipe within a few calls
+            rec.iterate(it, np.zeros(2))
+            time.sleep(0.001)
+    with pytest.raises(RecordingError, match="writer process"):
+        rec.close()
+    again = Recorder(tmp_path / "next", name="run", writer="process")  # a new writer starts for the next run
+    again.metrics("check", {"success": True})
+    again.close()
+    assert (tmp_path / "next" / "run.mcap").exists()
+
+
+def test_an_error_in_the_writer_is_raised_at_close_naming_the_file(tmp_path):
+    rec = Recorder(tmp_path, name="run", writer="process")
+    rec.metrics("check", {"success": True})
+    for _ in range(200):  # the writer creates the file when it gets to the recorder's first call
+        if (tmp_path / ".run.mcap.part").exists():
+            break
+        time.sleep(0.05)
+    (tmp_path / ".run.mcap.part").unlink()  # the file vanishes under the writer: its rename must fail
+    with pytest.raises(RecordingError, match=r"run\.mcap failed in the writer process: FileNotFoundError"):
+        rec.close()
+    assert (tmp_path / "run.rrd").exists(), "the other file is still finished"
+
+
+def test_a_bad_writer_choice_names_the_allowed_ones(tmp_path):
+    with pytest.raises(RecordingError, match="Recorder.writer = 'thread': allowed inline, process"):
+        Recorder(tmp_path, writer="thread")
