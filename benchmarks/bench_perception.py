@@ -3,9 +3,11 @@
 Prints, per scene family: time per rendered image, self-filter vs mask agreement and robot IoU,
 reconstruction coverage / false volume against the true primitives (per single view, on the
 reconstruction grid) for a few band depths, and the one-view perception time (segment +
-reconstruct + SDF) of three reconstructions timed side by side on the same views, interleaved:
+reconstruct + SDF) of the reconstructions timed side by side on the same views, interleaved:
 "old" (band only, the voxel-surface mesh: the reconstruction before issue 14), "new" (carved band,
-robot freed at start and goal, open3d TSDF mesh cleaned with trimesh) and "new, no mesh".
+robot freed at start and goal, open3d TSDF mesh cleaned with trimesh, built on the mesh thread
+beside the SDF), "new, mesh serial" (the same, mesh on the calling thread), "new, 2 cm mesh" and
+"new, no mesh".
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_perception.py --problems 4 --views 1 --width 160 --height 120
 """
@@ -45,6 +47,7 @@ def main() -> None:
 
     rcfg, scfg = RenderConfig(width=args.width, height=args.height), SegmentConfig()
     timed = {"old": ReconstructConfig(method="extrude", mesh_method="voxels"), "new": ReconstructConfig(),
+             "new, mesh serial": ReconstructConfig(mesh_thread=False),
              "new, 2 cm mesh": ReconstructConfig(mesh_voxel_m=0.02, mesh_trunc_m=0.04),
              "new, no mesh": ReconstructConfig(mesh_method="none")}
     stats: dict[int, dict[str, list]] = defaultdict(lambda: defaultdict(list))
@@ -94,7 +97,7 @@ def main() -> None:
         allp = np.concatenate([stats[e][f"perception_s/{name}"] for e in stats])
         parts = "  ".join(f"{p.removesuffix('_s')} {1e3 * np.median(np.concatenate([stats[e][f'{p}/{name}'] for e in stats])):.1f}"
                           for p in ("occupancy_s", "carve_s", "mesh_s", "sdf_s"))
-        print(f"  {name:13s} median {1e3 * np.median(allp):6.1f}  p90 {1e3 * np.percentile(allp, 90):6.1f}  "
+        print(f"  {name:16s} median {1e3 * np.median(allp):6.1f}  p90 {1e3 * np.percentile(allp, 90):6.1f}  "
               f"min {1e3 * allp.min():6.1f}   ({parts})")
 
 

@@ -30,6 +30,10 @@ class ReconstructConfig:
     mesh_method "tsdf": open3d TSDF integration of the obstacle-labelled depth (mesh_voxel_m voxels,
     truncation mesh_trunc_m), cleaned with trimesh (merged vertices, no degenerate faces, components
     under min_component_faces dropped); "voxels": the occupancy's closed voxel surface; "none".
+    mesh_thread: build the "tsdf" mesh on a second thread while this one computes the SDF (scipy's
+    distance transform releases the GIL; the occupancy's many small numpy calls would fight the mesh
+    for it, so they run first). The optimizer never reads the mesh, so this takes most of its cost off
+    the perception time.
     """
 
     voxel_m: float = 0.03
@@ -45,6 +49,7 @@ class ReconstructConfig:
     mesh_trunc_m: float = 0.06
     min_component_faces: int = 20
     min_points: int = 1
+    mesh_thread: bool = True
 
     def __post_init__(self):
         if not 0.001 <= self.voxel_m <= 0.5:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,9 +43,9 @@ class ReconstructResult:
     mesh_components: int
     occupancy_s: float
     carve_s: float
-    mesh_s: float
+    mesh_s: float  # on the mesh thread with `mesh_thread`, beside occupancy, carving and the SDF
     sdf_s: float
-    time_s: float
+    time_s: float  # the whole stage, wall
 
     def summary(self) -> dict[str, float | int | bool | str]:
         return {
@@ -114,20 +115,45 @@ def reconstruct(views: Sequence[ObservedView], config: ReconstructConfig, robot_
     in_grid = int(sum(np.all((v.obstacle_xyz_m >= lo) & (v.obstacle_xyz_m < hi), axis=1).sum() for v in views))
     q = None if robot_q_rad is None else np.asarray(robot_q_rad, dtype=np.float64).reshape(-1, 6)
     occ, n_band, n_carved, n_robot, t_band, t_carve = _occupancy(views, q, config)
+    pending = None
+    if config.mesh_method == "tsdf" and config.mesh_thread:  # beside the SDF: scipy's EDT releases the GIL
+        pending = _mesh_pool().submit(_timed_tsdf_mesh, views, config)
     t1 = time.perf_counter()
-    mesh, n_parts = trimesh.Trimesh(), 0
-    if config.mesh_method == "tsdf":
-        mesh, n_parts = clean_mesh(tsdf_mesh(views, config.mesh_voxel_m, config.mesh_trunc_m), config.min_component_faces)
-    elif config.mesh_method == "voxels":
-        mesh, n_parts = trimesh.Trimesh(*surface_mesh(occ, config.origin_m, config.voxel_m), process=False), 0
-    verts, tris = mesh_arrays(mesh)
-    t2 = time.perf_counter()
     if config.sdf_method == "edt":
         sdf = edt_sdf(occ, config.voxel_m, FREE_DISTANCE_M)
     else:
         sdf = raycast_sdf(*surface_mesh(occ, config.origin_m, config.voxel_m), config.origin_m, config.voxel_m,
                           config.shape, FREE_DISTANCE_M)
-    t3 = time.perf_counter()
+    t_sdf = time.perf_counter() - t1
+    if pending is not None:
+        mesh, n_parts, t_mesh = pending.result()
+    elif config.mesh_method == "tsdf":
+        mesh, n_parts, t_mesh = _timed_tsdf_mesh(views, config)
+    else:
+        t2 = time.perf_counter()
+        mesh, n_parts = trimesh.Trimesh(), 0
+        if config.mesh_method == "voxels":
+            mesh = trimesh.Trimesh(*surface_mesh(occ, config.origin_m, config.voxel_m), process=False)
+        t_mesh = time.perf_counter() - t2
+    verts, tris = mesh_arrays(mesh)
     field = VoxelSdf(np.asarray(config.origin_m), config.voxel_m, sdf)
     return ReconstructResult(occ, mesh, verts, tris, field, in_grid, len(views), n_band, n_carved, n_robot, n_parts,
-                             t_band, t_carve, t2 - t1, t3 - t2, time.perf_counter() - t0)
+                             t_band, t_carve, t_mesh, t_sdf, time.perf_counter() - t0)
+
+
+def _timed_tsdf_mesh(views, config: ReconstructConfig) -> tuple[trimesh.Trimesh, int, float]:
+    """The cleaned TSDF mesh of the views, its component count and the seconds it took (on its own thread)."""
+    t0 = time.perf_counter()
+    mesh, n_parts = clean_mesh(tsdf_mesh(views, config.mesh_voxel_m, config.mesh_trunc_m), config.min_component_faces)
+    return mesh, n_parts, time.perf_counter() - t0
+
+
+_MESH_POOL: ThreadPoolExecutor | None = None
+
+
+def _mesh_pool() -> ThreadPoolExecutor:
+    """One mesh thread per process, started on first use (`ReconstructConfig.mesh_thread`)."""
+    global _MESH_POOL
+    if _MESH_POOL is None:
+        _MESH_POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fmlog-mesh")
+    return _MESH_POOL

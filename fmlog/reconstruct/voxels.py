@@ -45,9 +45,18 @@ def edt_sdf(occ: np.ndarray, voxel_m: float, free_distance_m: float) -> np.ndarr
     voxels, -(inside EDT - 1/2) voxel in occupied ones (the surface sits half a voxel from a centre)."""
     if not occ.any():
         return np.full(occ.shape, free_distance_m, dtype=np.float32)
-    outside = distance_transform_edt(~occ)
-    inside = distance_transform_edt(occ) if not occ.all() else np.full(occ.shape, np.inf)
-    return (np.where(occ, -(inside - 0.5), outside - 0.5) * voxel_m).astype(np.float32)
+    sdf = distance_transform_edt(~occ) - 0.5  # (X, Y, Z) float64 [voxels]
+    if occ.all():
+        sdf[...] = -np.inf
+    else:
+        # Inside distances on the occupied voxels' bounding box grown by one voxel (clipped to the grid):
+        # every voxel outside the box is free, and the nearest of them is never farther than the box's
+        # free shell, so the result equals the whole grid's transform at a fraction of its cost.
+        where = np.nonzero(occ.any((1, 2))), np.nonzero(occ.any((0, 2))), np.nonzero(occ.any((0, 1)))
+        box = tuple(slice(max(int(w[0][0]) - 1, 0), min(int(w[0][-1]) + 2, n)) for w, n in zip(where, occ.shape))
+        inside = occ[box]
+        sdf[box][inside] = 0.5 - distance_transform_edt(inside)[inside]
+    return (sdf * voxel_m).astype(np.float32)
 
 
 # The four corners (as 0/1 offsets) of the face of a unit cube normal to +axis, counter-clockwise

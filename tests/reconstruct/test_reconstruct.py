@@ -265,3 +265,23 @@ def test_bad_config_names_the_field():
         ReconstructConfig(band_m=-1.0)
     with pytest.raises(ConfigError, match="mesh_method"):
         ReconstructConfig(mesh_method="poisson")
+
+
+def test_edt_sdf_equals_the_whole_grid_transform_bit_for_bit():
+    """The inside distances are taken on the occupied bounding box only; that must change nothing,
+    also where occupancy touches the grid's faces, for sparse, dense and full grids."""
+    from scipy.ndimage import distance_transform_edt
+
+    def whole_grid(occ, voxel_m):
+        inside = distance_transform_edt(occ) if not occ.all() else np.full(occ.shape, np.inf)
+        return (np.where(occ, -(inside - 0.5), distance_transform_edt(~occ) - 0.5) * voxel_m).astype(np.float32)
+
+    rng = np.random.default_rng(3)
+    for k in range(120):
+        shape = tuple(int(n) for n in rng.integers(2, 16, 3))
+        occ = rng.random(shape) < rng.choice([0.02, 0.3, 0.9, 1.0])
+        if k % 3 == 0:  # a slab against the grid's faces
+            occ[:] = False
+            occ[: rng.integers(1, shape[0] + 1), :, rng.integers(0, shape[2]):] = True
+        if occ.any():
+            assert np.array_equal(edt_sdf(occ, 0.03, 1.0), whole_grid(occ, 0.03)), (k, shape)
