@@ -7,12 +7,14 @@ call); the writer replays the calls in order, so protobuf and Arrow encoding, ch
 file writes run on the other core. On two cores that is what takes recording off the planning run's
 wall clock (a writer *thread* would hold the GIL for the same Python work and save nothing).
 
-- Order and back-pressure: one pipe, one feeder thread, a queue of at most `MAX_PENDING` pickled
-  calls. A recorder that runs that far ahead of the writer waits at its next call.
+- Order and back-pressure: each call is written to one pipe before the recorder's call returns,
+  under a lock; the kernel holds up to `PIPE_BYTES` of calls the writer has not read yet, and a
+  recorder that runs that far ahead waits at its next call.
 - `close()` waits until the writer has finished the stream's file (summary, index, rename) and
   re-raises, as a `RecordingError`, any error the writer met on that stream.
-- A killed planner: the writer reads end-of-file, finishes every file it holds under its `.part`
-  name (nothing it received is lost; `fmlog recordings verify` calls it unfinished) and exits.
+- A killed planner: what it wrote is in the pipe, so the writer still reads every call the recorder
+  made, then end-of-file; it finishes every file it holds under its `.part` name (nothing is lost;
+  `fmlog recordings verify` calls the files unfinished) and exits.
 - A dead writer: the recorder's next call raises a `RecordingError` naming the files and the exit code.
 
 Protocol (main -> writer), one pickled tuple per frame of an 8-byte length + payload:
@@ -25,7 +27,6 @@ from __future__ import annotations
 import atexit
 import os
 import pickle
-import queue
 import struct
 import subprocess
 import sys
@@ -34,9 +35,8 @@ from pathlib import Path
 
 from fmlog.errors import RecordingError
 
-MAX_PENDING = 4096  # pickled calls the recorder may run ahead of the writer
 _FRAME = struct.Struct("<Q")
-_PIPE_BYTES = 1 << 20  # ask the kernel for 1 MiB pipes (F_SETPIPE_SZ); the default 64 KiB stalls on images
+PIPE_BYTES = 1 << 20  # asked of the kernel for the pipe (F_SETPIPE_SZ); its default 64 KiB stalls on images
 
 
 def _send_frame(fd: int, payload: bytes) -> None:
@@ -61,7 +61,7 @@ def _grow_pipe(fd: int) -> None:
     try:
         import fcntl
 
-        fcntl.fcntl(fd, 1031, _PIPE_BYTES)  # F_SETPIPE_SZ (Linux); elsewhere the default size works, slower
+        fcntl.fcntl(fd, 1031, PIPE_BYTES)  # F_SETPIPE_SZ (Linux); elsewhere the default size works, slower
     except (ImportError, OSError):
         pass
 
@@ -76,32 +76,17 @@ class WriterProcess:
         self.proc = subprocess.Popen([sys.executable, "-m", "fmlog.record.writer_process"], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, env=env, bufsize=0)
         _grow_pipe(self.proc.stdin.fileno())
-        self._queue: queue.Queue = queue.Queue(maxsize=MAX_PENDING)
-        self._lock = threading.Lock()
+        self._lock = threading.Lock()  # one call's frame at a time on the pipe
         self._replies: dict[int, tuple | None] = {}
         self._reply_ready = threading.Condition()
         self._next_sid = 0
         self.broken: str | None = None  # why the writer can no longer be reached
-        self._feeder = threading.Thread(target=self._feed, name="fmlog-writer-feeder", daemon=True)
         self._reader = threading.Thread(target=self._read, name="fmlog-writer-replies", daemon=True)
-        self._feeder.start()
         self._reader.start()
 
     @property
     def alive(self) -> bool:
         return self.broken is None and self.proc.poll() is None
-
-    def _feed(self) -> None:
-        fd = self.proc.stdin.fileno()
-        while True:
-            payload = self._queue.get()
-            if payload is None:
-                return
-            try:
-                _send_frame(fd, payload)
-            except OSError as err:
-                self._broke(f"the pipe to it failed ({err.strerror or err})")
-                return
 
     def _read(self) -> None:
         out = self.proc.stdout
@@ -124,9 +109,16 @@ class WriterProcess:
             self._reply_ready.notify_all()
 
     def send(self, message: tuple) -> None:
+        """Pickle `message` (its arrays as they are now) and write it to the pipe; waits while the pipe is full."""
         if not self.alive:
             raise RecordingError(self._dead_message())
-        self._queue.put(pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL))
+        payload = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            with self._lock:
+                _send_frame(self.proc.stdin.fileno(), payload)
+        except OSError as err:
+            self._broke(f"the pipe to it failed ({err.strerror or err})")
+            raise RecordingError(self._dead_message()) from None
 
     def open(self, factory, args: tuple, kwargs: dict) -> int:
         with self._lock:
@@ -151,10 +143,8 @@ class WriterProcess:
                 f"what reached them, under their .part names; `fmlog recordings salvage` recovers them")
 
     def shutdown(self) -> None:
-        """Stop the feeder and let the writer exit at end-of-file (it finishes any file still open)."""
+        """Close the pipe and let the writer exit at end-of-file (it finishes any file still open)."""
         if self.proc.poll() is None:
-            self._queue.put(None)
-            self._feeder.join(timeout=30)
             try:
                 self.proc.stdin.close()
             except OSError:

@@ -110,9 +110,7 @@ def test_a_dead_writer_is_a_recording_error_that_names_it(tmp_path):
     proc.kill()
     proc.wait(timeout=30)
     with pytest.raises(RecordingError, match="recording writer process .* is gone"):
-        for it in range(10_000):  # the feeder notices the broken pipe within a few calls
-            rec.iterate(it, np.zeros(2))
-            time.sleep(0.001)
+        rec.iterate(0, np.zeros(2))
     with pytest.raises(RecordingError, match="writer process"):
         rec.close()
     again = Recorder(tmp_path / "next", name="run", writer="process")  # a new writer starts for the next run
