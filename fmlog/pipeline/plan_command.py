@@ -39,9 +39,16 @@ def add_arguments(p) -> None:
     p.add_argument("--goals", type=int, default=4,
                    help="a pose goal: at most this many distinct IK goal configurations, seeds split among them (default 4)")
     p.add_argument("--no-record", action="store_true", help="run unrecorded (for overhead measurement)")
+    p.add_argument("--writer", choices=("process", "inline"), default="process",
+                   help="where the recording is encoded and written: a writer process beside the planner "
+                        "(default) or the planner's own thread")
 
 
 def run(args) -> int:
+    if not args.no_record and args.writer == "process":
+        from fmlog.record.writer_process import prestart
+
+        prestart()  # its imports run beside the planner's
     from fmlog.check import configs_in_collision
     from fmlog.pipeline.plan import PlanConfig
     from fmlog.pipeline.plan_run import plan_to_dir
@@ -58,7 +65,7 @@ def run(args) -> int:
     if pose is not None:
         problem = dataclasses.replace(problem, goal_pose=pose, goal_rad=None)  # the pose replaces the goal
     pf.check_initializers([config.init], config.checkpoint_dir, config.device)
-    result = plan_to_dir(problem, config, check_run_out(args.out), record=not args.no_record)
+    result = plan_to_dir(problem, config, check_run_out(args.out), record=not args.no_record, writer=args.writer)
     json.dump(result, sys.stdout, indent=2)
     print()
     return 0

@@ -81,26 +81,26 @@ class Recorder:
         for existing in (self.run_dir / f"{name}.mcap", self.run_dir / f"{name}.rrd"):
             if existing.exists():
                 raise RecordingError(f"{existing} exists; pick another run name or directory")
-        if writer == "process":
+        if writer == "process":  # the streams are built, and mcap / rerun imported, in the writer process only
             from fmlog.record.writer_process import StreamProxy
 
             def build(path, factory, *args, **kwargs):
                 return StreamProxy(path, factory, path, *args, **kwargs)
         else:
-            def build(path, factory, *args, **kwargs):
-                return factory(path, *args, **kwargs)
-        if mcap:
-            from fmlog.record.mcap_stream import McapStream
+            from fmlog.record.writer_process import resolve
 
-            self._mcap = build(self.run_dir / f"{name}.mcap", McapStream, self.run, compression=compression)
+            def build(path, factory, *args, **kwargs):
+                return resolve(factory)(path, *args, **kwargs)
+        if mcap:
+            self._mcap = build(self.run_dir / f"{name}.mcap", "fmlog.record.mcap_stream:McapStream", self.run,
+                               compression=compression)
             self._mcap.metadata("fmlog", {k: v if isinstance(v, str) else json.dumps(v, default=str)
                                           for k, v in self.metadata.items()})
         if rrd != "none":
-            from fmlog.record.rerun_stream import RerunStream
-            from fmlog.record.rrd_filter import held_rerun_stream
-
-            self._rerun = build(self.run_dir / f"{name}.rrd", held_rerun_stream if rrd == "failures" else RerunStream,
-                                self.run, self.metadata, rerun_recording, flush_stages=writer == "process")
+            factory = ("fmlog.record.rrd_filter:held_rerun_stream" if rrd == "failures"
+                       else "fmlog.record.rerun_stream:RerunStream")
+            self._rerun = build(self.run_dir / f"{name}.rrd", factory, self.run, self.metadata, rerun_recording,
+                                flush_stages=writer == "process")
             self._rerun.set_time(tp.TIMELINE_STAGE, 0)
             if rrd == "failures":
                 self._held = self._rerun

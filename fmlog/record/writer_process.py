@@ -18,7 +18,7 @@ wall clock (a writer *thread* would hold the GIL for the same Python work and sa
 - A dead writer: the recorder's next call raises a `RecordingError` naming the files and the exit code.
 
 Protocol (main -> writer), one pickled tuple per frame of an 8-byte length + payload:
-("open", sid, factory, args, kwargs) | ("call", sid, name, args, kwargs) | ("close", sid).
+("open", sid, "module:factory", args, kwargs) | ("call", sid, name, args, kwargs) | ("close", sid).
 Writer -> main: ("closed", sid, None | (error type name, message)).
 """
 
@@ -37,6 +37,19 @@ from fmlog.errors import RecordingError
 
 _FRAME = struct.Struct("<Q")
 PIPE_BYTES = 1 << 20  # asked of the kernel for the pipe (F_SETPIPE_SZ); its default 64 KiB stalls on images
+
+
+def resolve(factory: str):
+    """"module:name" -> that callable (streams are named, so the recorder's process need not import them)."""
+    import importlib
+
+    module, _, name = factory.partition(":")
+    return getattr(importlib.import_module(module), name)
+
+
+def prestart() -> None:
+    """Start this process's writer now, so its imports run beside the caller's own (`fmlog plan` calls it first)."""
+    writer()
 
 
 def _send_frame(fd: int, payload: bytes) -> None:
@@ -178,7 +191,7 @@ def _shutdown_shared() -> None:
 
 
 class StreamProxy:
-    """Stands in for a stream built by `factory(*args, **kwargs)` in the writer process.
+    """Stands in for a stream built by `resolve(factory)(*args, **kwargs)` in the writer process.
 
     Every method call is forwarded (and returns None); `path` is known here; `close()` waits for the
     writer to finish the file."""
@@ -232,7 +245,7 @@ def _serve(inp, out_fd: int) -> None:
         op, sid = message[0], message[1]
         try:
             if op == "open":
-                streams[sid] = message[2](*message[3], **message[4])
+                streams[sid] = resolve(message[2])(*message[3], **message[4])
             elif op == "call":
                 if sid in streams and sid not in failed:
                     getattr(streams[sid], message[2])(*message[3], **message[4])
@@ -264,6 +277,9 @@ def main() -> None:
         os.nice(nice)  # the planner's threads first: the writer takes the cycles they leave, and catches up at close
     out_fd = os.dup(sys.stdout.fileno())
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # stray prints must not corrupt the reply pipe
+    import fmlog.record.mcap_stream  # noqa: F401  the streams' imports (rerun, mcap, protobuf), before the
+    import fmlog.record.rerun_stream  # noqa: F401  first recorder needs them: `prestart` overlaps them with the
+    import fmlog.record.rrd_filter  # noqa: F401  caller's own imports
     _serve(sys.stdin.buffer, out_fd)
 
 
