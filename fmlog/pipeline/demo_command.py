@@ -25,6 +25,9 @@ def builtin_problem_path() -> Path:
 
 
 def run(args) -> int:
+    from fmlog.record.writer_process import prestart
+
+    prestart()  # the recording writer's imports run beside the planner's
     from fmlog.pipeline.plan import PlanConfig
     from fmlog.pipeline.plan_run import plan_to_dir
     from fmlog.check import configs_in_collision
