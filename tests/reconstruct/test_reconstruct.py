@@ -285,3 +285,14 @@ def test_edt_sdf_equals_the_whole_grid_transform_bit_for_bit():
             occ[: rng.integers(1, shape[0] + 1), :, rng.integers(0, shape[2]):] = True
         if occ.any():
             assert np.array_equal(edt_sdf(occ, 0.03, 1.0), whole_grid(occ, 0.03)), (k, shape)
+
+
+def test_the_mesh_thread_changes_nothing_but_the_clock(seen):
+    """mesh_thread builds the same mesh and field as the serial path."""
+    view, _ = seen
+    a = reconstruct([view], ReconstructConfig(mesh_thread=True))
+    b = reconstruct([view], ReconstructConfig(mesh_thread=False))
+    assert len(a.mesh_triangles) > 0
+    assert np.array_equal(a.mesh_vertices_m, b.mesh_vertices_m) and np.array_equal(a.mesh_triangles, b.mesh_triangles)
+    assert np.array_equal(a.sdf.sdf_m, b.sdf.sdf_m) and np.array_equal(a.occupancy, b.occupancy)
+    assert a.mesh_components == b.mesh_components
