@@ -99,34 +99,67 @@ class _FileRows:
     env: list
     seed: list
     problems: list
-    arrays: dict  # name -> (m, ...) stacked, or None for a file without problems
+    arrays: dict  # name -> (m, ...) stacked, or None for a file without problems (or with `shared`)
     warnings: list
+    shared: object = None  # `shared_arrays.SharedArrays` holding the arrays instead (from a reader process)
 
 
-def _read_file(path) -> _FileRows:
-    """Every /dataset/expert bundle of one file, stacked, with the texts of the warnings reading it raised."""
+def _read_file(path, share: bool = False) -> _FileRows:
+    """Every /dataset/expert bundle of one file, stacked, with the texts of the warnings reading it raised.
+
+    share: stack into a shared-memory block (`fmlog.pipeline.shared_arrays`) when there is room, for a
+    reader process to hand its arrays to the parent without pickling them."""
     from fmlog.record.read import iter_bundles
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         bundles = list(iter_bundles([path], tp.DATASET_EXPERT))
-    arrays = {k: np.stack([b.arrays[k] for b in bundles]) for k in _ARRAYS} if bundles else None
+    arrays = shared = None
+    if bundles:
+        parts = {k: [b.arrays[k] for b in bundles] for k in _ARRAYS}
+        if share:
+            from fmlog.pipeline.shared_arrays import stack_shared
+
+            shared = stack_shared(parts)
+        if shared is None:
+            arrays = {k: np.stack(v) for k, v in parts.items()}
     return _FileRows([b.attrs["problem_id"] for b in bundles], [int(b.attrs["env"]) for b in bundles],
                      [int(b.attrs["seed"]) for b in bundles], [b.attrs["problem"] for b in bundles], arrays,
-                     [str(w.message) for w in caught])
+                     [str(w.message) for w in caught], shared)
+
+
+def _read_shared(path) -> _FileRows:
+    return _read_file(path, share=True)
 
 
 def _read_files(paths: list, workers: int) -> list[_FileRows]:
-    """`_read_file` of every file, in file order; over `workers` processes when that pays."""
+    """`_read_file` of every file, in file order; over `workers` processes when that pays (their arrays
+    come back in shared memory: `_FileRows.shared`)."""
     if workers <= 1 or len(paths) < 2 or sum(p.stat().st_size for p in paths) < PARALLEL_MIN_BYTES:
         return [_read_file(p) for p in paths]
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor
 
     big_first = sorted(range(len(paths)), key=lambda i: -paths[i].stat().st_size)  # balance the workers
-    with ProcessPoolExecutor(min(workers, len(paths)), mp_context=mp.get_context("spawn")) as pool:
-        done = dict(zip(big_first, pool.map(_read_file, [paths[i] for i in big_first])))
+    done = {}
+    try:
+        with ProcessPoolExecutor(min(workers, len(paths)), mp_context=mp.get_context("spawn")) as pool:
+            for i, rows in zip(big_first, pool.map(_read_shared, [paths[i] for i in big_first])):
+                done[i] = rows
+    except BaseException:
+        _free([done[i] for i in done])
+        raise
     return [done[i] for i in range(len(paths))]
+
+
+def _free(rows: list[_FileRows]) -> None:
+    """Free the shared blocks of rows that will not be read (a failed or interrupted read)."""
+    from fmlog.pipeline.shared_arrays import release
+
+    for r in rows:
+        if r.shared is not None:
+            release(r.shared.views()[0])
+            r.shared = None
 
 
 def load_dataset(folder, val_fraction: float | None = None, workers: int = 1) -> ExpertDataset:
@@ -143,7 +176,44 @@ def load_dataset(folder, val_fraction: float | None = None, workers: int = 1) ->
         val_fraction = float(dataset_info(folder).get("preset", {}).get("val_fraction", 0.2))
     t0 = time.perf_counter()
     seen, pids, envs, seeds, problems, parts = set(), [], [], [], [], {k: [] for k in _ARRAYS}
-    for rows in _read_files(mcap_paths(folder), workers):
+    files = _read_files(mcap_paths(folder), workers)
+    blocks = []
+    try:
+        for rows in files:
+            if rows.shared is not None:
+                block, rows.arrays = rows.shared.views()
+                blocks.append(block)
+                rows.shared = None
+        cat = _gather(files, seen, pids, envs, seeds, problems, parts, copy=bool(blocks))
+    finally:
+        from fmlog.pipeline.shared_arrays import release
+
+        _free(files)
+        for f in files:
+            f.arrays = None  # no view of a block outlives it
+        parts.clear()
+        for block in blocks:
+            release(block)
+    if not pids:
+        raise RecordingError(f"{folder}: no {tp.DATASET_EXPERT} problems in its recordings; run `fmlog generate --out {folder}`")
+    env, seed = np.array(envs), np.array(seeds)
+    split = np.empty(len(pids), dtype=object)
+    for e in np.unique(env):
+        idx = np.flatnonzero(env == e)
+        order = idx[np.argsort(seed[idx], kind="stable")]
+        for rank, i in enumerate(order):
+            split[i] = split_of(int(e), rank, len(order), val_fraction)
+    return ExpertDataset(
+        problem_id=np.array(pids), env=env, seed=seed, split=split.astype(str),
+        trajectories_rad=cat["trajectory_rad"].astype(np.float32, copy=False), start_rad=cat["start_rad"],
+        goal_rad=cat["goal_rad"], clouds=cat["clouds"].astype(np.float32, copy=False),
+        problems=problems, read_time_s=time.perf_counter() - t0)
+
+
+def _gather(files, seen, pids, envs, seeds, problems, parts, copy: bool) -> dict:
+    """De-duplicate the files' problems (first occurrence wins) into the lists, and the arrays into one
+    array per name (a copy when `copy`: the files' arrays are views of shared blocks about to be freed)."""
+    for rows in files:
         keep = []
         for j, pid in enumerate(rows.problem_id):
             if pid not in seen:  # first occurrence wins
@@ -159,22 +229,11 @@ def load_dataset(folder, val_fraction: float | None = None, workers: int = 1) ->
                 parts[k].append(rows.arrays[k] if every else rows.arrays[k][keep])
         for m in rows.warnings:
             if "unfinished" not in m and ".part" not in m:
-                warnings.warn(m, stacklevel=2)
+                warnings.warn(m, stacklevel=3)
     if not pids:
-        raise RecordingError(f"{folder}: no {tp.DATASET_EXPERT} problems in its recordings; run `fmlog generate --out {folder}`")
-    env, seed = np.array(envs), np.array(seeds)
-    split = np.empty(len(pids), dtype=object)
-    for e in np.unique(env):
-        idx = np.flatnonzero(env == e)
-        order = idx[np.argsort(seed[idx], kind="stable")]
-        for rank, i in enumerate(order):
-            split[i] = split_of(int(e), rank, len(order), val_fraction)
-    cat = {k: parts[k][0] if len(parts[k]) == 1 else np.concatenate(parts[k]) for k in _ARRAYS}
-    return ExpertDataset(
-        problem_id=np.array(pids), env=env, seed=seed, split=split.astype(str),
-        trajectories_rad=cat["trajectory_rad"].astype(np.float32, copy=False), start_rad=cat["start_rad"],
-        goal_rad=cat["goal_rad"], clouds=cat["clouds"].astype(np.float32, copy=False),
-        problems=problems, read_time_s=time.perf_counter() - t0)
+        return {}
+    return {k: (parts[k][0].copy() if copy else parts[k][0]) if len(parts[k]) == 1 else np.concatenate(parts[k])
+            for k in _ARRAYS}
 
 
 def to_frame(ds: ExpertDataset):

@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 import polars as pl
+import pytest
 
 from fmlog.pipeline.dataset import load_dataset
 from fmlog.pipeline.generate import scan
@@ -71,3 +72,26 @@ def test_generate_killed_midway_resumes_without_loss_or_duplicates(tmp_path):
     assert all(after[k] == v for k, v in before.items())  # nothing finished was lost or redone differently
     ds = load_dataset(out)
     assert len(ds) == 3 and len(set(ds.problem_id)) == 3
+
+
+def test_reader_processes_hand_their_arrays_through_shared_memory_and_free_it(smoke_dataset, monkeypatch):
+    """The parallel read's arrays come back in shared blocks, which are all freed; with no room in
+    /dev/shm a reader stacks them as before."""
+    from multiprocessing import shared_memory
+
+    import fmlog.pipeline.dataset as dataset
+    import fmlog.pipeline.shared_arrays as shared_arrays
+    from fmlog.record.read import mcap_paths
+
+    names = []
+    views = shared_arrays.SharedArrays.views
+    monkeypatch.setattr(shared_arrays.SharedArrays, "views", lambda self: (names.append(self.name), views(self))[1])
+    monkeypatch.setattr(dataset, "PARALLEL_MIN_BYTES", 0)
+    parallel = load_dataset(smoke_dataset, workers=2)
+    assert len(names) == len(mcap_paths(smoke_dataset)) and len(parallel) == 4
+    for name in names:
+        with pytest.raises(FileNotFoundError):
+            shared_memory.SharedMemory(name=name)
+    monkeypatch.setattr(shared_arrays, "_room_for", lambda size: False)
+    rows = dataset._read_file(mcap_paths(smoke_dataset)[0], share=True)
+    assert rows.shared is None and rows.arrays["clouds"].shape[1:] == (6, 1024, 4)
