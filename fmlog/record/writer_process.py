@@ -36,6 +36,7 @@ from pathlib import Path
 from fmlog.errors import RecordingError
 
 _FRAME = struct.Struct("<Q")
+WRITER_NICE = 19  # measured against 0 and 10 in benchmarks/bench_plan.py: 19 had the lowest overhead
 PIPE_BYTES = 1 << 20  # asked of the kernel for the pipe (F_SETPIPE_SZ); its default 64 KiB stalls on images
 
 
@@ -272,9 +273,7 @@ def main() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C stops the planner; the writer finishes at end-of-file
-    nice = int(os.environ.get("FMLOG_WRITER_NICE", "19"))
-    if nice:
-        os.nice(nice)  # the planner's threads first: the writer takes the cycles they leave, and catches up at close
+    os.nice(WRITER_NICE)  # the planner's threads first: the writer takes the cycles they leave, and catches up at close
     out_fd = os.dup(sys.stdout.fileno())
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # stray prints must not corrupt the reply pipe
     import fmlog.record.mcap_stream  # noqa: F401  the streams' imports (rerun, mcap, protobuf), before the
