@@ -90,6 +90,7 @@ class WriterProcess:
         self.proc = subprocess.Popen([sys.executable, "-m", "fmlog.record.writer_process"], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, env=env, bufsize=0)
         _grow_pipe(self.proc.stdin.fileno())
+        self.owner_pid = os.getpid()
         self._lock = threading.Lock()  # one call's frame at a time on the pipe
         self._replies: dict[int, tuple | None] = {}
         self._reply_ready = threading.Condition()
@@ -101,6 +102,11 @@ class WriterProcess:
     @property
     def alive(self) -> bool:
         return self.broken is None and self.proc.poll() is None
+
+    @property
+    def ours(self) -> bool:
+        """Started by this process (a forked child must not write into its parent's pipe)."""
+        return self.owner_pid == os.getpid()
 
     def _read(self) -> None:
         out = self.proc.stdout
@@ -179,15 +185,15 @@ def writer() -> WriterProcess:
     """This process's writer, started on first use (and again if the last one died)."""
     global _SHARED
     with _SHARED_LOCK:
-        if _SHARED is None or not _SHARED.alive:
-            if _SHARED is None:
+        if _SHARED is None or not _SHARED.ours or not _SHARED.alive:
+            if _SHARED is None or not _SHARED.ours:
                 atexit.register(_shutdown_shared)
             _SHARED = WriterProcess()
         return _SHARED
 
 
 def _shutdown_shared() -> None:
-    if _SHARED is not None:
+    if _SHARED is not None and _SHARED.ours:
         _SHARED.shutdown()
 
 

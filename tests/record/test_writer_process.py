@@ -135,3 +135,22 @@ def test_an_error_in_the_writer_is_raised_at_close_naming_the_file(tmp_path):
 def test_a_bad_writer_choice_names_the_allowed_ones(tmp_path):
     with pytest.raises(RecordingError, match="Recorder.writer = 'thread': allowed inline, process"):
         Recorder(tmp_path, writer="thread")
+
+
+def test_a_forked_child_starts_its_own_writer(tmp_path):
+    """A child forked after the parent started its writer must not write into the parent's pipe."""
+    parent = writer_process.writer()
+    pid = os.fork()
+    if pid == 0:  # the child: record one file, report through the exit code
+        code = 1
+        try:
+            with Recorder(tmp_path / "child", name="run", writer="process") as rec:
+                rec.metrics("check", {"success": True})
+            code = 0 if writer_process.writer() is not parent and (tmp_path / "child" / "run.mcap").exists() else 3
+        finally:
+            os._exit(code)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 0
+    with Recorder(tmp_path / "parent", name="run", writer="process") as rec:  # the parent's writer still works
+        rec.metrics("check", {"success": True})
+    assert writer_process.writer() is parent and (tmp_path / "parent" / "run.mcap").exists()
