@@ -42,6 +42,23 @@ def free_along_view(view: ObservedView, centres_m: np.ndarray, voxel_m: float, m
     return free
 
 
+def robot_shadow(view: ObservedView, centres_m: np.ndarray, depth_m: float, margin_m: float = 0.005) -> np.ndarray:
+    """(P,) bool: voxels the robot hides from this view, up to depth_m behind it: their centre projects
+    onto a pixel whose return is not an obstacle point (the robot, which the self-filter removed) and
+    lies between margin_m and depth_m behind that return. The view says nothing about that space."""
+    H, W = view.depth_m.shape
+    depth = view.depth_m.astype(np.float32, copy=True)
+    robot = np.isfinite(depth) & (depth > 0) & (view.obstacle_depth() == 0.0)  # a return, and no obstacle point
+    u, v, z = view.project(centres_m)
+    inside = (z > 0.0) & (u >= 0) & (u < W) & (v >= 0) & (v < H)
+    out = np.zeros(len(centres_m), dtype=bool)
+    idx = np.flatnonzero(inside)
+    idx = idx[robot[v[idx], u[idx]]]
+    behind = z[idx] - depth[v[idx], u[idx]]
+    out[idx] = (behind > margin_m) & (behind <= depth_m)
+    return out
+
+
 def robot_volume(spheres: np.ndarray, clearance_m: float, origin_m, voxel_m: float, shape) -> np.ndarray:
     """(X, Y, Z) bool: voxels whose centre lies within radius + clearance_m of any sphere (K, 4) [m] (xyz, radius)."""
     out = np.zeros(shape, dtype=bool)

@@ -43,6 +43,7 @@ class ReconstructConfig:
     band_m: float = 0.1
     surface_offset_m: float = 0.015  # the band starts this far behind each seen point (half a voxel)
     robot_clearance_m: float = 0.03  # the robot's spheres are cleared this much beyond their radius (one voxel)
+    robot_shadow_m: float = 0.0  # "carve" only: space up to this far behind the robot as a camera sees it is occupied
     sdf_method: str = "edt"
     mesh_method: str = "tsdf"
     mesh_voxel_m: float = 0.03
@@ -63,6 +64,8 @@ class ReconstructConfig:
             raise ConfigError(f"ReconstructConfig.band_m={self.band_m}: allowed [0, 1] m")
         if not 0.0 <= self.surface_offset_m <= self.voxel_m:
             raise ConfigError(f"ReconstructConfig.surface_offset_m={self.surface_offset_m}: allowed [0, voxel_m]")
+        if not 0.0 <= self.robot_shadow_m <= 1.0:
+            raise ConfigError(f"ReconstructConfig.robot_shadow_m={self.robot_shadow_m}: allowed [0, 1] m")
         if not 0.0 <= self.robot_clearance_m <= 0.1:
             raise ConfigError(f"ReconstructConfig.robot_clearance_m={self.robot_clearance_m}: allowed [0, 0.1] m")
         if not 0.002 <= self.mesh_voxel_m <= 0.1 or not self.mesh_voxel_m <= self.mesh_trunc_m <= 0.5:

@@ -17,7 +17,7 @@ import trimesh
 
 from fmlog.errors import PerceptionError
 from fmlog.field import FREE_DISTANCE_M, VoxelSdf
-from fmlog.reconstruct.carve import free_along_view, robot_volume, voxel_centres
+from fmlog.reconstruct.carve import free_along_view, robot_shadow, robot_volume, voxel_centres
 from fmlog.reconstruct.config import ReconstructConfig
 from fmlog.reconstruct.mesh import clean_mesh, mesh_arrays, tsdf_mesh
 from fmlog.reconstruct.views import ObservedView
@@ -78,6 +78,11 @@ def _occupancy(views, robot_q_rad, config: ReconstructConfig):
     if config.method == "carve":
         free = np.zeros(band.size, dtype=bool)
         centres = voxel_centres(tuple(config.origin_m), config.voxel_m, tuple(config.shape))
+        if config.robot_shadow_m > 0:  # what the robot hides counts as occupied unless another view sees it free
+            shadow = np.zeros(band.size, dtype=bool)
+            for v in views:
+                shadow |= robot_shadow(v, centres, config.robot_shadow_m)
+            band = band | shadow.reshape(config.shape)
         cand = np.flatnonzero(band.reshape(-1))  # only band voxels can be carved
         for v in views:
             free[cand] |= free_along_view(v, centres[cand], config.voxel_m)

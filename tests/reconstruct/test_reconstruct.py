@@ -1,6 +1,7 @@
 """Reconstruction against independent answers: the true box's faces, free space in front, thin boards,
 the robot's goal volume, SDF signs against the true primitives, mesh closure and export, errors."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -296,3 +297,42 @@ def test_the_mesh_thread_changes_nothing_but_the_clock(seen):
     assert np.array_equal(a.mesh_vertices_m, b.mesh_vertices_m) and np.array_equal(a.mesh_triangles, b.mesh_triangles)
     assert np.array_equal(a.sdf.sdf_m, b.sdf.sdf_m) and np.array_equal(a.occupancy, b.occupancy)
     assert a.mesh_components == b.mesh_components
+
+
+def _robot_in_front_of_a_wall():
+    """A camera at the origin looking along +x at a wall 1.2 m away; a 'robot' patch (a return with no
+    obstacle point: what the self-filter leaves) 0.6 m away covers the image's centre."""
+    n, f = 40, 40.0
+    K = np.array([[f, 0, n / 2], [0, f, n / 2], [0, 0, 1.0]])
+    T = np.eye(4)
+    T[:3, :3] = [[0, 0, 1], [-1, 0, 0], [0, -1, 0]]  # camera z -> base x, camera x -> base -y, camera y -> base -z
+    depth = np.full((n, n), 1.2, np.float32)
+    patch = (slice(14, 26), slice(14, 26))
+    depth[patch] = 0.6
+    v, u = np.mgrid[0:n, 0:n]
+    wall = np.ones((n, n), bool)
+    wall[patch] = False
+    z = depth[wall].astype(np.float64)
+    pts_cam = np.stack([(u[wall] - K[0, 2]) / f * z, (v[wall] - K[1, 2]) / f * z, z], -1)
+    config = ReconstructConfig(origin_m=(0.0, -0.45, -0.45), shape=(50, 30, 30), mesh_method="none")
+    return ObservedView(depth, K, T, pts_cam @ T[:3, :3].T), config
+
+
+def _occupied_at(result, config, x_m: float, y_m: float = 0.0, z_m: float = 0.0) -> bool:
+    i = [int((c - o) / config.voxel_m) for c, o in zip((x_m, y_m, z_m), config.origin_m)]
+    return bool(result.occupancy[tuple(i)])
+
+
+def test_what_the_robot_hides_is_occupied_up_to_the_shadow_depth():
+    view, config = _robot_in_front_of_a_wall()
+    plain = reconstruct([view], config)
+    shadowed = reconstruct([view], dataclasses.replace(config, robot_shadow_m=0.3))
+    for x in (0.70, 0.80, 0.88):  # behind the robot, within 0.3 m of it: unknown, so occupied
+        assert not _occupied_at(plain, config, x) and _occupied_at(shadowed, config, x), x
+    for x in (0.95, 1.05):  # farther behind the robot than the shadow reaches
+        assert not _occupied_at(shadowed, config, x), x
+    for x in (0.45, 0.55):  # between the camera and the robot: seen free
+        assert not _occupied_at(shadowed, config, x), x
+    assert not _occupied_at(shadowed, config, 0.80, y_m=0.25)  # beside the patch, in front of the wall: free
+    assert _occupied_at(shadowed, config, 1.25, y_m=0.25) and _occupied_at(plain, config, 1.25, y_m=0.25)  # the wall
+    assert plain.occupancy.sum() < shadowed.occupancy.sum()
