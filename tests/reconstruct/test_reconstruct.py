@@ -288,13 +288,22 @@ def test_edt_sdf_equals_the_whole_grid_transform_bit_for_bit():
             assert np.array_equal(edt_sdf(occ, 0.03, 1.0), whole_grid(occ, 0.03)), (k, shape)
 
 
+def _triangle_set(result) -> np.ndarray:
+    """The mesh as a sorted array of triangles (F, 9) of vertex coordinates, each triangle's corners in
+    a canonical order: open3d's block hashing may number vertices and faces differently run to run."""
+    tri = result.mesh_vertices_m[result.mesh_triangles]  # (F, 3, 3)
+    tri = np.sort(tri.view([("x", tri.dtype), ("y", tri.dtype), ("z", tri.dtype)]).reshape(len(tri), 3), axis=1)
+    flat = tri.view(result.mesh_vertices_m.dtype).reshape(len(tri), 9)
+    return flat[np.lexsort(flat.T[::-1])]
+
+
 def test_the_mesh_thread_changes_nothing_but_the_clock(seen):
     """mesh_thread builds the same mesh and field as the serial path."""
     view, _ = seen
     a = reconstruct([view], ReconstructConfig(mesh_thread=True))
     b = reconstruct([view], ReconstructConfig(mesh_thread=False))
     assert len(a.mesh_triangles) > 0
-    assert np.array_equal(a.mesh_vertices_m, b.mesh_vertices_m) and np.array_equal(a.mesh_triangles, b.mesh_triangles)
+    assert np.array_equal(_triangle_set(a), _triangle_set(b))
     assert np.array_equal(a.sdf.sdf_m, b.sdf.sdf_m) and np.array_equal(a.occupancy, b.occupancy)
     assert a.mesh_components == b.mesh_components
 
