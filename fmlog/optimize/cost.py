@@ -62,8 +62,8 @@ def _field_value_and_gradient(field, points_3_m, with_grad: bool):
     """A field's distance (...) [m] at points (3, ...) and, if asked, its gradient (3, ...); autograd for fields without their own."""
     if hasattr(field, "value_and_gradient"):
         return field.value_and_gradient(points_3_m)
-    pts = points_3_m.movedim(0, -1).detach().requires_grad_(with_grad)
-    with torch.enable_grad() if with_grad else torch.no_grad():
+    with torch.inference_mode(False), torch.enable_grad() if with_grad else torch.no_grad():
+        pts = points_3_m.movedim(0, -1).clone().requires_grad_(with_grad)  # a normal tensor, also under `optimize`'s inference mode
         d = field.query(pts)
         if not with_grad:
             return d.detach(), None
