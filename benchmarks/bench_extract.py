@@ -1,9 +1,10 @@
 """Extraction throughput: a dataset folder of recordings -> the training arrays -> Parquet (`fmlog dataset`).
 
 Prints, per repeat, the problems read, the read's wall time and its CPU time over every process
-(the reader processes included), problems/s by each, and the Parquet write (one row per problem and
-camera, lz4). On a loaded machine the CPU figure is the one that says what the code costs; on an
-idle one wall ≈ CPU / workers for a folder of many shards.
+(the reader processes included), problems/s by each, the Parquet write (one row per problem and
+camera, `fmlog.pipeline.dataset.write_frame`: lz4, row groups of 2,048 rows) and the rate from
+folder to finished Parquet file. On a loaded machine the CPU figure is the one that says what the
+code costs; on an idle one wall ≈ CPU / workers for a folder of many shards.
 
     python benchmarks/bench_extract.py recordings/paper --workers 2 --repeats 3 [--no-write]
 
@@ -32,7 +33,7 @@ def main() -> None:
     ap.add_argument("--no-write", action="store_true", help="time the read only")
     args = ap.parse_args()
     import fmlog
-    from fmlog.pipeline.dataset import load_dataset, to_frame
+    from fmlog.pipeline.dataset import load_dataset, to_frame, write_frame
 
     print(f"fmlog from {Path(fmlog.__file__).parent}; folder {args.folder}; workers {args.workers}")
     for rep in range(args.repeats):
@@ -44,8 +45,10 @@ def main() -> None:
                 f"read CPU {c1 - c0:.2f} s ({n / (c1 - c0):.0f}/s)")
         if not args.no_write:
             with tempfile.TemporaryDirectory() as d:
-                to_frame(ds).write_parquet(Path(d) / "x.parquet", compression="lz4")
-                line += f"  frame + Parquet write wall {time.perf_counter() - w1:.2f} s CPU {_cpu_s() - c1:.2f} s"
+                write_frame(to_frame(ds), Path(d) / "x.parquet")
+                w2 = time.perf_counter()
+                line += (f"  frame + Parquet write wall {w2 - w1:.2f} s CPU {_cpu_s() - c1:.2f} s"
+                         f"  folder to Parquet {w2 - w0:.2f} s ({n / (w2 - w0):.0f}/s)")
         print(line, flush=True)
         del ds
 

@@ -236,6 +236,15 @@ def _gather(files, seen, pids, envs, seeds, problems, parts, copy: bool) -> dict
             for k in _ARRAYS}
 
 
+PARQUET_ROW_GROUP_ROWS = 2048  # ~40 MB groups: polars compresses the groups on every core at once (one group: one core)
+
+
+def write_frame(frame, path) -> None:
+    """Write `to_frame`'s frame as Parquet at `path`: lz4 (half zstd's CPU time; the clouds are float noise
+    to either), row groups of `PARQUET_ROW_GROUP_ROWS` rows (half the wall time of one big group on 2 cores)."""
+    frame.write_parquet(path, compression="lz4", row_group_size=PARQUET_ROW_GROUP_ROWS)
+
+
 def to_frame(ds: ExpertDataset):
     """One row per problem and camera: problem_id, env, seed, split, camera, trajectory, start, goal, cloud."""
     import polars as pl

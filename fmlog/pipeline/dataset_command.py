@@ -15,7 +15,7 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from fmlog.pipeline.dataset import content_hash, load_dataset, to_frame
+    from fmlog.pipeline.dataset import content_hash, load_dataset, to_frame, write_frame
     from fmlog.pipeline.run_dir import check_out_file
 
     check_out_file(args.out, suffixes=(".parquet",))
@@ -29,7 +29,7 @@ def run(args) -> int:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.part")
-    frame.write_parquet(tmp, compression="lz4")  # half zstd's CPU time (the clouds are float noise to either)
+    write_frame(frame, tmp)
     tmp.replace(out)
     counts = {s: int((ds.split == s).sum()) for s in sorted(set(ds.split))}
     json.dump({"problems": len(ds), "content_hash": content_hash(ds), "rows": frame.height, "splits": counts, "read_s": round(ds.read_time_s, 3),
