@@ -258,8 +258,11 @@ def _serve(inp, out_fd: int) -> None:
                     getattr(streams[sid], message[2])(*message[3], **message[4])
             elif op == "close":
                 stream = streams.pop(sid, None)
-                if stream is not None and sid not in failed:
-                    stream.close()
+                if stream is not None:  # after a failed call too: the file keeps what came before it
+                    try:
+                        stream.close()
+                    except Exception as err:  # noqa: BLE001 - reported below, after the first error
+                        failed.setdefault(sid, err)
                 err = failed.pop(sid, None)
                 _send_frame(out_fd, pickle.dumps(("closed", sid, None if err is None else
                                                   (type(err).__name__, str(err)))))
@@ -267,12 +270,11 @@ def _serve(inp, out_fd: int) -> None:
             failed.setdefault(sid, err)
             if op == "close":
                 _send_frame(out_fd, pickle.dumps(("closed", sid, (type(err).__name__, str(err)))))
-    for sid, stream in streams.items():
-        if sid not in failed:
-            try:
-                stream.close(final=False)
-            except Exception as err:  # noqa: BLE001 - nobody is left to tell but stderr
-                print(f"fmlog writer: could not finish {getattr(stream, 'part', '?')}: {err}", file=sys.stderr)
+    for stream in streams.values():
+        try:
+            stream.close(final=False)
+        except Exception as err:  # noqa: BLE001 - nobody is left to tell but stderr
+            print(f"fmlog writer: could not finish {getattr(stream, 'part', '?')}: {err}", file=sys.stderr)
 
 
 def main() -> None:
