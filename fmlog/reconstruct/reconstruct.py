@@ -7,6 +7,7 @@ what `mesh.ply` holds.
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -153,12 +154,13 @@ def _timed_tsdf_mesh(views, config: ReconstructConfig) -> tuple[trimesh.Trimesh,
     return mesh, n_parts, time.perf_counter() - t0
 
 
-_MESH_POOL: ThreadPoolExecutor | None = None
+_MESH_POOL: tuple[int, ThreadPoolExecutor] | None = None  # (owning pid, pool)
 
 
 def _mesh_pool() -> ThreadPoolExecutor:
-    """One mesh thread per process, started on first use (`ReconstructConfig.mesh_thread`)."""
+    """One mesh thread per process, started on first use (`ReconstructConfig.mesh_thread`); a forked
+    child, which inherits the pool but not its thread, starts its own."""
     global _MESH_POOL
-    if _MESH_POOL is None:
-        _MESH_POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="fmlog-mesh")
-    return _MESH_POOL
+    if _MESH_POOL is None or _MESH_POOL[0] != os.getpid():
+        _MESH_POOL = (os.getpid(), ThreadPoolExecutor(max_workers=1, thread_name_prefix="fmlog-mesh"))
+    return _MESH_POOL[1]

@@ -3,6 +3,7 @@ the robot's goal volume, SDF signs against the true primitives, mesh closure and
 
 import dataclasses
 import math
+import time
 
 import numpy as np
 import pytest
@@ -345,3 +346,27 @@ def test_what_the_robot_hides_is_occupied_up_to_the_shadow_depth():
     assert not _occupied_at(shadowed, config, 0.80, y_m=0.25)  # beside the patch, in front of the wall: free
     assert _occupied_at(shadowed, config, 1.25, y_m=0.25) and _occupied_at(plain, config, 1.25, y_m=0.25)  # the wall
     assert plain.occupancy.sum() < shadowed.occupancy.sum()
+
+
+def test_a_forked_child_gets_its_own_mesh_thread(seen):
+    """The parent's mesh thread does not exist in a forked child; its reconstruction must not wait for it."""
+    import os
+
+    view, _ = seen
+    reconstruct([view], ReconstructConfig())  # the parent's pool and thread exist now
+    pid = os.fork()
+    if pid == 0:
+        code = 1
+        try:
+            code = 0 if len(reconstruct([view], ReconstructConfig()).mesh_triangles) else 2
+        finally:
+            os._exit(code)
+    for _ in range(600):
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            break
+        time.sleep(0.05)
+    else:
+        os.kill(pid, 9)
+        pytest.fail("the forked child's reconstruction hung on its parent's mesh thread")
+    assert os.waitstatus_to_exitcode(status) == 0
