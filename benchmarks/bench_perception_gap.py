@@ -3,6 +3,7 @@
     OMP_NUM_THREADS=1 PYTHONPATH=. .venv/bin/python benchmarks/bench_perception_gap.py \
         --per-env 4 --out recordings/gap_after.jsonl
     .venv/bin/python benchmarks/bench_perception_gap.py --compare recordings/gap_before.jsonl recordings/gap_after.jsonl
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_perception_gap.py --where-lost recordings/gap_after.jsonl --init fm-2
 
 For `--per-env` problems of each env (`sample_problem(env, seed)`, seeds from `--first-seed`), the
 problem is perceived as `fmlog eval` perceives it (`perceive` at 160x120, camera 0, the eval's
@@ -24,7 +25,10 @@ at 5 / 25 / 100 iterations. Per problem it also measures, from the perceived fie
 
 Each problem is one JSON line in `--out` (the run is resumable: finished problems are skipped).
 `--compare A B` pairs two such files by problem and prints the exact McNemar test of the perceived
-success at every (initializer, budget). The script uses only `perceive` / `seed_and_optimize`, so
+success at every (initializer, budget). `--where-lost FILE` re-plans the problems an initializer
+solves on the truth but not on the perceived field and says where each colliding seed's contact
+with the true obstacle lies for camera 0 (seen, hidden by the robot or by an obstacle, outside the
+image). The script uses only `perceive` / `seed_and_optimize`, so
 it runs unchanged against older code (`PYTHONPATH=<old checkout>`).
 """
 
@@ -51,7 +55,7 @@ class CaptureRecorder:
     """A recorder that keeps the camera views and stage summaries `perceive` hands it (nothing written)."""
 
     def __init__(self):
-        self.views, self.summaries = {}, {}
+        self.views, self.segmentations, self.summaries = {}, {}, {}
 
     def stage(self, name):
         import contextlib
@@ -60,6 +64,7 @@ class CaptureRecorder:
 
     def camera(self, i, depth_m, segmentation, K, T_base_cam):
         self.views[i] = (np.asarray(depth_m), np.asarray(K), np.asarray(T_base_cam))
+        self.segmentations[i] = np.asarray(segmentation)
 
     def metrics(self, stage, summary):
         self.summaries[stage] = dict(summary)
@@ -162,7 +167,8 @@ def plan_both(problem, perception, seeds, initializers, cameras) -> dict:
     return out
 
 
-def measure_problem(env: int, seed: int, initializers: dict, cameras: int, overrides: dict) -> dict:
+def perceive_problem(env: int, seed: int, cameras: int, overrides: dict):
+    """(problem, stage seeds, Perception, CaptureRecorder) of (env, seed), perceived as `fmlog eval` does."""
     import dataclasses
 
     from fmlog.pipeline.expert_problem import problem_seed
@@ -184,7 +190,69 @@ def measure_problem(env: int, seed: int, initializers: dict, cameras: int, overr
     if overrides:
         cfg = dataclasses.replace(cfg, reconstruct=dataclasses.replace(cfg.reconstruct, **overrides))
     rec = CaptureRecorder()
-    perception = perceive(problem, cfg, rec, seeds)
+    return problem, seeds, perceive(problem, cfg, rec, seeds), rec
+
+
+def where_lost(path: Path, init: str, budget: int, cameras: int, overrides: dict) -> None:
+    """For the problems of `path` that `init` solves at `budget` on the truth but not on the perceived
+    field: re-plan on the perceived field and, for every seed that hits an obstacle, find the contact
+    point on the true obstacle at its first colliding waypoint and say where it lies for camera 0:
+    behind the camera, outside its image, seen (depth within 3 cm), or hidden, and by what (the
+    segmentation's label at that pixel: robot / obstacle); plus the perceived distance there and how
+    near the robot's spheres at start and goal it is."""
+    import collections
+
+    from fmlog.field import PrimitiveSdf
+    from fmlog.pipeline.plan import PlanConfig, seed_and_optimize
+    from fmlog.robot import load_ur5e
+    from fmlog.seed import make_initializer
+
+    rows = [r for r in load_rows(path) if r["plans"][f"true/{init}/{budget}"]["success"]
+            and not r["plans"][f"perceived/{init}/{budget}"]["success"]]
+    initializer, robot, total = make_initializer(init), load_ur5e(), collections.Counter()
+    print(f"{len(rows)} problems of {path} solved by {init} at {budget} iterations on the truth only")
+    for r in rows:
+        problem, seeds, perception, rec = perceive_problem(r["env"], r["seed"], cameras, overrides)
+        depth, K, T = rec.views[0]
+        labels = rec.segmentations[0]
+        truth = PrimitiveSdf(problem.obstacles)
+        res = seed_and_optimize(problem, perception, PlanConfig(init=init, num_seeds=10, iterations=budget),
+                                CaptureRecorder(), seeds, initializer=initializer, budgets=(budget,))
+        q = res.trajectories_rad
+        kinds = collections.Counter()
+        for s, v in enumerate(res.by_budget[budget].verdicts):
+            if v.collision_free or str(v.obstacle).startswith("self"):
+                continue
+            sph = robot.spheres(q[s, int(np.floor(float(v.first_bad_index)))].astype(np.float64))  # (K, 4)
+            c = sph[int(np.argmin(query(truth, sph[:, :3]) - sph[:, 3])), :3]
+            h = 1e-3
+            grad = np.array([(query(truth, (c + h * e)[None]) - query(truth, (c - h * e)[None]))[0] / (2 * h)
+                             for e in np.eye(3)])
+            p = c - query(truth, c[None])[0] * grad / max(np.linalg.norm(grad), 1e-9)  # on the true surface
+            pc = (p - T[:3, 3]) @ T[:3, :3]
+            u = int(np.floor(K[0, 0] * pc[0] / pc[2] + K[0, 2])) if pc[2] > 0.05 else -1
+            w = int(np.floor(K[1, 1] * pc[1] / pc[2] + K[1, 2])) if pc[2] > 0.05 else -1
+            if pc[2] <= 0.05:
+                kind = "behind the camera"
+            elif not (0 <= u < depth.shape[1] and 0 <= w < depth.shape[0]):
+                kind = "outside the image"
+            elif abs(depth[w, u] - pc[2]) <= 0.03:
+                kind = "seen"
+            elif depth[w, u] < pc[2]:
+                kind = "hidden by " + {1: "the robot", 2: "an obstacle"}.get(int(labels[w, u]), f"label {int(labels[w, u])}")
+            else:
+                kind = "in front of the measured depth"
+            near = min(np.linalg.norm(robot.spheres(np.asarray(x, np.float64))[:, :3] - p, axis=1).min()
+                       for x in (problem.start_rad, problem.goal_rad))
+            kinds[kind] += 1
+            total.update({kind: 1, "seeds hitting": 1, "perceived free at the contact": int(query(perception.sdf, p[None])[0] > 0),
+                          "within 15 cm of the robot at start or goal": int(near < 0.15)})
+        print(f"  {r['problem_id']}: {dict(kinds)}", flush=True)
+    print({k: int(v) for k, v in total.items()})
+
+
+def measure_problem(env: int, seed: int, initializers: dict, cameras: int, overrides: dict) -> dict:
+    problem, seeds, perception, rec = perceive_problem(env, seed, cameras, overrides)
     row = {"env": env, "seed": seed, "problem_id": problem.problem_id, "cameras": cameras,
            "times_s": {k: v for k, v in perception.times_s.items()},
            "segment": rec.summaries.get("segment", {}), "reconstruct": rec.summaries.get("reconstruct", {})}
@@ -282,6 +350,11 @@ def main(argv=None) -> int:
     ap.add_argument("--cameras", type=int, default=1, help="views fused by perception (1 = the paper's setting)")
     ap.add_argument("--out", type=Path, default=Path("recordings/perception_gap.jsonl"))
     ap.add_argument("--compare", type=Path, nargs=2, metavar=("A", "B"))
+    ap.add_argument("--where-lost", type=Path, metavar="FILE",
+                    help="where the perceived plans of FILE's problems lost to the truth hit the obstacles (use the "
+                         "--cameras / --set of the run that wrote FILE)")
+    ap.add_argument("--init", default="fm-2", help="with --where-lost")
+    ap.add_argument("--budget", type=int, default=25, choices=BUDGETS, help="with --where-lost")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="override a ReconstructConfig field (repeatable; numbers and strings)")
     args = ap.parse_args(argv)
@@ -297,6 +370,10 @@ def main(argv=None) -> int:
             overrides[name] = float(value) if name != "mesh_method" and name != "method" else value
         except ValueError:
             overrides[name] = value
+    if args.where_lost:
+        torch.set_num_threads(1)
+        where_lost(args.where_lost, args.init, args.budget, args.cameras, overrides)
+        return 0
 
     torch.set_num_threads(1)
     initializers = {name: make_initializer(name) for name in INITS}
