@@ -17,6 +17,7 @@ import numpy as np
 
 from fmlog.errors import RecordingError
 from fmlog.record import topics as tp
+from fmlog.scene.types import UNSEEN_ENVS
 
 SPLITS = ("train", "val", "unseen")
 PARALLEL_MIN_BYTES = 64 * 2**20  # below this, starting reader processes costs more than it saves
@@ -162,11 +163,19 @@ def _free(rows: list[_FileRows]) -> None:
             r.shared = None
 
 
+def split_of(env: int, rank: int, count: int, val_fraction: float) -> str:
+    """Split of the problem ranked `rank` (by seed) among `count` kept problems of `env`: env 7 (held out)
+    "unseen"; else the last round(count * val_fraction) by seed "val", the rest "train"."""
+    if env in UNSEEN_ENVS:
+        return "unseen"
+    n_val = int(round(count * val_fraction))
+    return "val" if rank >= count - n_val else "train"
+
+
 def load_dataset(folder, val_fraction: float | None = None, workers: int = 1) -> ExpertDataset:
     """Read a dataset folder written by `fmlog generate` (val_fraction: the preset's by default).
 
     workers > 1 reads the shard files in that many processes (folders over PARALLEL_MIN_BYTES)."""
-    from fmlog.pipeline.presets import split_of  # here: a reader process need not import torch and pybullet
     from fmlog.record.read import mcap_paths
 
     folder = Path(folder)

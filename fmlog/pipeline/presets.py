@@ -75,11 +75,3 @@ def generate_preset(name: str) -> GeneratePreset:
     if name not in GENERATE_PRESETS:
         raise ConfigError(f"generate preset {name!r}: allowed {sorted(GENERATE_PRESETS)}", field="GeneratePreset.name")
     return GENERATE_PRESETS[name]
-
-
-def split_of(env: int, rank: int, count: int, val_fraction: float) -> str:
-    """Split of the problem ranked `rank` (by seed) among `count` kept problems of `env`."""
-    if env in UNSEEN_ENVS:
-        return "unseen"
-    n_val = int(round(count * val_fraction))
-    return "val" if rank >= count - n_val else "train"
