@@ -186,7 +186,7 @@ def writer() -> WriterProcess:
     global _SHARED
     with _SHARED_LOCK:
         if _SHARED is None or not _SHARED.ours or not _SHARED.alive:
-            if _SHARED is None or not _SHARED.ours:
+            if _SHARED is None:  # once: a forked child inherits the registration
                 atexit.register(_shutdown_shared)
             _SHARED = WriterProcess()
         return _SHARED
