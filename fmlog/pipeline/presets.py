@@ -65,8 +65,10 @@ GENERATE_PRESETS: dict[str, GeneratePreset] = {
     # paper: spheres 1 cm inside the capsules for the expert (measured side by side on 28 problems:
     # kept 75 % -> 89 %, expert 4.8 -> 2.1 s per kept problem; the refinement on the true obstacles
     # and the checker still decide). cpu keeps -0.015 so /work/data/cpu stays reproducible at HEAD.
+    # Rendered at 160 x 120, the resolution `fmlog eval` and the planner's perception budget use, so the
+    # networks train on clouds of the density they are evaluated on (issue 23; was 320 x 240).
     "paper": GeneratePreset("paper", seen_per_env=630, unseen=634,
-                            render=RenderConfig(width=320, height=240),
+                            render=RenderConfig(width=160, height=120),
                             expert=ExpertConfig(), validity_margin_m=-0.03),
 }
 
