@@ -37,6 +37,18 @@ def add_arguments(p) -> None:
     p.add_argument("--weight-decay", type=float, default=None, help="AdamW weight decay (default: the preset's)")
     p.add_argument("--patience", type=int, default=None,
                    help="early stopping: epochs without a lower seen-validation loss (default: the preset's; 0 = off)")
+    p.add_argument("--encoder", choices=("v1", "v2"), default=None,
+                   help="PointNet++ variant: v1 (raw metre offsets, before issue 23) or v2 (unit offsets, absolute "
+                        "positions, embedded label); default: the preset's")
+    p.add_argument("--sa-norm", choices=("layer", "none"), default=None, help="v2's per-point normalization (default: the preset's)")
+    p.add_argument("--per-token-target", action="store_true", default=None,
+                   help="normalize the generated objects per token and joint (default: per joint)")
+    p.add_argument("--ema", type=float, default=None, metavar="DECAY",
+                   help="EMA of the weights per step (e.g. 0.999; validated, kept as best and shipped; default: the preset's)")
+    p.add_argument("--rotate-aug", action="store_true", default=None,
+                   help="turn each sample about the base z axis, the turn added to joint 0 (exact augmentation)")
+    p.add_argument("--cloud-dropout", type=float, default=None,
+                   help="share of samples trained without their cloud (enables classifier-free guidance, fm-K-gW)")
     p.add_argument("--device", default=None, help="cpu, cuda or auto (default: the preset's)")
     p.add_argument("--out", required=True, help="checkpoint + recording folder")
     p.add_argument("--ship", action="store_true", help="also install a float16 copy as the shipped checkpoint")
@@ -72,9 +84,12 @@ def run(args) -> int:
         changes["epochs"] = args.epochs
     if args.device is not None:
         changes["device"] = args.device
-    for flag in ("representation", "residual", "cross_attention", "dropout", "weight_decay", "patience"):
+    for flag in ("representation", "residual", "cross_attention", "dropout", "weight_decay", "patience", "encoder",
+                 "sa_norm", "per_token_target", "rotate_aug", "cloud_dropout"):
         if getattr(args, flag) is not None:
             changes[flag] = getattr(args, flag)
+    if args.ema is not None:
+        changes["ema_decay"] = args.ema
     if args.num_points:
         changes["num_points"] = args.num_points
     if args.num_layers:
@@ -106,11 +121,30 @@ def run(args) -> int:
     provenance["final"] = result.history[-1] if result.history else {}
     (out / "PROVENANCE.json").write_text(json.dumps(provenance, indent=2) + "\n")
     if args.ship:
+        gate = _ship_gate(out, args.model, val_sets)
+        if gate is not None:
+            provenance["cloud_sensitivity"] = gate
         _ship(out, args.model, provenance, args.ship_to)
     json.dump({"model": args.model, "epochs": len(result.history), "time_s": round(result.time_s, 1),
                "final": provenance["final"], "out": str(out)}, sys.stdout, indent=2)
     print()
     return 0
+
+
+def _ship_gate(out: Path, kind: str, val_sets: dict) -> dict | None:
+    """FM: the best checkpoint's cloud-swap / noise-redraw ratio on the validation problems, printed
+    on stderr; CheckpointError (nothing shipped) below the gate. None for the Transformer (no noise)."""
+    from fmlog.seed import make_initializer
+    from fmlog.seed.sensitivity import SHIP_MIN_SWAP_NOISE_RATIO, cases_from_training_set, ship_gate
+    from fmlog.seed.train import BEST_DIR
+
+    if kind != "fm":
+        return None
+    cases = [c for vs in val_sets.values() for c in cases_from_training_set(vs, per_env=6)]
+    sens = ship_gate(make_initializer("fm-2", out / BEST_DIR), cases)
+    print(f"ship gate: fm-2 cloud-swap / noise-redraw ratio {sens.swap_noise_ratio:.3f} on {len(cases)} validation "
+          f"problems (>= {SHIP_MIN_SWAP_NOISE_RATIO} ships)", file=sys.stderr)
+    return sens.summary()
 
 
 def _ship(out: Path, kind: str, provenance: dict, root=None) -> Path:

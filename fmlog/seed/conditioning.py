@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from fmlog.errors import ConfigError
 from fmlog.seed.pointnet import PointNetEncoder
 
 
@@ -38,16 +39,36 @@ class EncodedCondition:
 
 
 class ConditionEncoder(nn.Module):
-    """(points (B, N, 4), start (B, D), goal (B, D)) -> EncodedCondition."""
+    """(points (B, N, 4), start (B, D), goal (B, D)[, drop_cloud (B,) bool]) -> EncodedCondition.
+
+    With `cfg.null_cloud`, rows whose `drop_cloud` is True get the learned "no cloud" embedding and
+    tokens instead of the cloud's (cloud dropout in training, the unconditional branch of
+    classifier-free guidance at sampling).
+    """
 
     def __init__(self, cfg):
         super().__init__()
         self.cloud = PointNetEncoder(cfg)
         self.start = nn.Linear(cfg.dof, cfg.start_dim)
         self.goal = nn.Linear(cfg.dof, cfg.goal_dim)
+        self.null = None
+        if getattr(cfg, "null_cloud", False):
+            self.null = nn.ParameterDict({
+                "global": nn.Parameter(torch.zeros(cfg.cloud_dim)),
+                "token": nn.Parameter(torch.zeros(self.cloud.token_dim)),
+                "local": nn.Parameter(torch.zeros(self.cloud.local_dim)),
+            })
 
-    def forward(self, points: torch.Tensor, start: torch.Tensor, goal: torch.Tensor) -> EncodedCondition:
+    def forward(self, points: torch.Tensor, start: torch.Tensor, goal: torch.Tensor,
+                drop_cloud: torch.Tensor | None = None) -> EncodedCondition:
         cloud, tokens, local = self.cloud(points)
+        if drop_cloud is not None:
+            if self.null is None:
+                raise ConfigError("drop_cloud needs a network built with ModelConfig.null_cloud=True (train with cloud dropout)")
+            d = drop_cloud.view(-1, 1).to(cloud.dtype)  # (B, 1)
+            cloud = (1 - d) * cloud + d * self.null["global"]
+            tokens = (1 - d[:, None]) * tokens + d[:, None] * self.null["token"]
+            local = (1 - d[:, None]) * local + d[:, None] * self.null["local"]
         emb = torch.cat([cloud, self.start(start), self.goal(goal)], dim=-1)
         return EncodedCondition(emb, tokens, start, goal, local)
 

@@ -60,6 +60,10 @@ class ModelConfig:
     num_control_points: int = 16
     cross_attention: bool = False
     dropout: float = 0.0
+    encoder: str = "v1"
+    sa_norm: str = "layer"
+    per_token_target: bool = False
+    null_cloud: bool = False
 
     def __post_init__(self):
         def bad(field: str, value, allowed: str):
@@ -82,6 +86,12 @@ class ModelConfig:
             bad("residual/cross_attention", (self.residual, self.cross_attention), "booleans")
         if not isinstance(self.num_control_points, int) or not 4 <= self.num_control_points < self.horizon:
             bad("num_control_points", self.num_control_points, f"an int in 4..{self.horizon - 1}")
+        if self.encoder not in ("v1", "v2"):
+            bad("encoder", self.encoder, "'v1' or 'v2'")
+        if self.sa_norm not in ("layer", "none"):
+            bad("sa_norm", self.sa_norm, "'layer' or 'none'")
+        if not isinstance(self.per_token_target, bool) or not isinstance(self.null_cloud, bool):
+            bad("per_token_target/null_cloud", (self.per_token_target, self.null_cloud), "booleans")
         if not 0.0 <= self.dropout < 1.0:
             bad("dropout", self.dropout, "a float in [0, 1)")
         if self.num_tokens // self.se_reduction < 1:
@@ -119,18 +129,21 @@ MODEL_PRESETS: dict[str, ModelConfig] = {
         cloud_dim=32, start_dim=16, goal_dim=16, time_dim=16, num_points=128,
         sa_npoints=(32, 8), sa_radii_m=(0.2, 0.5), sa_nsample=(8, 8),
         sa_mlp=((16, 16), (32, 32), (32,)), tf_encoder_layers=1, tf_decoder_layers=2,
+        encoder="v2", sa_norm="none",
     ),
     "cpu": ModelConfig(
         preset="cpu", latent_dim=128, num_layers=3, num_heads=4, mlp_ratio=2.0, se_reduction=8,
         cloud_dim=128, start_dim=64, goal_dim=64, time_dim=64, num_points=256,
         sa_npoints=(64, 16), sa_radii_m=(0.15, 0.4), sa_nsample=(16, 16),
         sa_mlp=((32, 32, 64), (64, 128), (128,)), tf_encoder_layers=1, tf_decoder_layers=2,
+        encoder="v2", sa_norm="none",
     ),
     "paper": ModelConfig(
         preset="paper", latent_dim=512, num_layers=9, num_heads=8, mlp_ratio=4.0, se_reduction=8,
         cloud_dim=256, start_dim=64, goal_dim=64, time_dim=128, num_points=1024,
         sa_npoints=(512, 128), sa_radii_m=(0.1, 0.3), sa_nsample=(32, 32),
         sa_mlp=((64, 64, 128), (128, 128, 256), (256, 512, 256)), tf_encoder_layers=2, tf_decoder_layers=8,
+        encoder="v2", sa_norm="none",
     ),
 }
 

@@ -45,9 +45,11 @@ class FlowMatchingNet(nn.Module):
         self.skip_proj = nn.ModuleList(nn.Linear(2 * c, c) for _ in range(half))
         self.final = FinalLayer(c, cd, cfg.dof)
 
-    def encode(self, points: torch.Tensor, start: torch.Tensor, goal: torch.Tensor) -> EncodedCondition:
-        """points: (B, N, 4) [m, label]; start / goal: (B, D) normalized."""
-        return self.encoder(points, start, goal)
+    def encode(self, points: torch.Tensor, start: torch.Tensor, goal: torch.Tensor,
+               drop_cloud: torch.Tensor | None = None) -> EncodedCondition:
+        """points: (B, N, 4) [m, label]; start / goal: (B, D) normalized; drop_cloud: (B,) bool, rows
+        that get the learned "no cloud" condition (needs `cfg.null_cloud`)."""
+        return self.encoder(points, start, goal, drop_cloud)
 
     def forward(self, x: torch.Tensor, t: torch.Tensor, cond: EncodedCondition) -> torch.Tensor:
         """x: (B, K, D) normalized x_t (K tokens: waypoints or control points), t: (B,) or scalar in

@@ -85,9 +85,13 @@ class LearnedInitializer:
     """
 
     def __init__(self, name: str, model: torch.nn.Module, normalizer: JointNormalizer, num_steps: int | None, replicate: bool,
-                 codec=None):
+                 codec=None, guidance: float = 1.0):
         from fmlog.seed.representation import TrajectoryCodec
 
+        if guidance != 1.0 and not getattr(model.cfg, "null_cloud", False):
+            raise PlanningError(f"{name}: guidance weight {guidance} needs a network trained with cloud dropout "
+                                "(`fmlog train --cloud-dropout 0.1`); this checkpoint has no 'no cloud' condition")
+        self.guidance = float(guidance)
         self.name, self.model, self.normalizer = name, model.eval(), normalizer
         self.codec = codec if codec is not None else TrajectoryCodec(model.cfg, normalizer)
         self.num_steps, self.replicate = num_steps, replicate
@@ -109,7 +113,7 @@ class LearnedInitializer:
                 z = self.model(cond=enc).expand(s, -1, -1)  # (S, T, D)
             else:
                 x0 = torch.randn((s, cfg.num_tokens, cfg.dof), generator=generator, device=generator.device).to(dev)
-                z = euler_sample(self.model, x0, self.num_steps, enc.repeat(s))
+                z = euler_sample(self._velocity(pts, start, goal), x0, self.num_steps, enc.repeat(s))
             s_rad, g_rad = cond.start_rad.to(dev), cond.goal_rad.to(dev)
             q = self.codec.decode(z, s_rad.expand(z.shape[0], -1), g_rad.expand(z.shape[0], -1))  # (S, T, D)
             if not self.codec.smooth_by_construction:
@@ -120,3 +124,17 @@ class LearnedInitializer:
             if dev.type == "cuda":
                 torch.cuda.synchronize(dev)
         return SeedResult(q.float(), time.perf_counter() - t0, self.name)
+
+    def _velocity(self, pts, start, goal):
+        """The FM velocity, or with guidance w != 1 the classifier-free guided one
+        v_u + w (v_c - v_u), v_u conditioned on the learned "no cloud" embedding."""
+        if self.guidance == 1.0:
+            return self.model
+        w = self.guidance
+        enc_u = self.model.encode(pts, start, goal, torch.ones(1, dtype=torch.bool, device=pts.device))
+
+        def guided(x, t, cond):
+            v_c = self.model(x=x, t=t, cond=cond)
+            return (1 - w) * self.model(x=x, t=t, cond=enc_u.repeat(x.shape[0])) + w * v_c
+
+        return guided

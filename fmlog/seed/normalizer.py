@@ -15,14 +15,18 @@ from fmlog.errors import CheckpointError
 
 @dataclass(frozen=True)
 class JointNormalizer:
-    """mean_rad, std_rad: (D,) float32 per-joint statistics over every waypoint of the training set."""
+    """mean_rad, std_rad: (D,) float32 per-joint statistics over every waypoint of the training set,
+    or (K, D) per token and joint (`fit(..., per_token=True)`)."""
 
     mean_rad: torch.Tensor
     std_rad: torch.Tensor
 
     @classmethod
-    def fit(cls, trajectories_rad: torch.Tensor, min_std_rad: float = 1e-3) -> "JointNormalizer":
-        """trajectories_rad: (M, T, D) [rad] -> statistics over M*T waypoints."""
+    def fit(cls, trajectories_rad: torch.Tensor, min_std_rad: float = 1e-3, per_token: bool = False) -> "JointNormalizer":
+        """trajectories_rad: (M, T, D) [rad] -> statistics over M*T waypoints, or over M per token."""
+        if per_token:
+            x = trajectories_rad.double()  # (M, T, D)
+            return cls(x.mean(0).float(), x.std(0).clamp_min(min_std_rad).float())
         flat = trajectories_rad.reshape(-1, trajectories_rad.shape[-1]).double()  # (M*T, D)
         return cls(flat.mean(0).float(), flat.std(0).clamp_min(min_std_rad).float())
 
@@ -43,6 +47,6 @@ class JointNormalizer:
             mean, std = torch.tensor(d["mean_rad"], dtype=torch.float32), torch.tensor(d["std_rad"], dtype=torch.float32)
         except (KeyError, TypeError, ValueError) as err:
             raise CheckpointError(f"{source}: field 'normalizer' is malformed ({err}); needs mean_rad, std_rad lists") from err
-        if mean.shape != std.shape or mean.ndim != 1 or bool((std <= 0).any()):
+        if mean.shape != std.shape or mean.ndim not in (1, 2) or bool((std <= 0).any()):
             raise CheckpointError(f"{source}: field 'normalizer' has bad shapes {tuple(mean.shape)}/{tuple(std.shape)} or std <= 0")
         return cls(mean, std)

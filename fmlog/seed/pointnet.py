@@ -3,6 +3,14 @@
 Sits in the condition path of both seed networks: a labelled cloud (B, N, 4) [xyz m + label]
 -> two SA levels (farthest point sampling, ball query, shared MLP, max-pool) -> a global SA
 -> one (B, cloud_dim) embedding. The level-2 tokens are also returned for the Transformer encoder.
+
+Two encoders (`ModelConfig.encoder`):
+- "v1" (every checkpoint before issue 23): level 1 sees raw offsets in metres inside its ball next
+  to the 0/1 label, each MLP layer LayerNorm-ed per point. The geometric term is ~10x smaller than
+  the bias there, and the trained networks barely read the cloud.
+- "v2": offsets divided by the ball radius (unitless, in [-1, 1]), the absolute position [m] and
+  an embedded label as level-1 features, and the per-point normalization of `ModelConfig.sa_norm`
+  ("none": Linear + ReLU; "layer": as v1).
 """
 
 from __future__ import annotations
@@ -53,28 +61,39 @@ def gather(points: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
     return out.reshape(*idx.shape, points.shape[-1])
 
 
-def shared_mlp(in_dim: int, widths: tuple[int, ...]) -> nn.Sequential:
-    """Per-point MLP (Linear + LayerNorm + ReLU per layer) on the last axis."""
+SA_NORMS = ("layer", "none")
+LABEL_EMBED_DIM = 8  # v2: the 0/1 label as a learned 8-vector (obstacle, robot)
+
+
+def shared_mlp(in_dim: int, widths: tuple[int, ...], norm: str = "layer") -> nn.Sequential:
+    """Per-point MLP on the last axis: Linear (+ LayerNorm if norm == "layer") + ReLU per layer."""
     layers: list[nn.Module] = []
     for w in widths:
-        layers += [nn.Linear(in_dim, w), nn.LayerNorm(w), nn.ReLU()]
+        layers += [nn.Linear(in_dim, w)] + ([nn.LayerNorm(w)] if norm == "layer" else []) + [nn.ReLU()]
         in_dim = w
     return nn.Sequential(*layers)
 
 
 class SetAbstraction(nn.Module):
-    """One SA level: FPS centres, ball-query groups, shared MLP on [xyz - centre, feature], max-pool."""
+    """One SA level: FPS centres, ball-query groups, shared MLP on [offset, feature], max-pool.
 
-    def __init__(self, npoint: int, radius_m: float, nsample: int, in_dim: int, widths: tuple[int, ...]):
+    unit_offsets: the offset xyz - centre is divided by the ball radius (unitless, |.| <= 1) instead
+    of being fed in metres.
+    """
+
+    def __init__(self, npoint: int, radius_m: float, nsample: int, in_dim: int, widths: tuple[int, ...],
+                 norm: str = "layer", unit_offsets: bool = False):
         super().__init__()
         self.npoint, self.radius_m, self.nsample = npoint, radius_m, nsample
-        self.mlp = shared_mlp(in_dim + 3, widths)
+        self.offset_scale = 1.0 / radius_m if unit_offsets else 1.0
+        self.mlp = shared_mlp(in_dim + 3, widths, norm)
 
     def forward(self, xyz_m: torch.Tensor, feat: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """xyz_m: (B, N, 3), feat: (B, N, C) -> centres (B, P, 3), features (B, P, widths[-1])."""
         centres = gather(xyz_m, farthest_point_sample(xyz_m, self.npoint))  # (B, P, 3)
         groups = ball_query(xyz_m, centres, self.radius_m, self.nsample)  # (B, P, k)
-        local = torch.cat([gather(xyz_m, groups) - centres.unsqueeze(2), gather(feat, groups)], dim=-1)
+        offsets = (gather(xyz_m, groups) - centres.unsqueeze(2)) * self.offset_scale  # (B, P, k, 3)
+        local = torch.cat([offsets, gather(feat, groups)], dim=-1)
         return centres, self.mlp(local).amax(dim=2)  # (B, P, C')
 
 
@@ -85,15 +104,21 @@ class PointNetEncoder(nn.Module):
     def __init__(self, cfg):
         super().__init__()
         m1, m2, m3 = cfg.sa_mlp
-        self.sa1 = SetAbstraction(cfg.sa_npoints[0], cfg.sa_radii_m[0], cfg.sa_nsample[0], 1, m1)
-        self.sa2 = SetAbstraction(cfg.sa_npoints[1], cfg.sa_radii_m[1], cfg.sa_nsample[1], m1[-1], m2)
-        self.global_mlp = shared_mlp(m2[-1] + 3, m3)
+        v2 = getattr(cfg, "encoder", "v1") == "v2"
+        norm = getattr(cfg, "sa_norm", "layer") if v2 else "layer"
+        self.label_embed = nn.Embedding(2, LABEL_EMBED_DIM) if v2 else None
+        in1 = LABEL_EMBED_DIM + 3 if v2 else 1  # v2: [label embedding, absolute xyz m]
+        self.sa1 = SetAbstraction(cfg.sa_npoints[0], cfg.sa_radii_m[0], cfg.sa_nsample[0], in1, m1, norm, unit_offsets=v2)
+        self.sa2 = SetAbstraction(cfg.sa_npoints[1], cfg.sa_radii_m[1], cfg.sa_nsample[1], m1[-1], m2, norm, unit_offsets=v2)
+        self.global_mlp = shared_mlp(m2[-1] + 3, m3, norm)
         self.token_dim = m2[-1] + 3
         self.local_dim = m1[-1] + 3
 
     def forward(self, points: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """points: (B, N, 4) [m, label] -> global (B, cloud_dim), tokens (B, P2, C2 + 3), local (B, P1, C1 + 3)."""
         xyz, label = points[..., :3], points[..., 3:4]
+        if self.label_embed is not None:
+            label = torch.cat([self.label_embed(label[..., 0].round().long().clamp(0, 1)), xyz], dim=-1)  # (B, N, 8 + 3)
         c1, f1 = self.sa1(xyz, label)
         c2, f2 = self.sa2(c1, f1)
         tokens = torch.cat([c2, f2], dim=-1)  # (B, P2, C2+3)

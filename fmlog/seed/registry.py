@@ -20,6 +20,10 @@ class InitializerSpec:
     checkpoint: the checkpoint kind it loads ("fm", "transformer") or None (no weights);
     num_steps: Euler steps of Flow Matching (None: a single regression pass or no network);
     replicate: S seeds per problem (False: S = 1 whatever num_seeds); paper_label: the paper's name.
+    select: `fm-K-selN` (beyond the paper): draw N seeds, and the planner hands the S best by the
+    perceived field's collision + self-collision + limit cost to the optimizer (None: all drawn).
+    guidance: `fm-K-gW`: classifier-free guidance weight on the cloud (1 = none; needs a network
+    trained with cloud dropout).
     """
 
     name: str
@@ -27,6 +31,8 @@ class InitializerSpec:
     num_steps: int | None
     replicate: bool
     paper_label: str
+    select: int | None = None
+    guidance: float = 1.0
 
 
 INITIALIZERS: dict[str, InitializerSpec] = {s.name: s for s in (
@@ -38,8 +44,10 @@ INITIALIZERS: dict[str, InitializerSpec] = {s.name: s for s in (
     InitializerSpec("fm-2", "fm", 2, True, "FM 2-step"),
 )}
 INITIALIZER_NAMES: tuple[str, ...] = tuple(INITIALIZERS)  # the paper's six, in its order
-_FM_K = re.compile(r"fm-(\d+)")
-NAMES_HELP = ", ".join(INITIALIZER_NAMES) + ", fm-K (any K >= 1)"
+_FM_K = re.compile(r"fm-(\d+)(?:-sel(\d+))?(?:-g(\d+(?:\.\d+)?))?")
+MAX_FM_STEPS, MAX_SELECT = 64, 1024
+NAMES_HELP = (", ".join(INITIALIZER_NAMES) + f", fm-K (1 <= K <= {MAX_FM_STEPS}), fm-K-selN (draw N <= {MAX_SELECT}, "
+              "keep the best by the perceived field), fm-K-gW (guidance weight W)")
 
 
 def initializer_spec(name: str) -> InitializerSpec:
@@ -47,10 +55,23 @@ def initializer_spec(name: str) -> InitializerSpec:
     if isinstance(name, str) and name in INITIALIZERS:
         return INITIALIZERS[name]
     match = _FM_K.fullmatch(name) if isinstance(name, str) else None
-    if match and int(match.group(1)) >= 1:
+    if match and 1 <= int(match.group(1)) <= MAX_FM_STEPS:
         k = int(match.group(1))
-        return InitializerSpec(name, "fm", k, True, f"FM {k}-step")
-    raise ConfigError(f"unknown initializer {name!r}; valid: {NAMES_HELP}")
+        sel = None if match.group(2) is None else int(match.group(2))
+        w = 1.0 if match.group(3) is None else float(match.group(3))
+        if sel is not None and not 1 <= sel <= MAX_SELECT:
+            raise ConfigError(f"initializer {name!r}: sel{sel} draws {sel} seeds; allowed 1..{MAX_SELECT}")
+        if not w <= 20.0:
+            raise ConfigError(f"initializer {name!r}: guidance weight {w}; allowed 0..20")
+        label = f"FM {k}-step" + (f" sel{sel}" if sel else "") + (f" g{match.group(3)}" if match.group(3) else "")
+        return InitializerSpec(name, "fm", k, True, label, select=sel, guidance=w)
+    raise ConfigError(f"unknown initializer {_short(name)}; valid: {NAMES_HELP}")
+
+
+def _short(name) -> str:
+    """repr of a name, at most ~60 characters (a bad value is quoted, not echoed whole)."""
+    r = repr(name)
+    return r if len(r) <= 60 else r[:57] + "..."
 
 
 def paper_label(name: str) -> str:

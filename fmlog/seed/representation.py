@@ -48,6 +48,7 @@ class TrajectoryCodec:
         if cfg.representation not in REPRESENTATIONS:
             raise ConfigError(f"ModelConfig.representation={cfg.representation!r}; allowed {REPRESENTATIONS}")
         self.kind, self.residual, self.horizon = cfg.representation, bool(cfg.residual), cfg.horizon
+        self.per_token = bool(getattr(cfg, "per_token_target", False))
         self.num_tokens = cfg.num_tokens
         self.target = target
         if self.kind == "bspline":
@@ -68,7 +69,8 @@ class TrajectoryCodec:
 
     def fit(self, q_rad: torch.Tensor, start_rad: torch.Tensor, goal_rad: torch.Tensor) -> "TrajectoryCodec":
         """Fit the target normalizer on the training trajectories (M, T, D) [rad]; returns self."""
-        self.target = JointNormalizer.fit(self.raw(q_rad.float(), start_rad.float(), goal_rad.float()))
+        self.target = JointNormalizer.fit(self.raw(q_rad.float(), start_rad.float(), goal_rad.float()),
+                                          per_token=self.per_token)
         return self
 
     def encode(self, q_rad: torch.Tensor, start_rad: torch.Tensor, goal_rad: torch.Tensor) -> torch.Tensor:

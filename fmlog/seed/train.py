@@ -21,6 +21,7 @@ from tqdm import tqdm
 from fmlog.errors import CheckpointError, ConfigError
 from fmlog.scene.types import NUM_WAYPOINTS
 from fmlog.seed.checkpoint import META_FILE, build_network, load_checkpoint, save_checkpoint
+from fmlog.seed.augment import rotate_points_z, sample_phi, shift_joint0
 from fmlog.seed.cloud import random_subsample, strided_subsample
 from fmlog.seed.config import DOF, model_preset
 from fmlog.seed.loss import fm_loss, regression_loss
@@ -34,9 +35,17 @@ LOSSES = {"fm": fm_loss, "transformer": regression_loss}
 class TrainConfig:
     """preset: ModelConfig preset name; warmup_epochs then cosine decay to lr * min_lr_ratio (if cosine).
 
-    representation / residual / cross_attention / num_points / num_layers / dropout: change the preset's
-    ModelConfig (None / 0 = the preset's value; see `ModelConfig`). patience: stop when the seen
-    validation loss has not improved for that many epochs (0 = train every epoch).
+    representation / residual / cross_attention / num_points / num_layers / dropout / encoder /
+    sa_norm / per_token_target: change the preset's ModelConfig (None / 0 = the preset's value; see
+    `ModelConfig`). patience: stop when the seen validation loss has not improved for that many
+    epochs (0 = train every epoch: the cosine runs to its end).
+    ema_decay: exponential moving average of the weights (0 = none); validation, `best/` and
+    shipping use the EMA weights. Weight decay applies to matrices only (not to norms, biases,
+    embeddings of size (C,)).
+    rotate_aug: turn each sample's cloud by phi about the base z axis and add phi to joint 0 of
+    start, goal and trajectory (`fmlog.seed.augment`; exact, within joint 0's limits).
+    cloud_dropout: share of samples trained with the learned "no cloud" condition (builds the
+    network with `null_cloud`; classifier-free guidance at sampling needs it).
     """
 
     preset: str = "cpu"
@@ -58,6 +67,12 @@ class TrainConfig:
     num_layers: int = 0
     dropout: float | None = None
     patience: int = 0
+    encoder: str | None = None
+    sa_norm: str | None = None
+    per_token_target: bool | None = None
+    ema_decay: float = 0.0
+    rotate_aug: bool = False
+    cloud_dropout: float = 0.0
 
     def __post_init__(self):
         self.model_config()  # validates the preset and the model options
@@ -68,6 +83,8 @@ class TrainConfig:
                 raise ConfigError(f"TrainConfig.{name}={getattr(self, name)!r}; must be an int >= 1")
         if not 0 <= self.warmup_epochs < self.epochs + 1:
             raise ConfigError(f"TrainConfig.warmup_epochs={self.warmup_epochs}; allowed 0..epochs={self.epochs}")
+        if not 0.0 <= self.ema_decay < 1.0 or not 0.0 <= self.cloud_dropout < 1.0:
+            raise ConfigError(f"TrainConfig ema_decay={self.ema_decay}, cloud_dropout={self.cloud_dropout}: both in [0, 1)")
         if self.lr <= 0 or not 0 <= self.min_lr_ratio <= 1 or self.weight_decay < 0 or self.grad_clip <= 0:
             raise ConfigError(f"TrainConfig lr={self.lr}, min_lr_ratio={self.min_lr_ratio}, weight_decay="
                               f"{self.weight_decay}, grad_clip={self.grad_clip}: need lr>0, 0<=min_lr_ratio<=1, wd>=0, clip>0")
@@ -76,8 +93,10 @@ class TrainConfig:
         """The preset's ModelConfig with this config's model options applied."""
         import dataclasses
 
-        changes = {k: getattr(self, k) for k in ("representation", "residual", "cross_attention", "dropout")
-                   if getattr(self, k) is not None}
+        changes = {k: getattr(self, k) for k in ("representation", "residual", "cross_attention", "dropout", "encoder",
+                                                  "sa_norm", "per_token_target") if getattr(self, k) is not None}
+        if self.cloud_dropout > 0:
+            changes["null_cloud"] = True
         if self.num_points:
             changes["num_points"] = self.num_points
         if self.num_layers:
@@ -160,12 +179,14 @@ def lr_at(step: int, steps_per_epoch: int, cfg: TrainConfig) -> float:
 
 
 def make_batch(data: TrainingSet, idx: torch.Tensor, num_points: int, norm: JointNormalizer,
-               generator: torch.Generator | None, codec=None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+               generator: torch.Generator | None, codec=None,
+               rotate: bool = False) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
     """Rows idx -> (x1 (b, K, D), points (b, n, 4), start (b, D), goal (b, D)), all normalized.
 
     codec: the `TrajectoryCodec` making the target x1 (None: waypoints normalized by `norm`).
 
-    generator given: one random camera and random point subset per row; None: camera 0, strided points.
+    generator given: one random camera and random point subset per row (and, with `rotate`, a
+    random turn about the base z axis, `fmlog.seed.augment`); None: camera 0, strided points.
     """
     b, cams = idx.shape[0], data.clouds.shape[1]
     if generator is None:
@@ -174,6 +195,9 @@ def make_batch(data: TrainingSet, idx: torch.Tensor, num_points: int, norm: Join
         cam = torch.randint(cams, (b,), generator=generator, device=idx.device)
         pts = random_subsample(data.clouds[idx, cam], num_points, generator)
     q, s, g = data.trajectories_rad[idx], data.start_rad[idx], data.goal_rad[idx]
+    if rotate and generator is not None:
+        phi = sample_phi(q, generator)  # (b,)
+        pts, q, s, g = rotate_points_z(pts, phi), shift_joint0(q, phi), shift_joint0(s, phi), shift_joint0(g, phi)
     x1 = norm.normalize(q) if codec is None else codec.encode(q, s, g)
     return x1, pts, norm.normalize(s), norm.normalize(g)
 
@@ -192,6 +216,23 @@ def evaluate(model, data: TrainingSet, norm: JointNormalizer, batch_size: int, s
 
 
 BEST_DIR = "best"  # the checkpoint with the lowest validation loss so far lives in out_dir/best
+EMA_DIR = "ema"  # with ema_decay > 0: the EMA weights after the last epoch (what a resume continues)
+
+
+def param_groups(model: torch.nn.Module, weight_decay: float) -> list[dict]:
+    """AdamW groups: weight decay on matrices (ndim >= 2) only; norms, biases, (C,) embeddings none."""
+    decay = [p for p in model.parameters() if p.requires_grad and p.ndim >= 2]
+    rest = [p for p in model.parameters() if p.requires_grad and p.ndim < 2]
+    return [{"params": decay, "weight_decay": weight_decay}, {"params": rest, "weight_decay": 0.0}]
+
+
+def make_ema(model: torch.nn.Module, decay: float):
+    """torch's AveragedModel with an EMA of `decay` per step (None when decay == 0)."""
+    if decay <= 0:
+        return None
+    from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
+
+    return AveragedModel(model, multi_avg_fn=get_ema_multi_avg_fn(decay), use_buffers=True)
 BEST_SPLIT = "seen"
 SELECTION_RULE = "lowest val_seen_loss"
 
@@ -240,7 +281,8 @@ def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingS
     with torch.random.fork_rng(devices=[]):
         torch.manual_seed(config.seed)
         model = build_network(model_kind, mcfg).to(dev)
-    opt = torch.optim.AdamW(model.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    opt = torch.optim.AdamW(param_groups(model, config.weight_decay), lr=config.lr)
+    ema = make_ema(model, config.ema_decay)
     norm, history, start = JointNormalizer.fit(train_set.trajectories_rad.cpu()), [], 0
     codec = TrajectoryCodec(mcfg).fit(train_set.trajectories_rad.cpu(), train_set.start_rad.cpu(), train_set.goal_rad.cpu())
     if (out / META_FILE).is_file():
@@ -256,6 +298,12 @@ def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingS
             opt.load_state_dict(ck.optimizer_state)
         norm, history, start = ck.normalizer, list(ck.meta["history"]), int(ck.meta["epoch"])
         codec = ck.codec
+        if ema is not None:
+            if not (out / EMA_DIR / META_FILE).is_file():
+                raise CheckpointError(f"{out / EMA_DIR}: missing the EMA weights this run needs to resume "
+                                      f"(ema_decay={config.ema_decay}); use another --out")
+            ema.module.load_state_dict(load_checkpoint(out / EMA_DIR, expect_kind=model_kind, device=str(dev)).model.state_dict())
+            ema.n_averaged.fill_(start * math.ceil(len(train_set) / config.batch_size))
     loss_fn, steps = LOSSES[model_kind], math.ceil(len(train_set) / config.batch_size)
     stopped = bool(config.patience and history and _stale_epochs(history, BEST_SPLIT) >= config.patience)
     bar = tqdm(range(start, start if stopped else config.epochs), desc=f"train {model_kind}", disable=not config.progress,
@@ -268,24 +316,34 @@ def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingS
             for group in opt.param_groups:
                 group["lr"] = lr_at(epoch * steps + i, steps, config)
             x1, pts, s, g = make_batch(train_set, perm[i * config.batch_size:(i + 1) * config.batch_size],
-                                       mcfg.num_points, norm, gen, codec)
-            loss = loss_fn(model, x1, model.encode(pts, s, g), gen)
+                                       mcfg.num_points, norm, gen, codec, rotate=config.rotate_aug)
+            drop = None
+            if config.cloud_dropout > 0:
+                drop = torch.rand(x1.shape[0], generator=gen, device=dev) < config.cloud_dropout
+            loss = loss_fn(model, x1, model.encode(pts, s, g, drop), gen)
             opt.zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)
             opt.step()
+            if ema is not None:
+                ema.update_parameters(model)
             run_loss += loss.item()
         model.eval()
+        judged = model if ema is None else ema.module.eval()  # the weights validated, kept as best and shipped
         metrics = {"epoch": epoch, "train_loss": run_loss / steps, "lr": opt.param_groups[0]["lr"],
                    "epoch_time_s": time.perf_counter() - t_ep}
         for name, vs in val_sets.items():
-            metrics[f"val_{name}_loss"] = evaluate(model, vs, norm, config.batch_size, config.seed + 7919, codec)
+            metrics[f"val_{name}_loss"] = evaluate(judged, vs, norm, config.batch_size, config.seed + 7919, codec)
         history.append(metrics)
+        if ema is not None:
+            save_checkpoint(out / EMA_DIR, judged, norm, train_config=config.to_dict(), epoch=epoch + 1, history=history,
+                            provenance={**(provenance or {}), "selection": "last epoch (EMA)"}, target_normalizer=codec.target)
         save_checkpoint(out, model, norm, train_config=config.to_dict(), epoch=epoch + 1, history=history, optimizer=opt,
                         provenance={**(provenance or {}), "selection": "last epoch"}, target_normalizer=codec.target)
         if _is_best(history, BEST_SPLIT):  # model selection on the seen validation split
-            save_checkpoint(out / BEST_DIR, model, norm, train_config=config.to_dict(), epoch=epoch + 1, history=history,
-                            provenance={**(provenance or {}), "selection": SELECTION_RULE}, target_normalizer=codec.target)
+            save_checkpoint(out / BEST_DIR, judged, norm, train_config=config.to_dict(), epoch=epoch + 1, history=history,
+                            provenance={**(provenance or {}), "selection": SELECTION_RULE + (" (EMA weights)" if ema else "")},
+                            target_normalizer=codec.target)
         bar.set_postfix(loss=f"{metrics['train_loss']:.4f}")
         if on_epoch is not None:
             on_epoch(epoch, metrics)

@@ -43,9 +43,11 @@ class TransformerNet(nn.Module):
         self.norm = nn.LayerNorm(c)
         self.head = nn.Linear(c, cfg.dof)
 
-    def encode(self, points: torch.Tensor, start: torch.Tensor, goal: torch.Tensor) -> EncodedCondition:
-        """points: (B, N, 4) [m, label]; start / goal: (B, D) normalized."""
-        return self.encoder(points, start, goal)
+    def encode(self, points: torch.Tensor, start: torch.Tensor, goal: torch.Tensor,
+               drop_cloud: torch.Tensor | None = None) -> EncodedCondition:
+        """points: (B, N, 4) [m, label]; start / goal: (B, D) normalized; drop_cloud: (B,) bool, rows
+        that get the learned "no cloud" condition (needs `cfg.null_cloud`)."""
+        return self.encoder(points, start, goal, drop_cloud)
 
     def forward(self, cond: EncodedCondition) -> torch.Tensor:
         cfg = self.cfg
