@@ -211,12 +211,15 @@ def _goal_groups(problem: Problem, goals) -> tuple[np.ndarray, tuple[int, ...] |
     return np.asarray(goals.goals_rad, dtype=np.float64), tuple(goals.seed_counts)
 
 
-def _seed_all(init, problem, perception, config, goals_rad, counts, generator) -> tuple[list, SeedResult]:
-    """Seeds per goal, drawn in goal order from one generator: [(S_g, T, D) torch], and all as one SeedResult."""
+def _seed_all(init, problem, perception, config, goals_rad, counts, generator, draw=None) -> tuple[list, SeedResult]:
+    """Seeds per goal, drawn in goal order from one generator: [(S_g, T, D) torch], and all as one SeedResult.
+
+    draw: seeds drawn per goal instead of S_g (`fm-K-selN`: N, of which `select_seeds` keeps S_g)."""
     results = []
     for g, goal in enumerate(goals_rad):
         cond = SeedCondition(np.asarray(problem.start_rad), goal, perception.points)
-        results.append(init.sample(cond, config.num_seeds if counts is None else counts[g], generator))
+        want = config.num_seeds if counts is None else counts[g]
+        results.append(init.sample(cond, want if draw is None else max(draw, want), generator))
     groups = [sr.trajectories_rad.float() for sr in results]
     if len(results) == 1:
         return groups, results[0]
@@ -235,9 +238,14 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
     init = initializer or make_initializer(config.init, checkpoint_dir=config.checkpoint_dir, device=config.device)
     times = dict(perception.times_s)
     goals_rad, counts = _goal_groups(problem, goals)
+    select = initializer_spec(config.init).select
     with rec.stage("seed"):
-        groups, sr = _seed_all(init, problem, perception, config, goals_rad, counts, seeds.torch("seed"))
+        groups, sr = _seed_all(init, problem, perception, config, goals_rad, counts, seeds.torch("seed"), draw=select)
         times["seed"] = sr.time_s
+        if select is not None:
+            groups, score_s = select_seeds(groups, problem.start_rad, goals_rad, perception.sdf, config, counts)
+            times["seed"] += score_s  # fm-K-selN's seeding time includes the scoring
+            sr = SeedResult(torch.cat(groups), times["seed"], sr.name)
         seed_goal = np.concatenate([np.full(len(q), g) for g, q in enumerate(groups)])  # (S,) goal of each seed
         q0 = torch.cat(groups).detach().cpu().float().numpy()
         rec.trajectories(tp.SEED_TRAJECTORIES, q0, ee_paths(q0), init=config.init)
@@ -270,6 +278,26 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
                           res, by_budget, goals_rad, seed_goal)
     rec.metrics(PlanRow.STAGE, outcome.summary())
     return outcome
+
+
+SELECTION_TERMS = ("collision", "self_collision", "limits")  # what fm-K-selN ranks its drawn seeds by
+
+
+def select_seeds(groups, start_rad, goals_rad, field, config: PlanConfig, counts) -> tuple[list, float]:
+    """`fm-K-selN`: per goal group, the S_g drawn seeds (of N) with the lowest collision +
+    self-collision + limit cost on the perceived field (the optimizer's own cost model, read with 0
+    iterations). groups: [(N, T, D) torch] -> ([(S_g, T, D)], scoring wall time [s])."""
+    t0 = time.perf_counter()
+    score_cfg = dataclasses.replace(config.optimizer_config(), iterations=0)
+    start = torch.as_tensor(np.asarray(start_rad), dtype=torch.float32)
+    kept = []
+    for g, (q, goal) in enumerate(zip(groups, goals_rad)):
+        res = optimize(q, start, torch.as_tensor(goal, dtype=torch.float32), field, score_cfg, None)
+        score = sum(res.terms[k].detach().cpu() for k in SELECTION_TERMS)  # (N,)
+        want = config.num_seeds if counts is None else counts[g]
+        order = torch.argsort(score, stable=True)[:want]
+        kept.append(q[order.to(q.device)])
+    return kept, time.perf_counter() - t0
 
 
 def optimize_groups(groups, start_rad, goals_rad, field, opt_cfg, generator):
