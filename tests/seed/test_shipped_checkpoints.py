@@ -1,11 +1,11 @@
 """The shipped checkpoints earn their place on held-out problems: a guard against shipping an
 untrained or wrong checkpoint.
 
-Fixture `data/shipped_fixture.npz`: 14 expert problems (2 per env 1..7) made by
-`fmlog generate --env 1..7 --preset cpu --problems 2 --seed 5000 --workers 1` (dataset content hash
-sha256:91d37119...; problem seeds >= 5000, outside every `cpu` training set, whose seeds start at 0
-and stop below 4 x 70), each with camera 0's 1,024-point labelled cloud (float16), start, goal and
-the expert's smoothed trajectory (128 x 6). Distance: mean over waypoints of the joint-space
+Fixture `data/shipped_fixture.npz`: 14 expert problems (2 per env 1..7) made at the generator of
+issue 23 by `fmlog generate --env 1..7 --preset cpu --problems 2 --seed 5000 --workers 1 --rrd none`
+then `scripts/make_shipped_fixture.py` (dataset content hash sha256:af37d8e3...1ade0; problem seeds
+>= 5000, outside every training set, whose seeds start at 0 and stop below 4 x 630), each with
+camera 0's 1,024-point labelled cloud (float16), start, goal and the expert's smoothed trajectory (128 x 6). Distance: mean over waypoints of the joint-space
 Euclidean distance to the expert [rad].
 """
 
