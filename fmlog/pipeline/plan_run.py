@@ -7,22 +7,27 @@ replay` reads back. The commands only parse flags and print.
 
 from __future__ import annotations
 
+import time
+import uuid
 from pathlib import Path
 
 from fmlog.configs import to_dict
 from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
 from fmlog.pipeline.pose_goal import plan_goals, reached_sampler_pick
 from fmlog.pipeline.rng import StageSeeds
-from fmlog.pipeline.run_dir import (CONFIG_FILE, MESH_FILE, PROBLEM_FILE, RECORDING_NAME, check_run_out, staged_run_dir,
-                                   write_json)
+from fmlog.outputs import write_marker
+from fmlog.pipeline.run_dir import (CONFIG_FILE, MESH_FILE, PROBLEM_FILE, RECORDING_NAME, RUN_KIND, check_run_out,
+                                   staged_run_dir, write_json)
 from fmlog.scene.types import Problem
 
 
 def plan_to_dir(problem: Problem, config: PlanConfig, out: Path, record: bool = True, writer: str = "process") -> dict:
     """Plan `problem` into run folder `out`; returns the JSON-able result (verdict, times, recordings).
 
-    The run is written in `.<out>.partial/` beside `out` and replaces `out` only when it has finished
-    (`run_dir.staged_run_dir`): a failed or killed re-plan leaves the previous run as it was.
+    The run is written in `.<out>.partial-<pid>-<id>/` beside `out`, marked as fmlog's
+    (`fmlog-run.json`, holding the run id), and replaces `out` only when it has finished
+    (`run_dir.staged_run_dir`, under the lock of `out`): a failed or killed re-plan leaves the
+    previous run as it was, and a second plan into `out` meanwhile is refused.
     record=False runs with a NullRecorder (for overhead measurements); problem.json and config.json
     are written either way. writer: `Recorder(writer=)`, "process" (default: the files are encoded and
     written by a writer process, beside the planner) or "inline".
@@ -34,8 +39,11 @@ def plan_to_dir(problem: Problem, config: PlanConfig, out: Path, record: bool = 
 
     out = check_run_out(out)  # never replaces a folder that is not a run folder
     seeds = StageSeeds.derive(config.run_seed)
-    meta = {"command": "plan", "config": to_dict(config), "seeds": seeds.as_dict(), "problem_id": problem.problem_id}
+    run_id = f"{RECORDING_NAME}-{time.strftime('%Y%m%dT%H%M%S')}-{uuid.uuid4().hex[:6]}"
+    meta = {"command": "plan", "config": to_dict(config), "seeds": seeds.as_dict(), "problem_id": problem.problem_id,
+            "run_id": run_id}
     with staged_run_dir(out) as stage:  # the old run (if any) stays until this one has finished
+        write_marker(stage, RUN_KIND, run_id)  # first: the folder is fmlog's from its first file on
         save_problem(problem, stage / PROBLEM_FILE)
         write_json(stage / CONFIG_FILE, to_dict(config))
         rec = Recorder(stage, name=RECORDING_NAME, metadata=meta, writer=writer) if record else NullRecorder()

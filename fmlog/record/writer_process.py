@@ -14,7 +14,8 @@ wall clock (a writer *thread* would hold the GIL for the same Python work and sa
   re-raises, as a `RecordingError`, any error the writer met on that stream.
 - A killed planner: what it wrote is in the pipe, so the writer still reads every call the recorder
   made, then end-of-file; it finishes every file it holds under its `.part` name (nothing is lost;
-  `fmlog recordings verify` calls the files unfinished) and exits.
+  `fmlog recordings verify` calls the files unfinished) and exits. Until then it share-locks each
+  folder it writes into (`fmlog.outputs.hold_folder`), so no later run cleans that folder up under it.
 - A dead writer: the recorder's next call raises a `RecordingError` naming the files and the exit code.
 
 Protocol (main -> writer), one pickled tuple per frame of an 8-byte length + payload:
@@ -239,10 +240,27 @@ class StreamProxy:
 
 # ---- the writer's side ----------------------------------------------------------------------------
 
+def _hold(args: tuple) -> int | None:
+    """Share-lock the folder of a stream's file (its first argument) while the stream is open: a killed
+    planner's staging folder stays in use, and is not cleaned up, until this process has finished its files."""
+    from fmlog.outputs import hold_folder
+
+    try:
+        return hold_folder(Path(args[0]).parent) if args else None
+    except (OSError, TypeError):
+        return None
+
+
+def _release(fd: int | None) -> None:
+    if fd is not None:
+        os.close(fd)
+
+
 def _serve(inp, out_fd: int) -> None:
     """Replay framed calls from `inp` until end-of-file; reply to each close on `out_fd`."""
     streams: dict[int, object] = {}
     failed: dict[int, BaseException] = {}
+    held: dict[int, int] = {}  # sid -> share lock on the folder its file is in (`fmlog.outputs.hold_folder`)
     while True:
         head = _read_exact(inp, _FRAME.size)
         body = head and _read_exact(inp, _FRAME.unpack(head)[0])
@@ -252,6 +270,7 @@ def _serve(inp, out_fd: int) -> None:
         op, sid = message[0], message[1]
         try:
             if op == "open":
+                held[sid] = _hold(message[3])
                 streams[sid] = resolve(message[2])(*message[3], **message[4])
             elif op == "call":
                 if sid in streams and sid not in failed:
@@ -263,6 +282,7 @@ def _serve(inp, out_fd: int) -> None:
                         stream.close()
                     except Exception as err:  # noqa: BLE001 - reported below, after the first error
                         failed.setdefault(sid, err)
+                _release(held.pop(sid, None))
                 err = failed.pop(sid, None)
                 _send_frame(out_fd, pickle.dumps(("closed", sid, None if err is None else
                                                   (type(err).__name__, str(err)))))

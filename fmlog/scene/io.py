@@ -98,10 +98,11 @@ def problem_to_dict(problem: Problem) -> dict:
 
 
 def save_problem(problem: Problem, path) -> Path:
-    """Write `problem` to `path` (JSON, deterministic bytes). Returns the path."""
-    path = Path(path)
-    path.write_text(json.dumps(problem_to_dict(problem), indent=1) + "\n")
-    return path
+    """Write `problem` to `path` (JSON, deterministic bytes), whole or not at all: an existing file is
+    replaced by one rename once the new one is written (a full disk leaves it as it was). Returns the path."""
+    from fmlog.outputs import write_text
+
+    return write_text(Path(path), json.dumps(problem_to_dict(problem), indent=1) + "\n")
 
 
 def _err(where: str, field: str, msg: str) -> ProblemError:
