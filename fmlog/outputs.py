@@ -212,19 +212,20 @@ def remove_stale(folders) -> None:
 
 # ---- whole files ------------------------------------------------------------------------------------
 
-def temporary_name(path: Path) -> Path:
-    """A name beside `path` no other process uses: `.<name>.<pid>-<random>.tmp`."""
-    return path.with_name(f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp")
+def temporary_name(path: Path, keep_suffix: bool = False) -> Path:
+    """A name beside `path` no other process uses: `.<name>.<pid>-<random>.tmp` (keep_suffix: then
+    `path`'s suffix again, for writers that pick the format by it)."""
+    return path.with_name(f".{path.name}.{os.getpid()}-{uuid.uuid4().hex[:8]}.tmp{path.suffix if keep_suffix else ''}")
 
 
 @contextlib.contextmanager
-def replacing(path):
+def replacing(path, keep_suffix: bool = False):
     """Yield a temporary path beside `path`; when the block finishes it replaces `path` (one rename).
     On any error the temporary file (or folder) is removed and `path` is untouched."""
     path = Path(path)
     if path.is_symlink():
         raise ConfigError(f"{shown(path)}: is a symbolic link; fmlog does not write through links")
-    tmp = temporary_name(path)
+    tmp = temporary_name(path, keep_suffix)
     try:
         yield tmp
         os.replace(tmp, path)

@@ -36,9 +36,10 @@ def run(args) -> int:
     print(report.markdown)
     pose_md = _pose_goal_section(eval_dir, out)
     if pose_md:
+        from fmlog.outputs import write_text
+
         print("\n" + pose_md)
-        with open(report.paths["tables.md"], "a") as f:
-            f.write("\n" + pose_md + "\n")
+        write_text(report.paths["tables.md"], report.markdown + "\n" + "\n" + pose_md + "\n")
     print(f"wrote {', '.join(sorted(report.paths))} to {out}", file=sys.stderr)
     return 0
 
@@ -50,5 +51,8 @@ def _pose_goal_section(eval_dir: Path, out: Path) -> str:
 
     table = pose_goal_table(read_metrics(eval_dir))
     if table.height:
-        table.write_csv(out / "pose_goals.csv")
+        from fmlog.outputs import replacing
+
+        with replacing(out / "pose_goals.csv") as tmp:
+            table.write_csv(tmp)
     return pose_goal_markdown(table)

@@ -46,15 +46,21 @@ def build_report(df: pl.DataFrame, source: str = "", ordering_budget: int = 25,
 def write_report(report: Report, out_dir) -> Report:
     """Write tables.md, success / times / paired .{parquet,csv}, success_vs_iterations.png,
     planning_time.png under `out_dir`; returns the report with `paths` filled in."""
+    from fmlog.outputs import replacing, write_text
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    paths = {"tables.md": out / "tables.md"}
-    paths["tables.md"].write_text(report.markdown + "\n")
+    paths = {"tables.md": write_text(out / "tables.md", report.markdown + "\n")}
     for name, table in (("success", report.success), ("times", report.times), ("paired", report.paired)):
         paths[f"{name}.parquet"] = out / f"{name}.parquet"
         paths[f"{name}.csv"] = out / f"{name}.csv"
-        table.write_parquet(paths[f"{name}.parquet"])
-        table.write_csv(paths[f"{name}.csv"])
-    paths["success_vs_iterations.png"] = success_plot(report.success, out / "success_vs_iterations.png")
-    paths["planning_time.png"] = time_plot(report.times, out / "planning_time.png")
+        with replacing(paths[f"{name}.parquet"]) as tmp:  # each file whole or not at all
+            table.write_parquet(tmp)
+        with replacing(paths[f"{name}.csv"]) as tmp:
+            table.write_csv(tmp)
+    for name, plot, table in (("success_vs_iterations.png", success_plot, report.success),
+                              ("planning_time.png", time_plot, report.times)):
+        with replacing(out / name, keep_suffix=True) as tmp:
+            plot(table, tmp)
+        paths[name] = out / name
     return Report(report.markdown, report.success, report.times, report.paired, paths)

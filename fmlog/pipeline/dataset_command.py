@@ -10,12 +10,14 @@ from pathlib import Path
 
 def add_arguments(p) -> None:
     p.add_argument("folder", help="dataset folder written by `fmlog generate`")
-    p.add_argument("--out", required=True, help="Parquet file to write")
+    p.add_argument("--out", required=True, help="Parquet file to write (an existing file is replaced once the new one is whole)")
     p.add_argument("--workers", type=int, default=2, help="reader processes for large folders (default 2)")
 
 
 def run(args) -> int:
     from fmlog.pipeline.dataset import content_hash, load_dataset, to_frame, write_frame
+    from fmlog.errors import RecordingError
+    from fmlog.outputs import replacing, shown
     from fmlog.pipeline.run_dir import check_out_file
 
     check_out_file(args.out, suffixes=(".parquet",))
@@ -28,9 +30,15 @@ def run(args) -> int:
     frame = to_frame(ds)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.name}.part")
-    write_frame(frame, tmp)
-    tmp.replace(out)
+    with replacing(out) as tmp:  # whole or not at all: a full disk leaves the old file (if any), no temporary one
+        try:
+            write_frame(frame, tmp)
+        except OSError:
+            raise
+        except Exception as err:  # noqa: BLE001 - Polars reports an I/O failure as its own ComputeError
+            if "IO error" not in str(err):
+                raise
+            raise RecordingError(f"--out {shown(out)}: cannot write ({shown(str(err).splitlines()[0])})") from None
     counts = {s: int((ds.split == s).sum()) for s in sorted(set(ds.split))}
     json.dump({"problems": len(ds), "content_hash": content_hash(ds), "rows": frame.height, "splits": counts, "read_s": round(ds.read_time_s, 3),
                "problems_per_s": round(len(ds) / max(ds.read_time_s, 1e-9), 1),

@@ -118,8 +118,11 @@ def run(args) -> int:
     note = rrd_resume_note(args.out, "eval", args.rrd)
     if note:
         print(note, file=sys.stderr)
-    report = evaluate(ds, config, args.out, workers=args.workers, progress=not args.no_progress, metadata=meta,
-                      backend=args.backend, address=args.address, rrd=args.rrd)
+    from fmlog.outputs import folder_lock
+
+    with folder_lock(args.out):  # one writer per evaluation folder: a second eval into it is refused, naming this pid
+        report = evaluate(ds, config, args.out, workers=args.workers, progress=not args.no_progress, metadata=meta,
+                          backend=args.backend, address=args.address, rrd=args.rrd)
     json.dump({k: v for k, v in report.items() if k != "config"}, sys.stdout, indent=2)
     print()
     print(f"tables: fmlog tables {args.out}", file=sys.stderr)

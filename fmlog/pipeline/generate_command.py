@@ -101,26 +101,30 @@ def run(args) -> int:
     pf.check_int(args.workers, "--workers", 1, pf.MAX_WORKERS)
     pf.check_seed(args.seed)
     out = check_out_dir(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    meta = {"command": "generate", "preset": dataclasses.asdict(preset), "envs": envs, "base_seed": args.seed}
-    info = out / DATASET_FILE
-    if info.exists():
-        old = json.loads(info.read_text())
-        if old.get("preset", {}).get("name") != preset.name:
-            raise ConfigError(f"{info}: this folder holds preset {old.get('preset', {}).get('name')!r}, "
-                              f"not {preset.name!r}; use another --out or the same preset")
-        if old.get("preset", {}).get("goal_kind", "joint") != preset.goal_kind:
-            raise ConfigError(f"{info}: this folder holds {old['preset'].get('goal_kind', 'joint')} goals, "
-                              f"not {preset.goal_kind}; use another --out or the same --goal-kind")
-    write_json(info, meta)
     if args.address is not None and args.backend != "ray":
         raise ConfigError(f"--address {args.address!r} needs --backend ray")
-    note = rrd_resume_note(out, "generate", args.rrd)
-    if note:
-        print(note, file=sys.stderr)
-    report = generate(envs, preset, out, base_seed=args.seed, workers=args.workers,
-                      progress=not args.no_progress, metadata=meta, backend=args.backend, address=args.address,
-                      rrd=args.rrd)
+    from fmlog.outputs import folder_lock
+    from fmlog.pipeline.dataset import dataset_info
+
+    with folder_lock(out):  # one writer per dataset folder: a second generate into it is refused, naming this pid
+        out.mkdir(parents=True, exist_ok=True)
+        meta = {"command": "generate", "preset": dataclasses.asdict(preset), "envs": envs, "base_seed": args.seed}
+        info = out / DATASET_FILE
+        if info.exists():
+            old = dataset_info(out)
+            if old.get("preset", {}).get("name") != preset.name:
+                raise ConfigError(f"{info}: this folder holds preset {old.get('preset', {}).get('name')!r}, "
+                                  f"not {preset.name!r}; use another --out or the same preset")
+            if old.get("preset", {}).get("goal_kind", "joint") != preset.goal_kind:
+                raise ConfigError(f"{info}: this folder holds {old['preset'].get('goal_kind', 'joint')} goals, "
+                                  f"not {preset.goal_kind}; use another --out or the same --goal-kind")
+        write_json(info, meta)
+        note = rrd_resume_note(out, "generate", args.rrd)
+        if note:
+            print(note, file=sys.stderr)
+        report = generate(envs, preset, out, base_seed=args.seed, workers=args.workers,
+                          progress=not args.no_progress, metadata=meta, backend=args.backend, address=args.address,
+                          rrd=args.rrd)
     summary = report.summary()
     if summary["kept"]:
         from fmlog.pipeline.dataset import content_hash, load_dataset

@@ -13,10 +13,15 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import shutil
 import sys
 import time
+import uuid
 from pathlib import Path
+
+
+MAX_NUM_POINTS = 4_096  # cloud points the encoder sees (the paper's model takes 1,024)
 
 
 def add_arguments(p) -> None:
@@ -31,7 +36,7 @@ def add_arguments(p) -> None:
                    help="generate the deviation from linear interpolation (in that space)")
     p.add_argument("--cross-attention", action="store_true", default=None,
                    help="trajectory tokens cross-attend to the level-1 PointNet++ tokens (local scene)")
-    p.add_argument("--num-points", type=int, default=0, help="cloud points the encoder sees (default: the preset's)")
+    p.add_argument("--num-points", type=int, default=0, help=f"cloud points the encoder sees, 1..{MAX_NUM_POINTS:,} (default: the preset's)")
     p.add_argument("--num-layers", type=int, default=0, help="SE blocks of the FM net, odd (default: the preset's)")
     p.add_argument("--dropout", type=float, default=None, help="Transformer dropout (default: the preset's)")
     p.add_argument("--weight-decay", type=float, default=None, help="AdamW weight decay (default: the preset's)")
@@ -79,6 +84,8 @@ def run(args) -> int:
     check_out_dir(args.out)
     if args.ship_to is not None:
         check_out_dir(args.ship_to, "--ship-to")
+    if args.ship:
+        ship_destination(args.model, args.ship_to)  # refused now, not after the training
     changes = {"seed": args.seed, "progress": not args.no_progress}
     if args.epochs is not None:
         changes["epochs"] = args.epochs
@@ -91,7 +98,7 @@ def run(args) -> int:
     if args.ema is not None:
         changes["ema_decay"] = args.ema
     if args.num_points:
-        changes["num_points"] = args.num_points
+        changes["num_points"] = pf.check_int(args.num_points, "--num-points", 1, MAX_NUM_POINTS)
     if args.num_layers:
         changes["num_layers"] = args.num_layers
     config = dataclasses.replace(TRAIN_PRESETS[args.preset], **changes)
@@ -99,32 +106,35 @@ def run(args) -> int:
     train_set = ds.training_set("train")
     val_sets = {s: ds.training_set(k) for s, k in (("seen", "val"), ("unseen", "unseen")) if (ds.split == k).any()}
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    provenance = {"command": "fmlog " + " ".join(sys.argv[1:]) if sys.argv and "fmlog" in sys.argv[0] else
-                  f"fmlog train --data {args.data} --model {args.model} --preset {args.preset} --seed {args.seed} "
-                  f"--out {args.out}", "dataset": str(args.data), "dataset_hash": content_hash(ds),
-                  "dataset_info": dataset_info(args.data),
-                  "dataset_problems": {k: int((ds.split == k).sum()) for k in sorted(set(ds.split))},
-                  "model": args.model, "train_config": config.to_dict(), "seed": args.seed, "git_revision": git_revision()}
-    meta = {"command": "train", **provenance}
-    t0 = time.perf_counter()
-    with Recorder(out, name=f"train-{args.model}-{time.strftime('%Y%m%dT%H%M%S')}", metadata=meta) as rec:
-        def on_epoch(epoch: int, metrics: dict) -> None:
-            with rec.stage("epoch"):
-                rec.metrics("train", {"model": args.model, **metrics})
+    from fmlog.outputs import folder_lock, write_text
 
-        result = train(args.model, train_set, val_sets, config, out, on_epoch=on_epoch,
-                       provenance={k: provenance[k] for k in ("command", "dataset", "dataset_hash", "git_revision")})
-    provenance["this_run_wall_s"] = time.perf_counter() - t0
-    provenance["train_time_s"] = sum(h.get("epoch_time_s", 0.0) for h in result.history)  # all epochs, resumed ones too
-    provenance["epochs_trained"] = len(result.history)
-    provenance["final"] = result.history[-1] if result.history else {}
-    (out / "PROVENANCE.json").write_text(json.dumps(provenance, indent=2) + "\n")
-    if args.ship:
-        gate = _ship_gate(out, args.model, val_sets)
-        if gate is not None:
-            provenance["cloud_sensitivity"] = gate
-        _ship(out, args.model, provenance, args.ship_to)
+    with folder_lock(out):  # one trainer per folder: a second one into it is refused, naming this pid
+        out.mkdir(parents=True, exist_ok=True)
+        provenance = {"command": "fmlog " + " ".join(sys.argv[1:]) if sys.argv and "fmlog" in sys.argv[0] else
+                      f"fmlog train --data {args.data} --model {args.model} --preset {args.preset} --seed {args.seed} "
+                      f"--out {args.out}", "dataset": str(args.data), "dataset_hash": content_hash(ds),
+                      "dataset_info": dataset_info(args.data),
+                      "dataset_problems": {k: int((ds.split == k).sum()) for k in sorted(set(ds.split))},
+                      "model": args.model, "train_config": config.to_dict(), "seed": args.seed, "git_revision": git_revision()}
+        meta = {"command": "train", **provenance}
+        t0 = time.perf_counter()
+        with Recorder(out, name=f"train-{args.model}-{time.strftime('%Y%m%dT%H%M%S')}", metadata=meta) as rec:
+            def on_epoch(epoch: int, metrics: dict) -> None:
+                with rec.stage("epoch"):
+                    rec.metrics("train", {"model": args.model, **metrics})
+
+            result = train(args.model, train_set, val_sets, config, out, on_epoch=on_epoch,
+                           provenance={k: provenance[k] for k in ("command", "dataset", "dataset_hash", "git_revision")})
+        provenance["this_run_wall_s"] = time.perf_counter() - t0
+        provenance["train_time_s"] = sum(h.get("epoch_time_s", 0.0) for h in result.history)  # all epochs, resumed ones too
+        provenance["epochs_trained"] = len(result.history)
+        provenance["final"] = result.history[-1] if result.history else {}
+        write_text(out / "PROVENANCE.json", json.dumps(provenance, indent=2) + "\n")
+        if args.ship:
+            gate = _ship_gate(out, args.model, val_sets)
+            if gate is not None:
+                provenance["cloud_sensitivity"] = gate
+            _ship(out, args.model, provenance, args.ship_to)
     json.dump({"model": args.model, "epochs": len(result.history), "time_s": round(result.time_s, 1),
                "final": provenance["final"], "out": str(out)}, sys.stdout, indent=2)
     print()
@@ -151,8 +161,7 @@ def _ship(out: Path, kind: str, provenance: dict, root=None) -> Path:
     """Float16 weights + metadata (no optimizer state) of the best-validation epoch into
     ROOT/<kind>/ (default: fmlog/seed/checkpoints/<kind>/), with PROVENANCE.json."""
     from fmlog.errors import CheckpointError
-    from fmlog.seed.checkpoint import PROVENANCE_FILE, load_checkpoint, save_checkpoint
-    from fmlog.seed.interface import CHECKPOINT_ROOT
+    from fmlog.seed.checkpoint import load_checkpoint
     from fmlog.seed.train import BEST_DIR, SELECTION_RULE
 
     best = out / BEST_DIR
@@ -162,13 +171,46 @@ def _ship(out: Path, kind: str, provenance: dict, root=None) -> Path:
     ck = load_checkpoint(best, expect_kind=kind)
     provenance = {**provenance, "shipped_epoch": int(ck.meta["epoch"]), "selection": SELECTION_RULE,
                   "shipped_from": str(best)}
-    dest = (CHECKPOINT_ROOT if root is None else Path(root)) / kind
+    dest = ship_destination(kind, root)
+    stage = dest.with_name(f".{dest.name}.ship-{os.getpid()}-{uuid.uuid4().hex[:6]}")
+    try:
+        _write_shipped(stage, ck, provenance)
+        old = dest.with_name(f".{dest.name}.old-{uuid.uuid4().hex[:6]}")
+        if dest.exists():
+            dest.rename(old)
+        stage.rename(dest)  # the shipped checkpoint is the old one or the new one, whole, at every moment
+        shutil.rmtree(old, ignore_errors=True)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+    return dest
+
+
+def ship_destination(kind: str, root=None) -> Path:
+    """ROOT/<kind>/ (default: the package's checkpoint folder), checked before any training: absent,
+    empty, or a checkpoint folder (checkpoint.json and only checkpoint files), which --ship replaces."""
+    from fmlog.errors import CheckpointError
+    from fmlog.outputs import checked_out_path, shown
+    from fmlog.seed.checkpoint import META_FILE, OPTIM_FILE, PROVENANCE_FILE, WEIGHTS_FILE
+    from fmlog.seed.interface import CHECKPOINT_ROOT
+
+    dest = checked_out_path((CHECKPOINT_ROOT if root is None else Path(root)) / kind, "--ship-to")
     if dest.exists():
-        shutil.rmtree(dest)
+        names = {p.name for p in dest.iterdir()} if dest.is_dir() else {"<a file>"}
+        other = sorted(names - {META_FILE, WEIGHTS_FILE, OPTIM_FILE, PROVENANCE_FILE})
+        if names and (META_FILE not in names or other):
+            raise CheckpointError(f"--ship-to {shown(dest.parent)}: {shown(dest)} is not a checkpoint folder "
+                                  f"(it holds {shown(', '.join(other or sorted(names)), 120)}); --ship replaces only "
+                                  f"a checkpoint folder or an empty one")
+    return dest
+
+
+def _write_shipped(dest: Path, ck, provenance: dict) -> None:
+    from fmlog.outputs import write_text
+    from fmlog.seed.checkpoint import PROVENANCE_FILE, save_checkpoint
+
     save_checkpoint(dest, ck.model, ck.normalizer, train_config=ck.meta["train_config"], epoch=int(ck.meta["epoch"]),
                     history=ck.meta["history"], optimizer=None, weights_dtype="float16",
                     target_normalizer=ck.target_normalizer,
                     provenance={k: provenance[k] for k in ("command", "dataset", "dataset_hash", "git_revision",
                                                            "shipped_epoch", "selection")})
-    (dest / PROVENANCE_FILE).write_text(json.dumps(provenance, indent=2) + "\n")
-    return dest
+    write_text(dest / PROVENANCE_FILE, json.dumps(provenance, indent=2) + "\n")

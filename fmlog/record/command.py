@@ -21,13 +21,16 @@ def add_arguments(parser) -> None:
                                        "(.rrd: X.salvaged.rrd), which readers and replay then use in its place "
                                        "(exit 4 if nothing was recoverable)")
     s.add_argument("target", metavar="TARGET", help="a recording file, or a folder: every damaged recording in it")
-    s.add_argument("--out", default=None, help="output file for a single TARGET (default: X.salvaged.<fmt> beside it)")
+    s.add_argument("--out", default=None, help="a new output file for a single TARGET (never an existing file or a "
+                                               "link; default: X.salvaged.<fmt> beside it, replacing an earlier copy)")
 
 
 def run(args) -> int:
     from fmlog.record import repair
 
     if args.action == "salvage":
+        if args.out is not None:
+            _check_new_file(args.out)
         results = repair.salvage(args.target, args.out)
         for r in results:
             print(r.describe())
@@ -43,3 +46,18 @@ def run(args) -> int:
         for s in states:
             print(f"{s.path:<{width}}  {s.describe()}")
     return report["exit_code"]
+
+
+def _check_new_file(path) -> None:
+    """salvage --out: a new file (not an existing one, not a link), in a folder that exists."""
+    from pathlib import Path
+
+    from fmlog.errors import RecordingError
+    from fmlog.outputs import checked_out_path, shown
+
+    out = checked_out_path(path)
+    if out.exists() and not out.is_dir():
+        raise RecordingError(f"--out {shown(out)}: exists; salvage --out writes a new file and replaces nothing "
+                             f"(give another name, or leave --out out to write X.salvaged.<fmt> beside the source)")
+    if not Path(out).parent.is_dir():
+        raise RecordingError(f"--out {shown(out)}: folder {shown(out.parent)} does not exist")

@@ -14,7 +14,7 @@ from fmlog.scene.sampler import GOAL_KINDS, SceneConfig, sample_problem
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--env", type=int, required=True, help="scene family 1..7 (7 = held out)")
     parser.add_argument("--seed", type=int, required=True, help="sampling seed (>= 0)")
-    parser.add_argument("--out", type=Path, required=True, help="problem JSON to write")
+    parser.add_argument("--out", type=Path, required=True, help="problem JSON to write (an existing file is replaced, by one rename once the new one is whole)")
     parser.add_argument("--goal-kind", choices=GOAL_KINDS, default="joint",
                         help="joint: goal configuration in a target region (default); pose: goal tool pose in "
                              "a target region along its approach (shelf cell, drawer, bin, ...) + the sampler's IK pick")
