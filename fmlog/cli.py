@@ -61,15 +61,24 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(module.run(args) or 0)
     except FmlogError as err:
-        print(f"fmlog {args.command}: error: {flag_of(module, err)}{err}", file=sys.stderr)
+        print(_one_line(f"fmlog {args.command}: error: {flag_of(module, err)}{err}"), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"fmlog {args.command}: interrupted", file=sys.stderr)
         return 130
     except OSError as err:  # a path given on the command line that cannot be read or written
         where = f"{err.filename}: " if err.filename else ""
-        print(f"fmlog {args.command}: error: {where}{err.strerror or err}", file=sys.stderr)
+        print(_one_line(f"fmlog {args.command}: error: {where}{err.strerror or err}"), file=sys.stderr)
         return 2
+
+
+MAX_LINE = 1_000  # characters of an error line; each quoted value is already cut to ~200 (`fmlog.outputs.shown`)
+
+
+def _one_line(text: str) -> str:
+    """An error as one line of at most MAX_LINE characters (newlines and lone surrogates escaped)."""
+    text = text.replace("\r", "\\r").replace("\n", "\\n").encode("utf-8", "backslashreplace").decode("utf-8")
+    return text if len(text) <= MAX_LINE else f"{text[:MAX_LINE - 40]}... ({len(text):,} characters in all)"
 
 
 if __name__ == "__main__":

@@ -14,6 +14,7 @@ from fmlog.errors import ConfigError
 from fmlog.scene.types import NUM_WAYPOINTS, TRAJECTORY_DT_S
 
 DEFAULT_DT_S = TRAJECTORY_DT_S  # the project's trajectory time step [s]
+MIN_DT_S, MAX_DT_S = 1e-4, 10.0  # a 10 kHz controller .. one waypoint per 10 s
 __all__ = ["CheckConfig", "DEFAULT_DT_S", "NUM_WAYPOINTS"]
 
 
@@ -47,5 +48,8 @@ class CheckConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and v > 0 and v == v and v != float("inf")):
                 raise ConfigError(f"CheckConfig.{name} = {v!r}: must be a finite number > 0")
+        if not MIN_DT_S <= self.dt_s <= MAX_DT_S:  # beyond, the derivatives overflow (jerk ~ dq / dt^3) or mean nothing
+            raise ConfigError(f"CheckConfig.dt_s = {self.dt_s!r}: must be in [{MIN_DT_S:g}, {MAX_DT_S:g}] s "
+                              f"(the time between waypoints)")
         if not (0 <= self.limit_tol < 1):
             raise ConfigError(f"CheckConfig.limit_tol = {self.limit_tol!r}: must be in [0, 1)")

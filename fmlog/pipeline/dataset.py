@@ -7,7 +7,6 @@ de-duplicates by problem id (first occurrence wins), assigns splits (env 7: unse
 
 from __future__ import annotations
 
-import json
 import time
 import warnings
 from dataclasses import dataclass
@@ -79,10 +78,9 @@ def dataset_info(folder) -> dict:
     path = Path(folder) / "dataset.json"
     if not path.is_file():
         return {}
-    try:
-        info = json.loads(path.read_text(encoding="utf-8"))
-    except (ValueError, UnicodeDecodeError) as err:
-        raise RecordingError(f"{path}: not a JSON dataset description ({str(err).splitlines()[0][:80]})") from None
+    from fmlog.inputs import read_json
+
+    info = read_json(path, "dataset.json file", RecordingError)  # bounded: size, depth, numbers, keys
     if not isinstance(info, dict):
         raise RecordingError(f"{path}: must hold a JSON object")
     return info

@@ -27,14 +27,21 @@ def parse_envs(text: str) -> list[int]:
                 break
         else:
             a = b = part
-        try:
-            lo, hi = int(a), int(b)
-        except ValueError:
-            raise ConfigError(f"--env {text!r}: expected a family 1..7, a range like 1..7 or a list like 1,2,7") from None
-        envs.update(range(lo, hi + 1))
-    if not envs or not envs <= set(ENV_IDS):
-        raise ConfigError(f"--env {text!r}: families are {ENV_IDS[0]}..{ENV_IDS[-1]}")
+        a, b = a.strip(), b.strip()
+        if not (a.isascii() and a.isdigit() and b.isascii() and b.isdigit()):
+            raise ConfigError(f"--env {_shown(text)}: expected a family 1..7, a range like 1..7 or a list like 1,2,7")
+        if len(a) > 3 or len(b) > 3 or not {int(a), int(b)} <= set(ENV_IDS):  # bounds first, then the range
+            raise ConfigError(f"--env {_shown(text)}: families are {ENV_IDS[0]}..{ENV_IDS[-1]}")
+        envs.update(range(int(a), int(b) + 1))
+    if not envs:
+        raise ConfigError(f"--env {_shown(text)}: families are {ENV_IDS[0]}..{ENV_IDS[-1]}")
     return sorted(envs)
+
+
+def _shown(text: str) -> str:
+    from fmlog.outputs import shown
+
+    return shown(repr(text))
 
 
 def add_arguments(p) -> None:

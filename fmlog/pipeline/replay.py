@@ -6,7 +6,6 @@ and its config.json; the re-run result is compared bit for bit with the recorded
 
 from __future__ import annotations
 
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -46,6 +45,21 @@ def _one(path: Path, topic: str):
     return bundles[-1]
 
 
+def _read_config(path: Path) -> PlanConfig:
+    """The run's config.json as a PlanConfig; RecordingError naming the file for anything else."""
+    from fmlog.errors import FmlogError
+    from fmlog.inputs import read_json
+    from fmlog.outputs import shown
+
+    data = read_json(path, "config.json file", RecordingError)
+    try:
+        return from_dict(PlanConfig, data, where=str(path))
+    except FmlogError as err:
+        raise RecordingError(f"{path}: not the config of a plan ({err})") from None
+    except (TypeError, ValueError, AttributeError, KeyError) as err:
+        raise RecordingError(f"{path}: not the config of a plan ({type(err).__name__}: {shown(err)})") from None
+
+
 def replay(run_dir) -> ReplayResult:
     from fmlog.field import VoxelSdf
     from fmlog.seed import SeedCondition, make_initializer
@@ -55,7 +69,7 @@ def replay(run_dir) -> ReplayResult:
     cfg_path = run_dir / CONFIG_FILE
     if not cfg_path.exists():
         raise RecordingError(f"{run_dir}: no {CONFIG_FILE}; expected the folder written by `fmlog plan --out`")
-    config: PlanConfig = from_dict(PlanConfig, json.loads(cfg_path.read_text()), where=str(cfg_path))
+    config = _read_config(cfg_path)
     inputs, sdf_b, result = _one(mcap, tp.PLAN_INPUTS), _one(mcap, tp.PERCEPTION_SDF), _one(mcap, tp.OPTIMIZE_RESULT)
     seeds = inputs.attrs["stage_seeds"]
     a = inputs.arrays

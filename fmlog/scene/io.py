@@ -106,7 +106,16 @@ def save_problem(problem: Problem, path) -> Path:
 
 
 def _err(where: str, field: str, msg: str) -> ProblemError:
-    return ProblemError(f'{where}: field "{field}": {msg}')
+    from fmlog.outputs import shown
+
+    return ProblemError(f'{where}: field "{shown(field)}": {msg}')
+
+
+def _q(value) -> str:
+    """A bad value as JSON for a message, at most ~200 characters of it."""
+    from fmlog.outputs import shown
+
+    return shown(json.dumps(value, ensure_ascii=False))
 
 
 def _is_int(v) -> bool:
@@ -118,7 +127,7 @@ def _vector(where: str, field: str, v, n: int) -> np.ndarray:
         raise _err(where, field, f"must be a list of {n} numbers, got {json.dumps(v)[:80]}")
     for i, x in enumerate(v):
         if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
-            raise _err(where, field, f"entry {i} = {json.dumps(x)} is not a finite number")
+            raise _err(where, field, f"entry {i} = {_q(x)} is not a finite number")
     return np.array(v, dtype=np.float64)
 
 
@@ -174,9 +183,9 @@ def _obstacle(where: str, i: int, d) -> Obstacle:
         if k not in d:
             raise _err(where, f"{field}.{k}", "missing")
     if not isinstance(d["name"], str):
-        raise _err(where, f"{field}.name", f"must be a string, got {json.dumps(d['name'])}")
+        raise _err(where, f"{field}.name", f"must be a string, got {_q(d['name'])}")
     if d["kind"] not in OBSTACLE_KINDS:
-        raise _err(where, f"{field}.kind", f"{json.dumps(d['kind'])} is not one of {', '.join(OBSTACLE_KINDS)}")
+        raise _err(where, f"{field}.kind", f"{_q(d['kind'])} is not one of {', '.join(OBSTACLE_KINDS)}")
     size = _vector(where, f"{field}.size_m", d["size_m"], 3)
     used = _USED_SIZES[d["kind"]]
     if np.any(size[:used] <= 0) or np.any(size[used:] != 0):
@@ -206,11 +215,11 @@ def problem_from_dict(d, where: str = "problem", *, in_collision: CollisionPredi
     if not any(k in d for k in _OPTIONAL):
         raise _err(where, "goal_rad", "missing (give goal_rad, goal_pose or both)")
     if d["format_version"] != FORMAT_VERSION or not _is_int(d["format_version"]):
-        raise _err(where, "format_version", f"{json.dumps(d['format_version'])} is not supported (expected {FORMAT_VERSION})")
+        raise _err(where, "format_version", f"{_q(d['format_version'])} is not supported (expected {FORMAT_VERSION})")
     if not _is_int(d["env"]) or d["env"] not in ENV_IDS:
-        raise _err(where, "env", f"{json.dumps(d['env'])} must be an integer {ENV_IDS[0]}..{ENV_IDS[-1]}")
+        raise _err(where, "env", f"{_q(d['env'])} must be an integer {ENV_IDS[0]}..{ENV_IDS[-1]}")
     if not _is_int(d["seed"]) or d["seed"] < 0:
-        raise _err(where, "seed", f"{json.dumps(d['seed'])} must be an integer >= 0")
+        raise _err(where, "seed", f"{_q(d['seed'])} must be an integer >= 0")
     start = _joints(where, "start_rad", d["start_rad"])
     goal = _joints(where, "goal_rad", d["goal_rad"]) if "goal_rad" in d else None
     goal_pose = _goal_pose(where, d["goal_pose"]) if "goal_pose" in d else None
@@ -222,7 +231,7 @@ def problem_from_dict(d, where: str = "problem", *, in_collision: CollisionPredi
     names = [o.name for o in obstacles]
     dup = next((n for n in names if names.count(n) > 1), None)
     if dup is not None:
-        raise _err(where, "obstacles", f"name {json.dumps(dup)} is used twice; names must be unique")
+        raise _err(where, "obstacles", f"name {_q(dup)} is used twice; names must be unique")
     problem = Problem(d["env"], d["seed"], obstacles, start, goal, d["format_version"], goal_pose)
     if in_collision is not None:
         named = [(f, q) for f, q in (("start_rad", start), ("goal_rad", goal)) if q is not None]
@@ -237,21 +246,15 @@ def load_problem(path, *, in_collision: CollisionPredicate | None) -> Problem:
     """Read and validate a problem file; any defect raises ProblemError naming the file and field.
 
     in_collision: see `problem_from_dict` (None: structure only)."""
+    from fmlog.inputs import parse_json, read_file
+
     path = Path(path)
     where = path.name
+    data = read_file(path, "problem .json file", ProblemError)  # a regular file of at most 16 MiB
     try:
-        text = path.read_text(encoding="utf-8")
+        data.decode("utf-8")
     except UnicodeDecodeError as e:
         raise ProblemError(f"{path}: not UTF-8 text (byte {e.object[e.start:e.start + 1]!r} at offset {e.start}); "
                            f"a problem file is UTF-8 JSON") from None
-    except IsADirectoryError:
-        raise ProblemError(f"{path}: is a folder; give a problem .json file") from None
-    except FileNotFoundError:
-        raise ProblemError(f"{path}: no such file") from None
-    except OSError as e:
-        raise ProblemError(f"{path}: cannot read ({e.strerror})") from None
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise ProblemError(f"{where}: malformed JSON at line {e.lineno} column {e.colno}: {e.msg}") from None
+    d = parse_json(data, where, ProblemError, "problem .json file")  # depth, numbers, duplicate keys, text
     return problem_from_dict(d, where, in_collision=in_collision)

@@ -20,6 +20,7 @@ from safetensors.torch import load_file, save_file
 
 import fmlog
 from fmlog.errors import CheckpointError
+from fmlog.inputs import read_json
 from fmlog.revision import git_revision
 from fmlog.seed.config import ModelConfig
 from fmlog.seed.fm_model import FlowMatchingNet
@@ -34,7 +35,9 @@ NETWORKS = {"fm": FlowMatchingNet, "transformer": TransformerNet}
 def build_network(kind: str, cfg: ModelConfig) -> torch.nn.Module:
     """A freshly initialized network of `kind` ('fm' or 'transformer')."""
     if kind not in NETWORKS:
-        raise CheckpointError(f"unknown model kind {kind!r}; valid: {sorted(NETWORKS)}")
+        from fmlog.outputs import shown
+
+        raise CheckpointError(f"unknown model kind {shown(repr(kind))}; valid: {sorted(NETWORKS)}")
     return NETWORKS[kind](cfg)
 
 
@@ -116,13 +119,17 @@ def checkpoint_provenance(path: str | Path) -> dict:
     dataset_hash, shipped_epoch, selection, command. Reads checkpoint.json and, if present, PROVENANCE.json (which wins)."""
     path = Path(path)
     meta = read_meta(path)
-    prov = dict(meta.get("provenance") or {})
+    prov = meta.get("provenance") or {}
+    if not isinstance(prov, dict):
+        raise CheckpointError(f"{path / META_FILE}: field 'provenance' must be a JSON object, not a {type(prov).__name__}")
+    prov = dict(prov)
     side = path / PROVENANCE_FILE
     if side.is_file():
-        try:
-            prov.update(json.loads(side.read_text()))
-        except (json.JSONDecodeError, UnicodeDecodeError) as err:
-            raise CheckpointError(f"{side}: not valid JSON ({err})") from err
+        side_prov = read_json(side, "PROVENANCE.json file", CheckpointError)
+        if not isinstance(side_prov, dict):
+            raise CheckpointError(f"{side}: must hold a JSON object (command, dataset, ...), not a "
+                                  f"{type(side_prov).__name__}")
+        prov.update(side_prov)
     content = hashlib.sha256((path / WEIGHTS_FILE).read_bytes() if (path / WEIGHTS_FILE).is_file() else b"")
     content.update(json.dumps([meta.get("model_config"), meta.get("normalizer"), meta.get("target_normalizer")],
                               sort_keys=True).encode())
@@ -136,7 +143,10 @@ def checkpoint_provenance(path: str | Path) -> dict:
 
 
 def _mismatch(path: Path, field: str, found, expected) -> CheckpointError:
-    return CheckpointError(f"{path}: field {field!r} is {found!r} but {expected!r} was expected")
+    from fmlog.outputs import shown
+
+    return CheckpointError(f"{path}: field {shown(repr(field))} is {shown(repr(found))} but {shown(repr(expected))} "
+                           f"was expected")
 
 
 def read_meta(path: Path) -> dict:
@@ -145,10 +155,10 @@ def read_meta(path: Path) -> dict:
     if not meta_path.is_file():
         raise CheckpointError(f"no checkpoint at {path} (missing {META_FILE}); train one with "
                               f"`fmlog train --model {{fm,transformer}} --out {path} ...`")
-    try:
-        meta = json.loads(meta_path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise CheckpointError(f"{meta_path}: not valid JSON ({err})") from err
+    meta = read_json(meta_path, "checkpoint.json file", CheckpointError)  # bounded: size, depth, numbers, keys
+    if not isinstance(meta, dict):
+        raise CheckpointError(f"{meta_path}: must hold a JSON object (schema_version, model_kind, model_config, ...), "
+                              f"not a {type(meta).__name__}")
     if meta.get("schema_version") != SCHEMA_VERSION:
         raise _mismatch(meta_path, "schema_version", meta.get("schema_version"), SCHEMA_VERSION)
     return meta
@@ -176,7 +186,14 @@ def load_checkpoint(path: str | Path, *, expect_kind: str | None = None, expect_
         for k, v in expect_train_config.items():
             if k != "device" and stored.get(k) != v:
                 raise _mismatch(meta_path, f"train_config.{k}", stored.get(k), v)
-    model = build_network(kind, cfg)
+    normalizer = JointNormalizer.from_dict(meta.get("normalizer", {}), str(meta_path))
+    target = meta.get("target_normalizer")
+    target = None if target is None else JointNormalizer.from_dict(target, f"{meta_path} (target_normalizer)")
+    for field, norm in (("normalizer", normalizer), ("target_normalizer", target)):
+        if norm is not None and norm.mean_rad.shape[-1] != cfg.dof:  # (D,) or per token (K, D)
+            raise CheckpointError(f"{meta_path}: field {field!r} has {norm.mean_rad.shape[-1]} entries per joint "
+                                  f"vector; the model's model_config.dof is {cfg.dof}")
+    model = build_network(kind, cfg)  # only now: every dimension was range-checked by ModelConfig
     try:
         weights = load_file(path / WEIGHTS_FILE)
     except (OSError, SafetensorError) as err:
@@ -194,7 +211,4 @@ def load_checkpoint(path: str | Path, *, expect_kind: str | None = None, expect_
             optim = _optim_from_tensors(load_file(path / OPTIM_FILE), meta["optimizer_param_groups"])
         except (OSError, SafetensorError) as err:
             raise CheckpointError(f"{path / OPTIM_FILE}: cannot read optimizer state ({err})") from err
-    target = meta.get("target_normalizer")
-    target = None if target is None else JointNormalizer.from_dict(target, f"{meta_path} (target_normalizer)")
-    return Checkpoint(model, JointNormalizer.from_dict(meta.get("normalizer", {}), str(meta_path)), meta, path, optim,
-                      target)
+    return Checkpoint(model, normalizer, meta, path, optim, target)

@@ -13,6 +13,14 @@ from fmlog.errors import ConfigError
 from fmlog.scene.types import NUM_WAYPOINTS
 
 DOF = 6  # D joints
+# Bounds on every size a checkpoint.json may ask for, checked before any tensor is allocated (the
+# paper's model is far inside them: latent 512, 9 blocks, 1,024 points).
+MAX_SIZE = {"latent_dim": 4096, "num_heads": 64, "cloud_dim": 4096, "start_dim": 4096, "goal_dim": 4096,
+            "time_dim": 4096, "num_points": 4096, "horizon": 1024, "dof": 64, "se_reduction": 1024,
+            "tf_encoder_layers": 64, "tf_decoder_layers": 64, "num_layers": 63}
+MAX_WIDTH = 4096  # of a set-abstraction MLP layer
+MAX_MLP_RATIO = 16.0
+MAX_PARAMETERS = 500_000_000  # ~2 GB of float32 weights
 
 
 @dataclass(frozen=True)
@@ -72,8 +80,25 @@ class ModelConfig:
         for name in ("latent_dim", "num_heads", "cloud_dim", "start_dim", "goal_dim", "time_dim",
                      "num_points", "horizon", "dof", "se_reduction", "tf_encoder_layers", "tf_decoder_layers"):
             v = getattr(self, name)
-            if not isinstance(v, int) or v < 1:
-                bad(name, v, "a positive int")
+            if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= MAX_SIZE[name]:
+                bad(name, v, f"an int in 1..{MAX_SIZE[name]:,}")
+        if isinstance(self.num_layers, bool) or not isinstance(self.num_layers, int) or self.num_layers > MAX_SIZE["num_layers"]:
+            bad("num_layers", self.num_layers, f"an odd int in 1..{MAX_SIZE['num_layers']}")
+        if not isinstance(self.mlp_ratio, (int, float)) or not 0 < self.mlp_ratio <= MAX_MLP_RATIO:
+            bad("mlp_ratio", self.mlp_ratio, f"a number in (0, {MAX_MLP_RATIO:g}]")
+        for name in ("sa_npoints", "sa_radii_m", "sa_nsample", "sa_mlp"):
+            if not isinstance(getattr(self, name), tuple):
+                bad(name, getattr(self, name), "a list")
+        widths = [w for level in self.sa_mlp if isinstance(level, tuple) for w in level]
+        if not all(isinstance(level, tuple) and 1 <= len(level) <= 8 for level in self.sa_mlp) or \
+                not all(isinstance(w, int) and not isinstance(w, bool) and 1 <= w <= MAX_WIDTH for w in widths):
+            bad("sa_mlp", self.sa_mlp, f"3 lists of 1..8 ints in 1..{MAX_WIDTH:,}")
+        if not all(isinstance(n, int) and not isinstance(n, bool) and 1 <= n <= MAX_SIZE["num_points"]
+                   for n in (*self.sa_npoints, *self.sa_nsample)):
+            bad("sa_npoints/sa_nsample", (self.sa_npoints, self.sa_nsample), f"ints in 1..{MAX_SIZE['num_points']:,}")
+        if self.approx_parameters > MAX_PARAMETERS:  # before any tensor: a 51 GB network is refused, not allocated
+            bad("sizes", f"~{self.approx_parameters:,} parameters", f"at most {MAX_PARAMETERS:,} (~2 GB of float32 "
+                f"weights; the paper's model has ~90 million)")
         if self.num_layers < 1 or self.num_layers % 2 == 0:
             bad("num_layers", self.num_layers, "an odd positive int (input blocks, middle block, output blocks)")
         if self.latent_dim % self.num_heads:
@@ -104,6 +129,16 @@ class ModelConfig:
             bad("sa_npoints", self.sa_npoints, f"decreasing and <= num_points={self.num_points}")
         if self.sa_mlp[2][-1] != self.cloud_dim:
             bad("sa_mlp", self.sa_mlp, f"the global MLP must end at cloud_dim={self.cloud_dim}")
+
+    @property
+    def approx_parameters(self) -> int:
+        """An upper estimate of both networks' weights from the sizes alone (no tensor built): per block
+        attention 4C^2 (8C^2 with cross-attention), MLP 2rC^2, AdaLN 6C x cond_dim, plus the set abstraction."""
+        c, blocks = self.latent_dim, self.num_layers + self.tf_encoder_layers + self.tf_decoder_layers
+        per_block = (8 if self.cross_attention else 4) * c * c + 2 * self.mlp_ratio * c * c + 6 * c * self.cond_dim
+        widths = [3, *[w for level in self.sa_mlp for w in level]]
+        sa = sum(a * b for a, b in zip(widths, widths[1:])) + 3 * sum(widths)
+        return int(blocks * per_block + sa + c * (self.cond_dim + 4 * self.dof) + self.horizon * c)
 
     @property
     def num_tokens(self) -> int:

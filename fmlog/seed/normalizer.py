@@ -43,10 +43,14 @@ class JointNormalizer:
 
     @classmethod
     def from_dict(cls, d: dict, source: str = "checkpoint") -> "JointNormalizer":
+        if not isinstance(d, dict):
+            raise CheckpointError(f"{source}: field 'normalizer' must be an object with mean_rad, std_rad lists")
         try:
             mean, std = torch.tensor(d["mean_rad"], dtype=torch.float32), torch.tensor(d["std_rad"], dtype=torch.float32)
         except (KeyError, TypeError, ValueError) as err:
             raise CheckpointError(f"{source}: field 'normalizer' is malformed ({err}); needs mean_rad, std_rad lists") from err
-        if mean.shape != std.shape or mean.ndim not in (1, 2) or bool((std <= 0).any()):
-            raise CheckpointError(f"{source}: field 'normalizer' has bad shapes {tuple(mean.shape)}/{tuple(std.shape)} or std <= 0")
+        if mean.shape != std.shape or mean.ndim not in (1, 2) or bool((std <= 0).any()) \
+                or not bool(torch.isfinite(mean).all()) or not bool(torch.isfinite(std).all()):
+            raise CheckpointError(f"{source}: field 'normalizer' has bad shapes {tuple(mean.shape)}/{tuple(std.shape)}, "
+                                  f"std <= 0 or a non-finite value")
         return cls(mean, std)

@@ -44,25 +44,27 @@ INITIALIZERS: dict[str, InitializerSpec] = {s.name: s for s in (
     InitializerSpec("fm-2", "fm", 2, True, "FM 2-step"),
 )}
 INITIALIZER_NAMES: tuple[str, ...] = tuple(INITIALIZERS)  # the paper's six, in its order
-_FM_K = re.compile(r"fm-(\d+)(?:-sel(\d+))?(?:-g(\d+(?:\.\d+)?))?")
+_FM_K = re.compile(r"fm-([0-9]+)(?:-sel([0-9]+))?(?:-g([0-9]{1,3}(?:\.[0-9]{1,6})?))?")  # ASCII digits
 MAX_FM_STEPS, MAX_SELECT = 64, 1024
 NAMES_HELP = (", ".join(INITIALIZER_NAMES) + f", fm-K (1 <= K <= {MAX_FM_STEPS}), fm-K-selN (draw N <= {MAX_SELECT}, "
               "keep the best by the perceived field), fm-K-gW (guidance weight W)")
 
 
 def initializer_spec(name: str) -> InitializerSpec:
-    """The spec called `name` (any `fm-K`, K >= 1, too); ConfigError listing the valid names."""
+    """The spec called `name` (any `fm-K`, 1 <= K <= MAX_FM_STEPS, too); ConfigError listing the valid names."""
     if isinstance(name, str) and name in INITIALIZERS:
         return INITIALIZERS[name]
     match = _FM_K.fullmatch(name) if isinstance(name, str) else None
+    if match and any(g is not None and len(g) > 6 for g in match.groups()):  # lengths first: a 5,000-digit K
+        raise ConfigError(f"initializer {_short(name)}: fm-K takes K = 1..{MAX_FM_STEPS}, sel 1..{MAX_SELECT}")
     if match and 1 <= int(match.group(1)) <= MAX_FM_STEPS:
         k = int(match.group(1))
         sel = None if match.group(2) is None else int(match.group(2))
         w = 1.0 if match.group(3) is None else float(match.group(3))
         if sel is not None and not 1 <= sel <= MAX_SELECT:
-            raise ConfigError(f"initializer {name!r}: sel{sel} draws {sel} seeds; allowed 1..{MAX_SELECT}")
+            raise ConfigError(f"initializer {_short(name)}: sel{sel} draws {sel} seeds; allowed 1..{MAX_SELECT}")
         if not w <= 20.0:
-            raise ConfigError(f"initializer {name!r}: guidance weight {w}; allowed 0..20")
+            raise ConfigError(f"initializer {_short(name)}: guidance weight {w}; allowed 0..20")
         label = f"FM {k}-step" + (f" sel{sel}" if sel else "") + (f" g{match.group(3)}" if match.group(3) else "")
         return InitializerSpec(name, "fm", k, True, label, select=sel, guidance=w)
     raise ConfigError(f"unknown initializer {_short(name)}; valid: {NAMES_HELP}")

@@ -1,7 +1,8 @@
-"""Issue 18 defects 1, 8-11: every bad input gets one line and exit 2, before anything is written.
+"""Issue 18 defects 1, 8-11 and issue 24: every bad input gets one line and exit 2, before anything is written.
 
-One real plan (2 seeds, 2 iterations) is made once; every other case fails in validation, so the
-table runs in seconds. Each case also asserts that its --out was not created.
+One real plan (2 seeds, 2 iterations) is made once (the `work` fixture, conftest.py); every other
+case fails in validation, so the table runs in seconds. Each case also asserts that its --out was
+not created, that the line is at most 1,000 characters, and that no file of the folder changed (md5).
 """
 
 import json
@@ -17,8 +18,9 @@ import numpy as np
 import pytest
 
 from fmlog.cli import main
+from fmlog.outputs import in_use
 
-PLAN = ["plan", "--seeds", "2", "--iters", "2"]
+from conftest import PLAN
 
 
 CASES = [  # (defect, argv with {w} for the work folder, fragment of the one line printed)
@@ -29,7 +31,7 @@ CASES = [  # (defect, argv with {w} for the work folder, fragment of the one lin
     ("9 --out a file", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/afile"], "is a file"),
     ("9 --out under a file", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/afile/run"], "is a file"),
     ("9 --out unwritable", PLAN + ["--problem", "{w}/p.json", "--out", "/proc/fmlog-run"], "cannot write"),
-    ("1 --out a folder of other files", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/notes"], "not a run folder"),
+    ("1 --out a folder of other files", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/notes"], "is not an fmlog plan folder"),
     ("10 complex trajectory", ["check", "{w}/p.json", "{w}/complex.npy"], "real numbers"),
     ("10 string trajectory", ["check", "{w}/p.json", "{w}/strings.npy"], "real numbers"),
     ("10 box of 1e300 m", ["check", "{w}/huge.json", "{w}/ok.npy"], "<= 100 m"),
@@ -61,17 +63,65 @@ CASES = [  # (defect, argv with {w} for the work folder, fragment of the one lin
     ("4 replay of a file", ["replay", "{w}/afile"], "no such run folder"),
     ("4 verify nothing", ["recordings", "verify", "{w}/none"], "no such"),
     ("4 demo init", ["demo", "--inits", "bogus", "--out", "{w}/B"], "bogus"),
+    # issue 24: unbounded inputs
+    ("24 fm-100000000", PLAN + ["--problem", "{w}/p.json", "--init", "fm-100000000", "--out", "{w}/B"], "K = 1..64"),
+    ("24 fm-<5,000 digits>", PLAN + ["--problem", "{w}/p.json", "--init", "fm-" + "9" * 5000, "--out", "{w}/B"],
+     "K = 1..64"),
+    ("24 --env 1..300000000", ["generate", "--env", "1..300000000", "--preset", "smoke", "--out", "{w}/B"],
+     "families are 1..7"),
+    ("24 problem /dev/zero", ["check", "/dev/zero", "{w}/ok.npy"], "is a device, not a regular file"),
+    ("24 problem FIFO", PLAN + ["--problem", "{w}/fifo", "--out", "{w}/B"], "is a FIFO, not a regular file"),
+    ("24 trajectory FIFO", ["check", "{w}/p.json", "{w}/fifo"], "is a FIFO, not a regular file"),
+    ("24 --num-points 1e8", ["train", "--data", "{w}/A", "--model", "fm", "--preset", "tiny", "--num-points",
+                             "100000000", "--out", "{w}/B"], "--num-points 100000000: allowed 1..4,096"),
+    ("24 checkpoint latent_dim 400,000", PLAN + ["--problem", "{w}/p.json", "--init", "fm-2", "--checkpoints",
+                                                 "{w}/ck_big", "--out", "{w}/B"], "latent_dim=400000"),
+    # issue 24: tracebacks before
+    ("24 JSON 100k deep", ["check", "{w}/deep.json", "{w}/ok.npy"], "nested deeper than 64"),
+    ("24 5,000-digit integer", ["check", "{w}/bigint.json", "{w}/ok.npy"], "is out of range"),
+    ("24 10**400 coordinate", ["check", "{w}/e400.json", "{w}/ok.npy"], "is out of range"),
+    ("24 empty .npy", ["check", "{w}/p.json", "{w}/empty.npy"], "empty file"),
+    ("24 .npy header of 6e11", ["check", "{w}/p.json", "{w}/claim.npy"], "shape (100000000000, 6); expected (T, 6)"),
+    ("24 checkpoint.json []", PLAN + ["--problem", "{w}/p.json", "--init", "fm-2", "--checkpoints", "{w}/ck_list",
+                                      "--out", "{w}/B"], "must hold a JSON object"),
+    ("24 normaliser of 5", PLAN + ["--problem", "{w}/p.json", "--init", "fm-2", "--checkpoints", "{w}/ck_norm5",
+                                   "--out", "{w}/B"], "'normalizer' has 5 entries"),
+    ("24 replay, config.json junk", ["replay", "{w}/cfg_junk"], "malformed JSON"),
+    ("24 replay, config.json types", ["replay", "{w}/cfg_badtype"], "not the config of a plan"),
+    ("24 duplicate key", ["check", "{w}/dup.json", "{w}/ok.npy"], 'key "env" appears twice'),
+    ("24 lone surrogate", ["check", "{w}/surrogate.json", "{w}/ok.npy"], "lone surrogate"),
+    ("24 10 MB field name", ["check", "{w}/bigname.json", "{w}/ok.npy"], "(10,000,013 characters)"),
+    ("24 --dt 1e-300", ["check", "{w}/p.json", "{w}/ok.npy", "--dt", "1e-300"], "--dt: CheckConfig.dt_s = 1e-300"),
+    # issue 24: outputs
+    ("24 --out a symlink", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/L"], "is a symbolic link"),
+    ("24 --out in a symlink loop", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/loop1/run"], "cannot be resolved"),
+    ("24 --out run.sh+notes+data", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/foreign"],
+     "is not an fmlog plan folder"),
+    ("24 --out config.json+src", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/project"],
+     "is not an fmlog plan folder"),
+    ("24 salvage --out existing", ["recordings", "salvage", "{w}/A/run.mcap", "--out", "{w}/afile"], "exists"),
+    ("24 --ship-to a foreign folder", ["train", "--data", "{w}/A", "--model", "fm", "--preset", "tiny", "--ship",
+                                       "--ship-to", "{w}/shipto", "--out", "{w}/B"], "is not a checkpoint folder"),
 ]
+
+
+def _md5s(folder: Path) -> dict[str, str]:
+    import hashlib
+
+    return {str(p.relative_to(folder)): hashlib.md5(p.read_bytes()).hexdigest() for p in sorted(folder.rglob("*"))
+            if p.is_file() and not p.is_symlink() and p.stat().st_size < 5_000_000}
 
 
 @pytest.mark.parametrize("defect,argv,fragment", CASES, ids=[c[0] for c in CASES])
 def test_one_line_and_exit_2_before_any_write(work, capsys, defect, argv, fragment):
     argv = [a.replace("{w}", str(work)) for a in argv]
     capsys.readouterr()
+    before = _md5s(work)
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and fragment in err[0], err
-    assert not (work / "B").exists() and not (work / ".B.partial").exists()
+    assert len(err) == 1 and fragment in err[0] and len(err[0]) <= 1000, [e[:1000] for e in err]
+    assert not (work / "B").exists() and not [p for p in work.iterdir() if p.name.startswith(".B.")]
+    assert _md5s(work) == before  # nothing it was given, nor anything beside it, changed
     assert [p.name for p in (work / "notes").iterdir()] == ["thesis.tex"]
 
 
@@ -92,18 +142,24 @@ def test_a_replan_replaces_the_run_only_when_it_finished(work, tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "fmlog.cli", *PLAN[:1], "--problem", str(work / "p.json"),
                              "--seeds", "10", "--iters", "500", "--out", str(tmp_path / "A")], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    part = tmp_path / ".A.partial" / ".run.mcap.part"
-    deadline = time.time() + 120
-    while time.time() < deadline and not (part.exists() and part.stat().st_size > 100_000):
+    deadline, part = time.time() + 120, None
+    while time.time() < deadline and not (part and part.stat().st_size > 100_000):
+        part = next((s / ".run.mcap.part" for s in tmp_path.glob(".A.partial-*") if (s / ".run.mcap.part").exists()),
+                    None)
         time.sleep(0.05)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert part.exists() and (tmp_path / "A" / "run.mcap").read_bytes() == before
-    assert main(["recordings", "salvage", str(tmp_path / ".A.partial")]) == 0
+    assert part.parent.name.startswith(f".A.partial-{proc.pid}-")
+    assert main(["recordings", "salvage", str(part.parent)]) == 0
+    for _ in range(200):  # the killed planner's writer process finishes its files, then lets go of the folder
+        if not in_use(part.parent):
+            break
+        time.sleep(0.05)
     assert main(PLAN + ["--problem", str(work / "p.json"), "--out", str(tmp_path / "A")]) == 0
-    assert not (tmp_path / ".A.partial").exists()
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".A.")]
     names = sorted(p.name for p in (tmp_path / "A").iterdir())
-    assert names == ["config.json", "mesh.ply", "problem.json", "run.mcap", "run.rrd"]
+    assert names == ["config.json", "fmlog-run.json", "mesh.ply", "problem.json", "run.mcap", "run.rrd"]
     from fmlog.record import read_metrics
 
     assert read_metrics(tmp_path / "A")["run"].n_unique() == 1
