@@ -14,7 +14,7 @@ from fmlog.errors import ConfigError
 from fmlog.scene.types import NUM_WAYPOINTS, TRAJECTORY_DT_S
 
 DEFAULT_DT_S = TRAJECTORY_DT_S  # the project's trajectory time step [s]
-MIN_DT_S, MAX_DT_S = 1e-4, 10.0  # a 10 kHz controller .. one waypoint per 10 s
+MIN_DT_S, MAX_DT_S = 1e-4, 3600.0  # a 10 kHz controller .. one waypoint an hour (at 1e-300 s the jerk overflows)
 __all__ = ["CheckConfig", "DEFAULT_DT_S", "NUM_WAYPOINTS"]
 
 
