@@ -264,7 +264,7 @@ def race_and_kill(w: Path) -> None:
 
     before = md5s(w / "A")
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    first = subprocess.Popen(FMLOG + ["plan", "--problem", "i24/p.json", "--seeds", "10", "--iters", "500",
+    first = subprocess.Popen(FMLOG + ["plan", "--problem", "i24/p.json", "--seeds", "10", "--iters", "5000",
                                       "--out", "i24/A"], cwd=W, env=env, stdout=subprocess.DEVNULL,
                              stderr=subprocess.PIPE, text=True)
     stage = None

@@ -118,12 +118,13 @@ def run(args) -> int:
         meta = {"command": "generate", "preset": dataclasses.asdict(preset), "envs": envs, "base_seed": args.seed}
         info = out / DATASET_FILE
         if info.exists():
-            old = dataset_info(out)
-            if old.get("preset", {}).get("name") != preset.name:
-                raise ConfigError(f"{info}: this folder holds preset {old.get('preset', {}).get('name')!r}, "
+            old = dataset_info(out).get("preset")
+            old = old if isinstance(old, dict) else {}
+            if old.get("name") != preset.name:
+                raise ConfigError(f"{info}: this folder holds preset {_shown(old.get('name'))}, "
                                   f"not {preset.name!r}; use another --out or the same preset")
-            if old.get("preset", {}).get("goal_kind", "joint") != preset.goal_kind:
-                raise ConfigError(f"{info}: this folder holds {old['preset'].get('goal_kind', 'joint')} goals, "
+            if old.get("goal_kind", "joint") != preset.goal_kind:
+                raise ConfigError(f"{info}: this folder holds {_shown(old.get('goal_kind', 'joint'))} goals, "
                                   f"not {preset.goal_kind}; use another --out or the same --goal-kind")
         write_json(info, meta)
         note = rrd_resume_note(out, "generate", args.rrd)

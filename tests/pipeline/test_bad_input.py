@@ -178,3 +178,16 @@ def test_replay_reads_a_salvaged_copy(work, tmp_path, capsys):
     capsys.readouterr()
     assert main(["replay", str(tmp_path / "A")]) == 0
     assert json.loads(capsys.readouterr().out)["identical"] is True
+
+
+def test_eval_refuses_a_provenance_that_is_not_an_object(smoke_dataset, tmp_path, capsys):
+    """Issue 24: PROVENANCE.json = [1, 2, 3] beside a good checkpoint is one line and exit 2, before any write."""
+    shipped = Path(__file__).resolve().parents[2] / "fmlog" / "seed" / "checkpoints" / "fm"
+    shutil.copytree(shipped, tmp_path / "ck" / "fm")
+    (tmp_path / "ck" / "fm" / "PROVENANCE.json").write_text("[1, 2, 3]")
+    capsys.readouterr()
+    assert main(["eval", "--data", str(smoke_dataset), "--inits", "fm-2", "--checkpoints", str(tmp_path / "ck"),
+                 "--no-progress", "--out", str(tmp_path / "E")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "PROVENANCE.json: must hold a JSON object" in err[0], err
+    assert not (tmp_path / "E").exists()

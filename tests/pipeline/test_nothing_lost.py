@@ -176,7 +176,7 @@ def test_a_second_writer_is_refused_and_a_killed_writer_keeps_its_files(work, tm
     shutil.copytree(work / "A", tmp_path / "A")
     before = md5s(tmp_path / "A")
     first = subprocess.Popen([sys.executable, "-m", "fmlog.cli", "plan", "--problem", str(work / "p.json"),
-                              "--seeds", "10", "--iters", "500", "--out", str(tmp_path / "A")], env=ENV,
+                              "--seeds", "10", "--iters", "5000", "--out", str(tmp_path / "A")], env=ENV,
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         stage = _wait_for_recording(tmp_path, "A", 100_000, first)
@@ -200,7 +200,7 @@ def test_a_second_writer_is_refused_and_a_killed_writer_keeps_its_files(work, tm
     assert copy.state == "complete" and copy.readable > 0
 
 
-def test_generate_and_eval_refuse_a_folder_another_process_writes(work, tmp_path, capsys):
+def test_generate_and_eval_refuse_a_folder_another_process_writes(smoke_dataset, tmp_path, capsys):
     """A child process holds the lock of folder D (as a running generate or eval does): both commands
     exit 2 naming its pid, and write nothing."""
     code = ("import sys, time; from fmlog.outputs import folder_lock\n"
@@ -209,7 +209,7 @@ def test_generate_and_eval_refuse_a_folder_another_process_writes(work, tmp_path
     try:
         assert holder.stdout.readline().strip() == "locked"
         for argv in (["generate", "--env", "1", "--preset", "smoke", "--problems", "1", "--no-progress"],
-                     ["eval", "--data", str(work / "A"), "--inits", "linear", "--no-progress"]):
+                     ["eval", "--data", str(smoke_dataset), "--inits", "linear", "--no-progress"]):
             capsys.readouterr()
             assert main(argv + ["--out", str(tmp_path / "D")]) == 2
             assert f"is being written by pid {holder.pid}" in one_line(capsys)
