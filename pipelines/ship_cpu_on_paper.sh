@@ -5,7 +5,7 @@
 # issue 23's encoder and recipe: the v2 PointNet++ encoder with cross-attention to level-1 tokens
 # of the full 1,024-point cloud (both networks), B-spline residual targets normalized per token,
 # rotation augmentation about base z, EMA weights, a cosine schedule that runs to its end (no
-# early stopping; epochs sized to ~45 min each), the FM with 10 % cloud dropout; `--ship`
+# early stopping; epochs sized to ~40 min each on a 2-core machine), the FM with 10 % cloud dropout; `--ship`
 # installs the lowest-seen-validation-loss EMA epoch through the cloud-swap gate (FM: swap /
 # noise ratio >= 0.5), then the evaluation OF THE SHIPPED
 # CHECKPOINTS on the validation split (all of it by default; MAX_PER_SPLIT = N takes the first N of each split by sha256(problem_id)) and the tables.
@@ -25,12 +25,12 @@ if [[ $STAGE == all || $STAGE == train ]]; then
   COMMON="--preset cpu --representation bspline --residual --cross-attention --num-points 1024 --encoder v2 --sa-norm none
           --per-token-target --ema 0.999 --rotate-aug --patience 0 --ship --no-progress"
   # shellcheck disable=SC2086
-  OMP_NUM_THREADS=1 "$FMLOG" train --data "$DATA" --model fm $COMMON --cloud-dropout 0.1 --epochs "${FM_EPOCHS:-90}" \
+  OMP_NUM_THREADS=1 "$FMLOG" train --data "$DATA" --model fm $COMMON --cloud-dropout 0.1 --epochs "${FM_EPOCHS:-65}" \
     --out recordings/train-paper/fm &
   FM=$!
   # shellcheck disable=SC2086
   OMP_NUM_THREADS=1 "$FMLOG" train --data "$DATA" --model transformer $COMMON --dropout 0.1 --weight-decay 0.05 \
-    --epochs "${TF_EPOCHS:-70}" --out recordings/train-paper/transformer &
+    --epochs "${TF_EPOCHS:-52}" --out recordings/train-paper/transformer &
   TF=$!
   wait "$FM"
   wait "$TF"
