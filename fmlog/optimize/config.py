@@ -42,7 +42,9 @@ class OptimizeConfig:
     swept_collision: bool = True
     # Self-collision on every n-th of those configurations.
     self_collision_every: int = 2
-    feasibility_tolerance_m: float = 0.02  # slack of the own feasibility estimate: the spheres overshoot capsules by <= 2 cm
+    # Slack of the own feasibility estimate [m]. It judges the capsules on the checker's configurations by a
+    # bound below their true clearance, so 0 keeps it conservative (before issue 28: 0.02 on the sphere model).
+    feasibility_tolerance_m: float = 0.0
     limit_margin: float = 0.05  # derivative limits are enforced at (1 - margin) * limit
     position_margin_rad: float = 0.01
     # Particle (MPPI) phase.
@@ -65,6 +67,9 @@ class OptimizeConfig:
     record_stride: int = 1  # keep every n-th iteration in `history` (costs always; q if record_trajectories)
     record_trajectories: bool = False
     snapshot_iterations: tuple[int, ...] = (5, 25)
+    # Iterates kept for the best-iterate choice (those below the budget; the last state always counts):
+    # each seed returns the last one its own estimate calls feasible (`fmlog.optimize.best`).
+    best_check_iterations: tuple[int, ...] = (0, 5, 10, 25, 50, 75)
     device: str = "cpu"  # "cpu", "cuda", "cuda:N" or "auto"
     dtype: str = "float32"
 
@@ -97,8 +102,10 @@ class OptimizeConfig:
             raise ConfigError(f"OptimizeConfig.dtype must be 'float32' or 'float64', got {self.dtype!r}")
         if not (self.device in ("cpu", "auto") or self.device.startswith("cuda")):
             raise ConfigError(f"OptimizeConfig.device must be 'cpu', 'cuda[:N]' or 'auto', got {self.device!r}")
-        if any((not isinstance(i, int)) or i < 0 for i in self.snapshot_iterations):
-            raise ConfigError(f"OptimizeConfig.snapshot_iterations must be non-negative ints, got {self.snapshot_iterations}")
+        for name in ("snapshot_iterations", "best_check_iterations"):
+            its = getattr(self, name)
+            if not isinstance(its, (tuple, list)) or any(isinstance(i, bool) or not isinstance(i, int) or i < 0 for i in its):
+                raise ConfigError(f"OptimizeConfig.{name} must be a tuple of non-negative ints (iterations), got {its!r}")
 
     def torch_device(self) -> torch.device:
         """The resolved device ("auto" -> cuda when available, else cpu)."""

@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from fmlog.optimize.config import OptimizeConfig
+from fmlog.optimize.feasibility import CapsuleGeometry, motion_clearance
 from fmlog.optimize.sphere_fk import SphereKinematics
 from fmlog.robot.geometry import SPHERE_MAX_OVERSHOOT_M
 
@@ -112,6 +113,7 @@ class TrajectoryCost:
         self.obstacle_sphere = slice(int(keep[0]), int(keep[-1]) + 1) if contiguous else torch.as_tensor(keep, device=device)
         self.radius = r[self.obstacle_sphere]
         self._index_cache: dict[tuple[int, int], torch.Tensor] = {}
+        self._capsules: CapsuleGeometry | None = None  # built on the first feasibility estimate
 
     # -- pieces ---------------------------------------------------------------------------------
     def derivatives(self, q: torch.Tensor) -> torch.Tensor:
@@ -243,23 +245,26 @@ class TrajectoryCost:
 
     @torch.no_grad()
     def feasibility(self, q: torch.Tensor) -> dict[str, torch.Tensor]:
-        """The optimizer's own estimate on the sphere model, per seed (S,) bool, plus margins [m].
+        """The optimizer's own estimate, per seed (S,) bool, plus its clearances [m] (`fmlog.optimize.feasibility`).
 
-        Collision is judged on the motion between every pair of waypoints (`swept_distances`), with
-        `feasibility_tolerance_m` of slack for the spheres' overshoot of the capsules.
+        Collision is judged on the checker's own configurations (the waypoints interpolated at <= 0.01 rad),
+        by a bound that never exceeds the capsules' true clearance; `feasibility_tolerance_m` (default 0)
+        is the slack it is given.
         """
-        d_obs, d_self = self.swept_distances(q, 1)
+        if self._capsules is None:
+            self._capsules = CapsuleGeometry(self.robot, self.device, self.dtype)
+        obs, slf = motion_clearance(self._capsules, lambda p: _field_value_and_gradient(self.field, p, True), q)
         der = self.derivatives(q)
         lo, hi = self.q_lo - self.config.position_margin_rad, self.q_hi + self.config.position_margin_rad
         out = {
-            "collision_free": d_obs.amin((-1, -2)) >= -self.config.feasibility_tolerance_m,
-            "self_collision_free": d_self.amin((-1, -2)) >= 0.0,
+            "collision_free": obs >= -self.config.feasibility_tolerance_m,
+            "self_collision_free": slf >= 0.0,
             "within_limits": ((q >= lo) & (q <= hi)).all(-1).all(-1) & (der.abs() <= 1.0).all(-1).all(-1),
             "goal_reached": (q[:, -1] - self.goal).abs().amax(-1) <= self.config.goal_tolerance_rad,
         }
         out["feasible"] = out["collision_free"] & out["self_collision_free"] & out["within_limits"] & out["goal_reached"]
-        out["min_distance_m"] = d_obs.amin((-1, -2))
-        out["min_self_distance_m"] = d_self.amin((-1, -2))
+        out["min_distance_m"] = obs
+        out["min_self_distance_m"] = slf
         return out
 
 

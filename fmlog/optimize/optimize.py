@@ -14,6 +14,7 @@ import torch
 
 from fmlog.errors import PlanningError
 from fmlog.optimize import lbfgs
+from fmlog.optimize.best import Candidate, Choice, choose
 from fmlog.optimize.basis import bspline_basis, fit_free_points
 from fmlog.optimize.config import OptimizeConfig
 from fmlog.optimize.cost import TrajectoryCost
@@ -94,15 +95,21 @@ class _Book:
         self.snapshots: dict[int, Snapshot] = {}
         self.snap_at = {i for i in cfg.snapshot_iterations if i <= cfg.iterations}
         self.seconds = 0.0
+        self.candidates: list[Candidate] = []  # iterates the best-iterate choice considers (`fmlog.optimize.best`)
+
+    def candidate(self, it: int, q: torch.Tensor, cost=None, terms=None) -> None:
+        """Keep iterate `it` for the best-iterate choice if it is one of `best_check_iterations` below the budget."""
+        if it in self.cfg.best_check_iterations and it < self.cfg.iterations:
+            self.candidates.append(Candidate(it, q, cost, terms))
 
     def elapsed_s(self) -> float:
         """Optimizer wall time so far, bookkeeping excluded (syncs a GPU: only at snapshots and the end)."""
         _sync(self.device)
         return time.perf_counter() - self.t_start - self.seconds
 
-    def keep(self, it: int, phase: str, q: torch.Tensor, cost=None, terms=None, final: dict | None = None) -> None:
+    def keep(self, it: int, phase: str, q: torch.Tensor, cost=None, terms=None, final: Choice | None = None) -> None:
         """The state after iteration `it`: q (S, T, D), its cost (S,) and terms if known. `final`: the run's
-        feasibility, given at its last iteration."""
+        best-iterate choice, given at its last iteration."""
         rec, snap = it % self.cfg.record_stride == 0, it in self.snap_at
         if not (rec or snap):
             return
@@ -111,8 +118,9 @@ class _Book:
             elapsed, t0 = self.elapsed_s(), time.perf_counter()
             if cost is None:
                 cost, terms = self.prob.evaluate(q)
-            feasible = (final or self.prob.cost.feasibility(q))["feasible"]
-            self.snapshots[it] = Snapshot(it, q, cost, terms, feasible, elapsed)
+            best = final or choose(self.prob, self.candidates, Candidate(it, q, cost, terms))
+            self.snapshots[it] = Snapshot(it, best.q, best.cost, best.terms, best.feasibility["feasible"], elapsed,
+                                          best.iteration)
         if rec and cost is None:
             self.pending[it] = (phase, q)
         elif rec:
@@ -154,7 +162,9 @@ def _iterate(prob: _Problem, x: torch.Tensor, cfg: OptimizeConfig, generator, bo
         x = particle_step(x, prob.particle_cost, cfg, prob.noise_W, generator)
         evaluations += 1
         if it < cfg.iterations:  # the last iteration is kept by `optimize`, with the final cost
-            book.keep(it, "particle", prob.to_q(x))
+            q_it = prob.to_q(x)
+            book.candidate(it, q_it)
+            book.keep(it, "particle", q_it)
     _sync(device)
     t1 = time.perf_counter()
     if cfg.iterations > n_particle:
@@ -168,7 +178,9 @@ def _iterate(prob: _Problem, x: torch.Tensor, cfg: OptimizeConfig, generator, bo
         state = lbfgs.step(state, prob.value_and_grad, cfg)
         x = state.x.reshape(S, *prob.shape)
         if it < cfg.iterations:
-            book.keep(it, "lbfgs", prob.to_q(x), state.f, state.terms)
+            q_it = prob.to_q(x)
+            book.candidate(it, q_it, state.f, state.terms)
+            book.keep(it, "lbfgs", q_it, state.f, state.terms)
     _sync(device)
     evaluations += 0 if state is None else state.evaluations
     return x, state, evaluations, t1 - t0, time.perf_counter() - t1
@@ -198,6 +210,7 @@ def optimize(seeds_rad: torch.Tensor, start_rad, goal_rad, field, config: Optimi
     _sync(device)
     book = _Book(prob, cfg, device, time.perf_counter())
     if cfg.iterations > 0:
+        book.candidate(0, seeds)
         book.keep(0, "seed", seeds)
     x, state, evaluations, t_particle, t_lbfgs = _iterate(prob, prob.from_q(seeds), cfg, generator, book)
     if state is not None:  # the last iterate's cost is the L-BFGS state's
@@ -205,11 +218,12 @@ def optimize(seeds_rad: torch.Tensor, start_rad, goal_rad, field, config: Optimi
     else:
         final_q = seeds if cfg.iterations == 0 else prob.to_q(x)
         total, terms = prob.evaluate(final_q)
-    feas = cost.feasibility(final_q)
+    best = choose(prob, book.candidates, Candidate(cfg.iterations, final_q, total, terms))  # the best iterate per seed
     phase = "seed" if cfg.iterations == 0 else ("lbfgs" if state is not None else "particle")
-    book.keep(cfg.iterations, phase, final_q, total, terms, final=feas)
+    book.keep(cfg.iterations, phase, final_q, total, terms, final=best)
     history = book.history()
     elapsed = book.elapsed_s() + book.seconds
-    ranked = torch.where(feas["feasible"], total, total + torch.finfo(total.dtype).max / 4)
-    return OptimizeResult(final_q, total, terms, feas, int(torch.argmin(ranked)), cfg.iterations, evaluations,
-                          elapsed, t_particle, t_lbfgs, history, book.snapshots, book.seconds)
+    feas = best.feasibility
+    ranked = torch.where(feas["feasible"], best.cost, best.cost + torch.finfo(best.cost.dtype).max / 4)
+    return OptimizeResult(best.q, best.cost, best.terms, feas, int(torch.argmin(ranked)), cfg.iterations, evaluations,
+                          elapsed, t_particle, t_lbfgs, history, book.snapshots, book.seconds, best.iteration)

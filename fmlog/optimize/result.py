@@ -75,11 +75,15 @@ class Snapshot:
     terms: dict[str, torch.Tensor]
     feasible: torch.Tensor  # (S,) bool
     elapsed_s: float = 0.0  # optimizer wall time from its start to this iteration (bookkeeping excluded)
+    source_iteration: torch.Tensor | None = None  # (S,) long: the iteration each seed's best state comes from
 
 
 @dataclass
 class OptimizeResult:
-    """trajectories_rad: (S, T, D) [rad]; cost (S,); terms name -> (S,); feasibility name -> (S,)."""
+    """trajectories_rad: (S, T, D) [rad]; cost (S,); terms name -> (S,); feasibility name -> (S,).
+
+    Per seed these are its best state (`fmlog.optimize.best`): the last one its own estimate calls
+    feasible, else the last; `source_iteration` says which. `history` holds the iterates as they were."""
 
     trajectories_rad: torch.Tensor
     cost: torch.Tensor
@@ -94,6 +98,7 @@ class OptimizeResult:
     history: History = field(default_factory=History)
     snapshots: dict[int, Snapshot] = field(default_factory=dict)
     bookkeeping_time_s: float = 0.0  # part of time_s spent keeping the history and snapshots
+    source_iteration: torch.Tensor | None = None  # (S,) long: the iteration each returned seed comes from (best iterate)
 
     @property
     def feasible(self) -> torch.Tensor:
@@ -116,6 +121,9 @@ class OptimizeResult:
             "num_feasible": int(self.feasible.sum()),
             "min_cost": float(self.cost.min()),
         }
+        if self.source_iteration is not None:
+            out["best_source_iteration"] = int(self.source_iteration[b])
+            out["num_from_earlier_iterate"] = int((self.source_iteration < self.iterations).sum())
         for k, v in self.terms.items():
             out[f"best_{k}"] = float(v[b])
         out["best_min_distance_m"] = float(self.feasibility["min_distance_m"][b])
@@ -144,7 +152,8 @@ def concat_results(results: list[OptimizeResult]) -> OptimizeResult:
                               torch.cat([r.snapshots[it].cost for r in results]),
                               {k: torch.cat([r.snapshots[it].terms[k] for r in results]) for k in s0.terms},
                               torch.cat([r.snapshots[it].feasible for r in results]),
-                              sum(r.snapshots[it].elapsed_s for r in results))
+                              sum(r.snapshots[it].elapsed_s for r in results),
+                              _cat_or_none([r.snapshots[it].source_iteration for r in results]))
                  for it, s0 in first.snapshots.items()}
     return OptimizeResult(
         trajectories_rad=torch.cat([r.trajectories_rad for r in results]), cost=cost,
@@ -152,4 +161,9 @@ def concat_results(results: list[OptimizeResult]) -> OptimizeResult:
         best_index=best, iterations=first.iterations, evaluations=sum(r.evaluations for r in results),
         time_s=sum(r.time_s for r in results), particle_time_s=sum(r.particle_time_s for r in results),
         lbfgs_time_s=sum(r.lbfgs_time_s for r in results), history=history, snapshots=snapshots,
-        bookkeeping_time_s=sum(r.bookkeeping_time_s for r in results))
+        bookkeeping_time_s=sum(r.bookkeeping_time_s for r in results),
+        source_iteration=_cat_or_none([r.source_iteration for r in results]))
+
+
+def _cat_or_none(parts: list) -> torch.Tensor | None:
+    return None if any(p is None for p in parts) else torch.cat(parts)
