@@ -187,7 +187,6 @@ def run(args) -> int:
                     for fname, field in fields.items():
                         res = optimize(seeds, start, goal, field, cfg, stage.torch("optimize"))
                         n_opt, t_opt = n_opt + 1, t_opt + res.time_s
-                        # The estimate's own margins, always on the true field (what the sphere model says of it).
                         own = TrajectoryCost(load_ur5e(), true_field, start, goal, cfg, seeds.shape[1],
                                              torch.device("cpu"), torch.float32)
                         marks = ""
@@ -196,18 +195,18 @@ def run(args) -> int:
                                 q, est = res.trajectories_rad, res.feasible
                             else:
                                 q, est = res.snapshots[b].trajectories_rad, res.snapshots[b].feasible
-                            margins = own.feasibility(q)
                             solved = False
                             for s, traj in enumerate(q.double().numpy()):
                                 v = check(problem, traj)
                                 solved |= v.feasible
                                 row = {"env": env, "seed": seed, "init": name, "field": fname, "budget": b, "s": s,
                                        "own": bool(est[s]), "truth": bool(v.feasible), "kind": failure_kind(v),
-                                       "own_obs_m": float(margins["min_distance_m"][s]),
-                                       "own_self_m": float(margins["min_self_distance_m"][s]),
                                        "first_bad_index": v.first_bad_index, "link": v.link, "obstacle": v.obstacle,
                                        "reason": v.reason}
-                                if bool(est[s]) and not v.feasible:
+                                if bool(est[s]) and not v.feasible:  # the estimate's own margins, on the true field
+                                    margins = own.feasibility(q[s:s + 1])
+                                    row["own_obs_m"] = float(margins["min_distance_m"][0])
+                                    row["own_self_m"] = float(margins["min_self_distance_m"][0])
                                     row["where"] = failure_location(v, cfg.collision_time_stride,
                                                                     cfg.self_collision_every, len(traj))
                                     row.update(deepest_penetration(problem, traj))

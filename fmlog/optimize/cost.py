@@ -253,15 +253,17 @@ class TrajectoryCost:
         """
         if self._capsules is None:
             self._capsules = CapsuleGeometry(self.robot, self.device, self.dtype)
-        obs, slf = motion_clearance(self._capsules, lambda p: _field_value_and_gradient(self.field, p, True), q)
         der = self.derivatives(q)
         lo, hi = self.q_lo - self.config.position_margin_rad, self.q_hi + self.config.position_margin_rad
         out = {
-            "collision_free": obs >= -self.config.feasibility_tolerance_m,
-            "self_collision_free": slf >= 0.0,
             "within_limits": ((q >= lo) & (q <= hi)).all(-1).all(-1) & (der.abs() <= 1.0).all(-1).all(-1),
             "goal_reached": (q[:, -1] - self.goal).abs().amax(-1) <= self.config.goal_tolerance_rad,
         }
+        skip = ~(out["within_limits"] & out["goal_reached"])  # infeasible anyway: the motion is not interpolated
+        obs, slf = motion_clearance(self._capsules, lambda p: _field_value_and_gradient(self.field, p, True), q,
+                                    skip=skip)
+        out["collision_free"] = obs >= -self.config.feasibility_tolerance_m
+        out["self_collision_free"] = slf >= 0.0
         out["feasible"] = out["collision_free"] & out["self_collision_free"] & out["within_limits"] & out["goal_reached"]
         out["min_distance_m"] = obs
         out["min_self_distance_m"] = slf

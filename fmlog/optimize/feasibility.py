@@ -188,23 +188,34 @@ def segment_distance(p0, p1, q0, q1) -> torch.Tensor:
     return (p0 + s.unsqueeze(-1) * d1 - q0 - t.unsqueeze(-1) * d2).norm(dim=-1)
 
 
-def motion_clearance(geo: CapsuleGeometry, field_value_and_gradient, q: torch.Tensor, max_step_rad: float = CHECK_STEP_RAD):
+def motion_clearance(geo: CapsuleGeometry, field_value_and_gradient, q: torch.Tensor, max_step_rad: float = CHECK_STEP_RAD,
+                     skip: torch.Tensor | None = None):
     """q (S, T, D) -> smallest obstacle and self clearance bounds [m] per seed (S,) along the whole motion.
 
     Segments the whole-segment bounds prove clear are not interpolated; the others are judged at the
-    checker's configurations (both ends included)."""
+    checker's configurations (both ends included). Seeds known infeasible (`skip` (S,) bool, or in
+    collision at a waypoint for sure) are not interpolated either: their bounds are only upper ones."""
     S, T, D = q.shape
     Fw = frames_3x4(q)  # (S, T, 7, 3, 4)
     dq = (q[:, 1:] - q[:, :-1]).abs()  # (S, T-1, D)
     c = _in_base(Fw.reshape(-1, 7, 3, 4), geo.sphere_link, geo.sphere_centre).reshape(S, T, -1, 3)  # (S, T, K1, 3)
     chord = c[:, 1:] - c[:, :-1]
     sag = geo.sphere_reach * (dq.sum(-1, keepdim=True) ** 2 / 8.0)  # (S, T-1, K1)
-    d_mid, _ = field_value_and_gradient((c[:, :-1] + 0.5 * chord).movedim(-1, 0))
+    # One field query for the waypoints and the segment midpoints.
+    d_both, _ = field_value_and_gradient(torch.cat([c, c[:, :-1] + 0.5 * chord], 1).movedim(-1, 0))
+    d_way_obs, d_mid = d_both[:, :T], d_both[:, T:]
     seg_obs = (d_mid - geo.sphere_radius - 0.5 * chord.norm(dim=-1) - sag).amin(-1)  # (S, T-1)
     d_way = self_clearance(geo, Fw.reshape(-1, 7, 3, 4), per_pair=True).reshape(S, T, -1)  # (S, T, P) exact
     seg_self = (torch.minimum(d_way[:, 1:], d_way[:, :-1]) - 0.5 * dq @ geo.pair_reach.t()).amin(-1)  # (S, T-1)
-    suspect = (seg_obs < 0) | (seg_self < 0)
-    obs, slf = seg_obs.amin(-1), seg_self.amin(-1)
+    # A seed with a waypoint whose inscribed ball (the capsule's own radius at a sphere centre) is inside an
+    # obstacle, or whose capsules intersect, is in collision for sure: its motion is not interpolated.
+    inside = (d_way_obs - geo.piece_radius[:, 0]).amin(-1).amin(-1)  # (S,) >= the true clearance
+    certain = (inside < 0) | (d_way.amin(-1).amin(-1) < 0)
+    if skip is not None:
+        certain = certain | skip
+    suspect = ((seg_obs < 0) | (seg_self < 0)) & ~certain.unsqueeze(-1)
+    obs = torch.where(certain, torch.minimum(inside, seg_obs.amin(-1)), seg_obs.amin(-1))
+    slf = seg_self.amin(-1)
     if bool(suspect.any()):
         s_idx, i_idx = torch.nonzero(suspect, as_tuple=True)
         n = (dq[s_idx, i_idx].amax(-1) / max_step_rad - 1e-6).ceil().clamp_min(1).long()  # configurations per segment
@@ -219,6 +230,6 @@ def motion_clearance(geo: CapsuleGeometry, field_value_and_gradient, q: torch.Te
         clear_obs = inf.scatter_reduce(0, seed, obstacle_clearance(geo, field_value_and_gradient, F), "amin")
         clear_self = inf.clone().scatter_reduce(0, seed, self_clearance(geo, F), "amin")
         keep = torch.full_like(seg_obs, math.inf)
-        obs = torch.minimum(torch.where(suspect, keep, seg_obs).amin(-1), clear_obs)
-        slf = torch.minimum(torch.where(suspect, keep, seg_self).amin(-1), clear_self)
+        obs = torch.where(certain, obs, torch.minimum(torch.where(suspect, keep, seg_obs).amin(-1), clear_obs))
+        slf = torch.where(certain, slf, torch.minimum(torch.where(suspect, keep, seg_self).amin(-1), clear_self))
     return obs, slf
