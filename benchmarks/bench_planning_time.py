@@ -14,6 +14,13 @@ Then each initializer samples 10 seeds and the optimizer runs 25 iterations with
 bookkeeping (history every iteration), and without it ("bare"). Printed: medians over the problems of
 seed time, optimize time and their sum (the paper's planning time; its GPU figure for FM-1 is 114 ms),
 the initializers alternated per problem so both see the same machine load. Not a test.
+
+    OMP_NUM_THREADS=2 .venv/bin/python benchmarks/bench_planning_time.py --baseline-tree /tmp/base ...
+
+With `--baseline-tree DIR` (a checkout of the code to compare with, e.g. `git archive REV fmlog | tar -x -C DIR`),
+the same measurement runs side by side in a second process that imports DIR's fmlog; per problem the
+two processes take turns (order alternated), so both see the same load, and the ratio of the medians
+(this tree / baseline) is printed per column.
 """
 
 from __future__ import annotations
@@ -87,6 +94,8 @@ def main(argv=None) -> int:
     ap.add_argument("--checkpoints", default=None)
     ap.add_argument("--data", type=Path, default=None, help="dataset folder: its problems and recorded clouds")
     ap.add_argument("--problems", type=int, default=140, help="with --data: at most this many problems")
+    ap.add_argument("--baseline-tree", default=None, help="a tree whose fmlog is timed side by side (child process)")
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     inits = args.inits.split(",")
@@ -94,25 +103,33 @@ def main(argv=None) -> int:
     cfg = {"planner": plan.optimizer_config(()),
            "bare": dataclasses.replace(plan.optimizer_config(()), record_stride=10**6)}
     made = {name: make_initializer(name, checkpoint_dir=args.checkpoints) for name in inits}
+    if args.worker:
+        return worker_loop(args, inits, made, plan, cfg)
     times = {(i, k): [] for i in inits for k in ("seed", "planner", "bare")}
     cpu = {(i, k): [] for i in inits for k in ("seed", "planner", "bare")}  # process CPU time of the same calls
     n = 0
     problems = (dataset_problems(args.data, args.problems) if args.data
                 else sampled_problems(args.per_family, args.first_seed, args.cache))
+    base_times = {k: [] for k in times}
+    worker = _Baseline(args, argv) if args.baseline_tree else None
+
+    def measure_here(problem, points, field, n):
+        out = measure(problem, points, field, n, inits, made, plan, cfg)
+        for k, (w, c) in out.items():
+            times[k].append(w)
+            cpu[k].append(c)
+
     for problem, points, field in problems:
-        start = torch.as_tensor(np.asarray(problem.start_rad), dtype=torch.float32)
-        goal = torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32)
-        cond = SeedCondition(start.numpy(), goal.numpy(), points)
-        for name in (inits if n % 2 == 0 else inits[::-1]):
-            c0 = time.process_time()
-            sr = made[name].sample(cond, plan.num_seeds, torch.Generator().manual_seed(n))
-            cpu[(name, "seed")].append(time.process_time() - c0)
-            times[(name, "seed")].append(sr.time_s)
-            for kind in (("planner", "bare") if n % 2 == 0 else ("bare", "planner")):
-                c0 = time.process_time()
-                res = optimize(sr.trajectories_rad.float(), start, goal, field, cfg[kind], torch.Generator().manual_seed(n))
-                cpu[(name, kind)].append(time.process_time() - c0)
-                times[(name, kind)].append(res.time_s)
+        if worker is None:
+            measure_here(problem, points, field, n)
+        else:
+            order = (True, False) if n % 2 == 0 else (False, True)
+            for here in order:
+                if here:
+                    measure_here(problem, points, field, n)
+                else:
+                    for k, (w, _) in worker.measure(n).items():
+                        base_times[tuple(k.split("|"))].append(w)
         n += 1
         if n % 20 == 0:
             print(f"... {n} problems", flush=True)
@@ -126,7 +143,75 @@ def main(argv=None) -> int:
             o, b = np.array(table[(name, "planner")]), np.array(table[(name, "bare")])
             print(f"{' ' * len(label)}  {name:14s} {1e3 * np.median(s):7.1f} {1e3 * np.median(o):9.1f} "
                   f"{1e3 * np.median(s + o):9.1f} {1e3 * np.median(b):9.1f} {1e3 * np.median(s + b):9.1f}")
-    print(f"target: {inits[0]} + {args.iters} (seed+opt, planner's bookkeeping) <= 100 ms median")
+    if worker is not None:
+        print(f"side by side with {args.baseline_tree} (wall medians [ms], this tree / baseline):")
+        for name in inits:
+            for label, parts in (("seed", ("seed",)), ("optimize", ("planner",)), ("seed+opt", ("seed", "planner")),
+                                 ("opt bare", ("bare",)), ("seed+bare", ("seed", "bare"))):
+                a = np.median(sum(np.array(times[(name, p)]) for p in parts))
+                b = np.median(sum(np.array(base_times[(name, p)]) for p in parts))
+                print(f"  {name:14s} {label:9s} {1e3 * a:8.1f} vs {1e3 * b:8.1f}  ratio {a / b:.2f}")
+        worker.close()
+    print(f"targets: fm-1 + {args.iters} <= 60 ms, linear-batch + {args.iters} <= 55 ms median (seed+opt); "
+          f"<= 0.5x today's code side by side")
+    return 0
+
+
+def measure(problem, points, field, n, inits, made, plan, cfg) -> dict:
+    """{(init, part): (wall s, process CPU s)} of one problem: seed, then the planner's and the bare optimize."""
+    start = torch.as_tensor(np.asarray(problem.start_rad), dtype=torch.float32)
+    goal = torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32)
+    cond = SeedCondition(start.numpy(), goal.numpy(), points)
+    out = {}
+    for name in (inits if n % 2 == 0 else inits[::-1]):
+        c0 = time.process_time()
+        sr = made[name].sample(cond, plan.num_seeds, torch.Generator().manual_seed(n))
+        out[(name, "seed")] = (sr.time_s, time.process_time() - c0)
+        for kind in (("planner", "bare") if n % 2 == 0 else ("bare", "planner")):
+            c0 = time.process_time()
+            res = optimize(sr.trajectories_rad.float(), start, goal, field, cfg[kind], torch.Generator().manual_seed(n))
+            out[(name, kind)] = (res.time_s, time.process_time() - c0)
+    return out
+
+
+class _Baseline:
+    """The same benchmark in a child process importing another tree's fmlog, one problem per request."""
+
+    def __init__(self, args, argv):
+        import os
+        import subprocess
+        import sys
+
+        env = dict(os.environ, PYTHONPATH=str(Path(args.baseline_tree).resolve()))
+        cmd = [sys.executable, str(Path(__file__).resolve()), *[a for a in (argv or sys.argv[1:])], "--worker"]
+        i = cmd.index("--baseline-tree")
+        del cmd[i:i + 2]
+        self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
+
+    def measure(self, n: int) -> dict:
+        import json
+
+        self.proc.stdin.write(f"{n}\n")
+        self.proc.stdin.flush()
+        return json.loads(self.proc.stdout.readline())
+
+    def close(self):
+        self.proc.stdin.close()
+        self.proc.wait()
+
+
+def worker_loop(args, inits, made, plan, cfg) -> int:
+    """--worker: read problem numbers on stdin, answer {"init|part": [wall, cpu]} lines on stdout."""
+    import json
+    import sys
+
+    problems = list(dataset_problems(args.data, args.problems) if args.data
+                    else sampled_problems(args.per_family, args.first_seed, args.cache))
+    for line in sys.stdin:
+        n = int(line)
+        problem, points, field = problems[n]
+        out = measure(problem, points, field, n, inits, made, plan, cfg)
+        print(json.dumps({f"{k[0]}|{k[1]}": v for k, v in out.items()}), flush=True)
     return 0
 
 
