@@ -310,14 +310,15 @@ def report(args) -> int:
         print(f"success against budget per family ({fname} field; 95 % Wilson):")
         for name in inits:
             print(f"  {name}")
+            present = {(r["env"], r["seed"]) for r in rows if r["field"] == fname and r["init"] == name}
             for env in envs:
-                seeds = sorted({r["seed"] for r in rows if r["env"] == env})
+                seeds = sorted({s for e, s in present if e == env})
                 line = f"    {FAMILY_NAMES[env]:9s}"
                 for b in BUDGETS:
                     k = sum(solved[(fname, name, env, s, b)] for s in seeds)
                     line += f"  @{b:<3d} {wilson(k, len(seeds)):>24s}"
                 print(line)
-            probs = sorted({(r["env"], r["seed"]) for r in rows})
+            probs = sorted(present)
             line = f"    {'overall':9s}"
             for b in BUDGETS:
                 k = sum(solved[(fname, name, e, s, b)] for e, s in probs)
