@@ -193,6 +193,8 @@ def perceive(problem: Problem, config: PlanConfig, rec, seeds: StageSeeds, camer
                               s.obstacle_xyz_m, name=f"camera {c}") for c, s in zip(used, segs)]
         rc = reconstruct(views, config.reconstruct, robot_q_rad=_robot_configurations(problem, goals_rad))
         times["reconstruct"] = rc.time_s
+        for text in rc.warnings:  # a view the mesh left out, or no mesh at all: the plan goes on
+            rec.log(text, "WARNING")
         if len(rc.mesh_triangles):
             rec.mesh(tp.PERCEPTION_MESH, rc.mesh_vertices_m, rc.mesh_triangles)
         rec.arrays(tp.PERCEPTION_SDF, {"voxel_m": float(rc.sdf.voxel_m)}, origin_m=np.asarray(rc.sdf.origin_m, dtype=np.float64),

@@ -28,7 +28,7 @@ class ReconstructConfig:
     sdf_method "edt": signed Euclidean distance transform of the occupancy (scipy);
     "raycast": open3d RaycastingScene.compute_signed_distance on the occupancy's voxel-surface mesh.
     mesh_method "tsdf": open3d TSDF integration of the obstacle-labelled depth (mesh_voxel_m voxels,
-    truncation mesh_trunc_m), cleaned with trimesh (merged vertices, no degenerate faces, components
+    truncation mesh_trunc_m, depth up to mesh_depth_max_m), cleaned with trimesh (merged vertices, no degenerate faces, components
     under min_component_faces dropped); "voxels": the occupancy's closed voxel surface; "none".
     mesh_thread: build the "tsdf" mesh on a second thread while this one computes the SDF (scipy's
     distance transform releases the GIL; the occupancy's many small numpy calls would fight the mesh
@@ -48,6 +48,7 @@ class ReconstructConfig:
     mesh_method: str = "tsdf"
     mesh_voxel_m: float = 0.03
     mesh_trunc_m: float = 0.06
+    mesh_depth_max_m: float = 5.0  # "tsdf": obstacle depth beyond this is not integrated (open3d's depth_max)
     min_component_faces: int = 20
     min_points: int = 1
     mesh_thread: bool = True
@@ -71,6 +72,8 @@ class ReconstructConfig:
         if not 0.002 <= self.mesh_voxel_m <= 0.1 or not self.mesh_voxel_m <= self.mesh_trunc_m <= 0.5:
             raise ConfigError(f"ReconstructConfig mesh_voxel_m={self.mesh_voxel_m}, mesh_trunc_m={self.mesh_trunc_m}: "
                               "allowed 0.002 <= mesh_voxel_m <= 0.1 and mesh_voxel_m <= mesh_trunc_m <= 0.5 [m]")
+        if not 0.1 <= self.mesh_depth_max_m <= 100.0:
+            raise ConfigError(f"ReconstructConfig.mesh_depth_max_m={self.mesh_depth_max_m}: allowed [0.1, 100] m")
         if self.min_points < 1 or self.min_component_faces < 0:
             raise ConfigError(f"ReconstructConfig min_points={self.min_points}, min_component_faces="
                               f"{self.min_component_faces}: need min_points >= 1, min_component_faces >= 0")

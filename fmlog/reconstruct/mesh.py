@@ -14,6 +14,7 @@ voxel weight 1, so extraction needs weight_threshold < 1 (the default 3.0 extrac
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -24,9 +25,15 @@ from fmlog.errors import PerceptionError, RecordingError
 from fmlog.reconstruct.views import ObservedView
 
 
-def tsdf_mesh(views: Sequence[ObservedView], voxel_m: float, trunc_m: float, far_m: float = 5.0) -> trimesh.Trimesh:
-    """Integrate every view's obstacle depth into one TSDF volume (open3d VoxelBlockGrid); its
-    marching-cubes surface, uncleaned. A surface seen once has weight 1, so extraction keeps weights >= 0.5."""
+def tsdf_mesh(views: Sequence[ObservedView], voxel_m: float, trunc_m: float,
+              far_m: float = 5.0) -> tuple[trimesh.Trimesh, list[str]]:
+    """Integrate every view's obstacle depth into one TSDF volume (open3d VoxelBlockGrid); (its
+    marching-cubes surface, uncleaned; one warning per view that gave nothing to the mesh).
+
+    A view with no obstacle pixel is skipped (open3d aborts on an all-zero depth image; the view's
+    free space is carved by the occupancy, which does not read the mesh); a view open3d refuses (e.g.
+    every obstacle pixel beyond far_m [m]) is skipped with a warning naming it. A surface seen once has
+    weight 1, so extraction keeps weights >= 0.5."""
     import open3d as o3d
     import open3d.core as o3c
 
@@ -35,20 +42,39 @@ def tsdf_mesh(views: Sequence[ObservedView], voxel_m: float, trunc_m: float, far
                                          attr_channels=((1), (1)), voxel_size=voxel_m, block_resolution=8,
                                          block_count=2000, device=cpu)
     multiplier = trunc_m / voxel_m
+    warnings = []
     for view in views:
-        depth = o3d.t.geometry.Image(o3c.Tensor(np.ascontiguousarray(view.obstacle_depth())))
+        obstacle = np.ascontiguousarray(view.obstacle_depth())
+        if not (obstacle > 0).any():
+            continue
+        depth = o3d.t.geometry.Image(o3c.Tensor(obstacle))
         K = o3c.Tensor(view.K, dtype=o3c.float64)
         extrinsic = o3c.Tensor(np.linalg.inv(view.T_base_cam), dtype=o3c.float64)  # base -> camera
-        blocks = grid.compute_unique_block_coordinates(depth, K, extrinsic, depth_scale=1.0, depth_max=far_m,
-                                                       trunc_voxel_multiplier=multiplier)
-        grid.integrate(blocks, depth, K, extrinsic, depth_scale=1.0, depth_max=far_m, trunc_voxel_multiplier=multiplier)
+        try:
+            blocks = grid.compute_unique_block_coordinates(depth, K, extrinsic, depth_scale=1.0, depth_max=far_m,
+                                                           trunc_voxel_multiplier=multiplier)
+            grid.integrate(blocks, depth, K, extrinsic, depth_scale=1.0, depth_max=far_m,
+                           trunc_voxel_multiplier=multiplier)
+        except RuntimeError as err:  # open3d's errors are RuntimeErrors; the view is left out of the mesh
+            warnings.append(f"reconstruct({view.name}): mesh: open3d refused the view's obstacle depth "
+                            f"({int((obstacle > 0).sum())} pixels, {float(obstacle[obstacle > 0].min()):.2f} m "
+                            f"nearest, depth_max {far_m} m): {error_text(err)}; the mesh leaves this view out")
     if grid.hashmap().size() == 0:
-        return trimesh.Trimesh()
+        return trimesh.Trimesh(), warnings
     m = grid.extract_triangle_mesh(weight_threshold=0.5)
     if m.triangle.indices.shape[0] == 0:
-        return trimesh.Trimesh()
+        return trimesh.Trimesh(), warnings
     return trimesh.Trimesh(m.vertex.positions.numpy().astype(np.float64), m.triangle.indices.numpy().astype(np.int64),
-                           process=False)
+                           process=False), warnings
+
+
+def error_text(err: Exception) -> str:
+    """An error's message on one line; open3d's without its colour codes and C++ signature (the text
+    after its last ': ')."""
+    text = " ".join(re.sub(r"\x1b\[[0-9;]*m", "", str(err)).split())
+    if text.startswith("[Open3D"):
+        text = text.rsplit(": ", 1)[-1] or text
+    return text
 
 
 def clean_mesh(mesh: trimesh.Trimesh, min_component_faces: int) -> tuple[trimesh.Trimesh, int]:

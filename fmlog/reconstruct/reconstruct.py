@@ -20,7 +20,7 @@ from fmlog.errors import PerceptionError
 from fmlog.field import FREE_DISTANCE_M, VoxelSdf
 from fmlog.reconstruct.carve import free_along_view, robot_shadow, robot_volume, voxel_centres
 from fmlog.reconstruct.config import ReconstructConfig
-from fmlog.reconstruct.mesh import clean_mesh, mesh_arrays, tsdf_mesh
+from fmlog.reconstruct.mesh import clean_mesh, error_text, mesh_arrays, tsdf_mesh
 from fmlog.reconstruct.views import ObservedView
 from fmlog.reconstruct.voxels import edt_sdf, extrude_occupancy, raycast_sdf, surface_mesh
 
@@ -29,7 +29,9 @@ from fmlog.reconstruct.voxels import edt_sdf, extrude_occupancy, raycast_sdf, su
 class ReconstructResult:
     """occupancy (X, Y, Z) bool; mesh: trimesh.Trimesh in the base frame [m] (empty with mesh_method
     "none"); mesh_vertices_m (V, 3) float32 and mesh_triangles (F, 3) int32, the same mesh as arrays;
-    sdf: VoxelSdf on the config's grid."""
+    sdf: VoxelSdf on the config's grid; warnings: what went wrong without failing the stage (a view
+    the mesh left out, a mesh that could not be built: the mesh is then empty, the field unaffected),
+    each naming its view, for the pipeline to record on /log."""
 
     occupancy: np.ndarray
     mesh: trimesh.Trimesh
@@ -47,6 +49,8 @@ class ReconstructResult:
     mesh_s: float  # on the mesh thread with `mesh_thread`, beside occupancy, carving and the SDF
     sdf_s: float
     time_s: float  # the whole stage, wall
+    views_without_obstacles: int = 0  # views with no obstacle point (they still carve what their rays prove free)
+    warnings: tuple[str, ...] = ()
 
     def summary(self) -> dict[str, float | int | bool | str]:
         return {
@@ -63,6 +67,8 @@ class ReconstructResult:
             "occupied_voxels": int(self.occupancy.sum()),
             "triangles": int(len(self.mesh_triangles)),
             "mesh_components": self.mesh_components,
+            "views_without_obstacles": self.views_without_obstacles,
+            "mesh_warnings": len(self.warnings),
         }
 
 
@@ -123,7 +129,7 @@ def reconstruct(views: Sequence[ObservedView], config: ReconstructConfig, robot_
     occ, n_band, n_carved, n_robot, t_band, t_carve = _occupancy(views, q, config)
     pending = None
     if config.mesh_method == "tsdf" and config.mesh_thread:  # beside the SDF: scipy's EDT releases the GIL
-        pending = _mesh_pool().submit(_timed_tsdf_mesh, views, config)
+        pending = _mesh_pool().submit(_timed_mesh, views, occ, config)
     t1 = time.perf_counter()
     if config.sdf_method == "edt":
         sdf = edt_sdf(occ, config.voxel_m, FREE_DISTANCE_M)
@@ -132,26 +138,34 @@ def reconstruct(views: Sequence[ObservedView], config: ReconstructConfig, robot_
                           config.shape, FREE_DISTANCE_M)
     t_sdf = time.perf_counter() - t1
     if pending is not None:
-        mesh, n_parts, t_mesh = pending.result()
-    elif config.mesh_method == "tsdf":
-        mesh, n_parts, t_mesh = _timed_tsdf_mesh(views, config)
+        mesh, n_parts, t_mesh, warnings = pending.result()
     else:
-        t2 = time.perf_counter()
-        mesh, n_parts = trimesh.Trimesh(), 0
-        if config.mesh_method == "voxels":
-            mesh = trimesh.Trimesh(*surface_mesh(occ, config.origin_m, config.voxel_m), process=False)
-        t_mesh = time.perf_counter() - t2
+        mesh, n_parts, t_mesh, warnings = _timed_mesh(views, occ, config)
     verts, tris = mesh_arrays(mesh)
     field = VoxelSdf(np.asarray(config.origin_m), config.voxel_m, sdf)
     return ReconstructResult(occ, mesh, verts, tris, field, in_grid, len(views), n_band, n_carved, n_robot, n_parts,
-                             t_band, t_carve, t_mesh, t_sdf, time.perf_counter() - t0)
+                             t_band, t_carve, t_mesh, t_sdf, time.perf_counter() - t0,
+                             sum(1 for v in views if not len(v.obstacle_xyz_m)), tuple(warnings))
 
 
-def _timed_tsdf_mesh(views, config: ReconstructConfig) -> tuple[trimesh.Trimesh, int, float]:
-    """The cleaned TSDF mesh of the views, its component count and the seconds it took (on its own thread)."""
+def _timed_mesh(views, occ, config: ReconstructConfig) -> tuple[trimesh.Trimesh, int, float, list[str]]:
+    """The cleaned display mesh of config.mesh_method, its component count, the seconds it took (on
+    its own thread with `mesh_thread`) and its warnings. The optimizer never reads the mesh, so no
+    failure of it fails the stage: the mesh is then empty and a warning names the views and the error."""
     t0 = time.perf_counter()
-    mesh, n_parts = clean_mesh(tsdf_mesh(views, config.mesh_voxel_m, config.mesh_trunc_m), config.min_component_faces)
-    return mesh, n_parts, time.perf_counter() - t0
+    mesh, n_parts, warnings = trimesh.Trimesh(), 0, []
+    try:
+        if config.mesh_method == "tsdf":
+            raw, warnings = tsdf_mesh(views, config.mesh_voxel_m, config.mesh_trunc_m, config.mesh_depth_max_m)
+            mesh, n_parts = clean_mesh(raw, config.min_component_faces)
+        elif config.mesh_method == "voxels":
+            mesh = trimesh.Trimesh(*surface_mesh(occ, config.origin_m, config.voxel_m), process=False)
+    except Exception as err:  # noqa: BLE001  display only: recorded as a warning, never fatal
+        names = ", ".join(v.name for v in views)
+        warnings = [*warnings, f"reconstruct({names}): mesh_method {config.mesh_method!r} failed "
+                               f"({type(err).__name__}: {error_text(err)}); planning goes on with no mesh"]
+        mesh, n_parts = trimesh.Trimesh(), 0
+    return mesh, n_parts, time.perf_counter() - t0, warnings
 
 
 _MESH_POOL: tuple[int, ThreadPoolExecutor] | None = None  # (owning pid, pool)
