@@ -148,17 +148,21 @@ def sphere_penetration(problem, field) -> dict:
     return {"spheres_clear": int(clear.sum()), "spheres_penetrating": int((pen & clear).sum())}
 
 
-def plan_both(problem, perception, seeds, initializers, cameras) -> dict:
+def plan_both(problem, perception, seeds, initializers, cameras, opt_overrides=None, fields=("perceived", "true")) -> dict:
     """Success, feasible and obstacle-collision counts per (field, init, budget)."""
+    import dataclasses
+
     from fmlog.field import PrimitiveSdf
     from fmlog.pipeline.plan import Perception, PlanConfig, seed_and_optimize
 
-    fields = {"perceived": perception,
-              "true": Perception(points=perception.points, sdf=PrimitiveSdf(problem.obstacles), times_s=dict(perception.times_s))}
+    every = {"perceived": perception,
+             "true": Perception(points=perception.points, sdf=PrimitiveSdf(problem.obstacles), times_s=dict(perception.times_s))}
     out = {}
     for init, initializer in initializers.items():
         cfg = PlanConfig(init=init, num_seeds=10, iterations=max(BUDGETS))
-        for fname, perc in fields.items():
+        if opt_overrides:
+            cfg = dataclasses.replace(cfg, optimize=dataclasses.replace(cfg.optimize, **opt_overrides))
+        for fname, perc in ((f, every[f]) for f in fields):
             res = seed_and_optimize(problem, perc, cfg, CaptureRecorder(), seeds, initializer=initializer, budgets=BUDGETS)
             for b in BUDGETS:
                 bo = res.by_budget[b]
@@ -251,7 +255,8 @@ def where_lost(path: Path, init: str, budget: int, cameras: int, overrides: dict
     print({k: int(v) for k, v in total.items()})
 
 
-def measure_problem(env: int, seed: int, initializers: dict, cameras: int, overrides: dict) -> dict:
+def measure_problem(env: int, seed: int, initializers: dict, cameras: int, overrides: dict, opt_overrides=None,
+                    fields=("perceived", "true")) -> dict:
     problem, seeds, perception, rec = perceive_problem(env, seed, cameras, overrides)
     row = {"env": env, "seed": seed, "problem_id": problem.problem_id, "cameras": cameras,
            "times_s": {k: v for k, v in perception.times_s.items()},
@@ -260,7 +265,7 @@ def measure_problem(env: int, seed: int, initializers: dict, cameras: int, overr
     row.update(false_free(problem, perception.sdf, rec.views[0], rng))
     row.update(false_occupied(problem, perception.sdf))
     row.update(sphere_penetration(problem, perception.sdf))
-    row["plans"] = plan_both(problem, perception, seeds, initializers, cameras)
+    row["plans"] = plan_both(problem, perception, seeds, initializers, cameras, opt_overrides, fields)
     return row
 
 
@@ -289,10 +294,13 @@ def report(rows: list[dict]) -> None:
     n = len(rows)
     print(f"{n} problems (envs {sorted({r['env'] for r in rows})})")
     print(f"{'init':14s}{'iters':>6s}{'perceived':>22s}{'true':>22s}{'gap pts':>9s}{'McNemar p':>11s}{'GT hits p/t':>13s}")
+    if not all(f"true/{INITS[0]}/{BUDGETS[0]}" in r["plans"] for r in rows):
+        print("(planned on the perceived field only: the true-field columns repeat the perceived ones; "
+              "`--compare` takes them from the other file)")
     for init in INITS:
         for b in BUDGETS:
             p = [r["plans"][f"perceived/{init}/{b}"] for r in rows]
-            t = [r["plans"][f"true/{init}/{b}"] for r in rows]
+            t = [r["plans"].get(f"true/{init}/{b}", r["plans"][f"perceived/{init}/{b}"]) for r in rows]
             kp, kt = sum(x["success"] for x in p), sum(x["success"] for x in t)
             lp, hp = wilson(kp, n)
             lt, ht = wilson(kt, n)
@@ -328,6 +336,11 @@ def compare(path_a: Path, path_b: Path) -> None:
     b = {r["problem_id"]: r for r in load_rows(path_b)}
     ids = sorted(set(a) & set(b))
     print(f"paired problems: {len(ids)}  (A = {path_a}, B = {path_b})")
+    for i in ids:  # a run planned on the perceived field only: the true field's plans are the other run's
+        for x, y in ((a[i], b[i]), (b[i], a[i])):
+            for k, v in y["plans"].items():
+                if k.startswith("true/") and k not in x["plans"]:
+                    x["plans"][k] = v
     for name, rows in (("A", [a[i] for i in ids]), ("B", [b[i] for i in ids])):
         print(f"\n--- {name} ---")
         report(rows)
@@ -356,7 +369,12 @@ def main(argv=None) -> int:
     ap.add_argument("--init", default="fm-2", help="with --where-lost")
     ap.add_argument("--budget", type=int, default=25, choices=BUDGETS, help="with --where-lost")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
-                    help="override a ReconstructConfig field (repeatable; numbers and strings)")
+                    help="override a ReconstructConfig field (repeatable; numbers, true/false and strings)")
+    ap.add_argument("--opt", action="append", default=[], metavar="NAME=VALUE",
+                    help="override an OptimizeConfig field of every plan (repeatable; numbers)")
+    ap.add_argument("--fields", default="perceived,true",
+                    help="fields planned on (default both; `perceived` alone when a change cannot reach the true "
+                         "field, whose plans `--compare` then takes from the other file)")
     args = ap.parse_args(argv)
     if args.compare:
         compare(*args.compare)
@@ -366,10 +384,17 @@ def main(argv=None) -> int:
     overrides = {}
     for item in args.set:
         name, _, value = item.partition("=")
-        try:
-            overrides[name] = float(value) if name != "mesh_method" and name != "method" else value
-        except ValueError:
-            overrides[name] = value
+        if value.lower() in ("true", "false"):
+            overrides[name] = value.lower() == "true"
+        elif name in ("unknown_stride", "min_points", "min_component_faces"):
+            overrides[name] = int(value)
+        else:
+            try:
+                overrides[name] = float(value) if name != "mesh_method" and name != "method" else value
+            except ValueError:
+                overrides[name] = value
+    opt_overrides = {name: float(value) for name, _, value in (item.partition("=") for item in args.opt)}
+    fields = tuple(args.fields.split(","))
     if args.where_lost:
         torch.set_num_threads(1)
         where_lost(args.where_lost, args.init, args.budget, args.cameras, overrides)
@@ -386,7 +411,7 @@ def main(argv=None) -> int:
             if (env, seed) in done:
                 continue
             t = time.perf_counter()
-            row = measure_problem(env, seed, initializers, args.cameras, overrides)
+            row = measure_problem(env, seed, initializers, args.cameras, overrides, opt_overrides, fields)
             with args.out.open("a") as f:
                 f.write(json.dumps(row) + "\n")
             print(f"env {env} seed {seed}: {time.perf_counter() - t:.1f} s", flush=True)

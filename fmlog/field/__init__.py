@@ -8,4 +8,5 @@ copy to whatever device/dtype the query points have (no `.to(device)` on the fie
 
 from fmlog.field.bake import from_primitives_grid  # noqa: F401
 from fmlog.field.primitive import PrimitiveSdf  # noqa: F401
+from fmlog.field.unknown import UnknownSpace  # noqa: F401
 from fmlog.field.voxel import FREE_DISTANCE_M, SignedDistanceField, VoxelSdf  # noqa: F401

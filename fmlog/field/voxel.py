@@ -31,10 +31,13 @@ class SignedDistanceField(Protocol):
 class VoxelSdf(AnalyticField):
     """Signed distance [m] on a regular grid.
 
-    origin_m: (3,) [m] grid corner; voxel_m: edge length [m]; sdf_m: (X, Y, Z) float32 [m].
+    origin_m: (3,) [m] grid corner; voxel_m: edge length [m]; sdf_m: (X, Y, Z) float32 [m];
+    unknown_space: what the cameras never saw (`fmlog.field.unknown.UnknownSpace`), None when the
+    field knows nothing of it (a field baked from the truth, or one reconstructed without it).
     """
 
-    def __init__(self, origin_m, voxel_m: float, sdf_m: np.ndarray, free_distance_m: float = FREE_DISTANCE_M):
+    def __init__(self, origin_m, voxel_m: float, sdf_m: np.ndarray, free_distance_m: float = FREE_DISTANCE_M,
+                 unknown_space=None):
         origin = np.array(origin_m, dtype=np.float64).reshape(-1)  # own copy
         sdf = np.asarray(sdf_m)
         if origin.shape != (3,):
@@ -49,6 +52,7 @@ class VoxelSdf(AnalyticField):
         self.voxel_m = float(voxel_m)
         self.sdf_m = sdf.astype(np.float32, copy=False)
         self.free_distance_m = float(free_distance_m)
+        self.unknown_space = unknown_space
         self._cache: dict[tuple, tuple[torch.Tensor, ...]] = {}
 
     @property

@@ -34,6 +34,10 @@ class OptimizeConfig:
     self_collision_weight: float = 2000.0
     limit_weight: float = 1000.0
     activation_distance_m: float = 0.03  # cost starts this far from obstacle surfaces
+    # Soft cost of spheres in space no camera saw (a field's `unknown_space`; none on the true primitives),
+    # like the collision term with these weights; hidden_weight adds where the robot's silhouette hid it.
+    unknown_weight: float = 0.0
+    hidden_weight: float = 0.0
     self_activation_distance_m: float = 0.01
     # Collision is evaluated on every n-th waypoint (and the last: 33 of 128, cuRobo's horizon), and over
     # the motion between them (swept: the ball around each segment's midpoint covering both ends), as
@@ -87,6 +91,11 @@ class OptimizeConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ConfigError(f"OptimizeConfig.{name} must be a positive number, got {v!r}")
+        for name in ("unknown_weight", "hidden_weight"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v <= self.collision_weight):
+                raise ConfigError(f"OptimizeConfig.{name} must be in [0, collision_weight = {self.collision_weight}] "
+                                  f"(never-seen space costs less than an obstacle), got {v!r}")
         if not 0.0 < self.line_search_shrink < 1.0:
             raise ConfigError(f"OptimizeConfig.line_search_shrink must be in (0, 1), got {self.line_search_shrink}")
         if not (math.isfinite(self.feasibility_tolerance_m) and self.feasibility_tolerance_m >= 0):

@@ -8,6 +8,8 @@ Terms (all per seed, shape (S,)):
   self_collision  mean over every self_collision_every-th collision configuration, sum over sphere pairs
                   of phi(|c_a - c_b| - r_a - r_b, activation)
   limits          squared hinge beyond (limits - margin) for positions and (1 - margin) * derivative limits
+  unknown         (only with a field's `unknown_space` and a weight) as collision, on the distances to the
+                  never-seen space (unknown_weight) and to the part the robot hid (hidden_weight)
 phi is cuRobo's smooth activation: 0 beyond eta, (eta - d)^2 / (2 eta) on [0, eta), eta/2 - d inside.
 
 `evaluate(q, with_grad=True)` computes the cost and its gradient in q in one pass with hand-derived
@@ -111,6 +113,9 @@ class TrajectoryCost:
         contiguous = np.array_equal(keep, np.arange(keep[0], keep[-1] + 1))
         self.obstacle_sphere = slice(int(keep[0]), int(keep[-1]) + 1) if contiguous else torch.as_tensor(keep, device=device)
         self.radius = r[self.obstacle_sphere]
+        space = getattr(field, "unknown_space", None)
+        self.unknown_fields = [] if space is None else [(f, w) for f, w in (
+            (space.unknown, config.unknown_weight), (space.hidden, config.hidden_weight)) if w > 0]  # [(VoxelSdf, weight)]
         self._index_cache: dict[tuple[int, int], torch.Tensor] = {}
 
     # -- pieces ---------------------------------------------------------------------------------
@@ -145,8 +150,10 @@ class TrajectoryCost:
             m["length"] = (step * step).sum(-2).clamp_min(1e-12).sqrt()  # (S, T'-1, K')
             co = co[:, :-1] + 0.5 * step
             reach = reach + 0.5 * m["length"]
+        m["reach"] = reach
         sdf, m["sdf_grad"] = _field_value_and_gradient(self.field, co.movedim(-2, 0), with_grad)
         m["d_obs"] = sdf - reach
+        m["unknown"] = [(f.value_and_gradient(co.movedim(-2, 0)), w) for f, w in self.unknown_fields]
         gap = c[:, ::self_every] @ self.pair_matrix  # (S, T'', 3, P)
         m["gap"], m["norm"] = gap, (gap * gap).sum(-2).clamp_min(1e-12).sqrt()  # (S, T', P)
         m["d_self"] = m["norm"] - self.pair_radius
@@ -171,9 +178,12 @@ class TrajectoryCost:
             m = self._motion(q, time_stride, with_grad=False)
         return m["d_obs"], m["d_self"]
 
-    def _motion_backward(self, m: dict, g_obs: torch.Tensor, g_self: torch.Tensor) -> torch.Tensor:
-        """Gradients on d_obs and d_self -> gradient on the strided configurations (S, T', D)."""
+    def _motion_backward(self, m: dict, g_obs: torch.Tensor, g_self: torch.Tensor, extra=()) -> torch.Tensor:
+        """Gradients on d_obs and d_self (and on the distances of `extra` fields' (gradient, g) at the
+        same points) -> gradient on the strided configurations (S, T', D)."""
         g_co = m["sdf_grad"].movedim(0, -2) * g_obs.unsqueeze(-2)  # (S, n, 3, K'): d/d(query point)
+        for grad, g in extra:
+            g_co, g_obs = g_co + grad.movedim(0, -2) * g.unsqueeze(-2), g_obs + g
         if m["swept"]:
             half = 0.5 * g_co  # the midpoint moves half as fast as either end
             u = (0.5 * g_obs / m["length"]).unsqueeze(-2) * m["step"]  # -d/d(c_{i+1}) of -|step|/2, times g
@@ -213,6 +223,9 @@ class TrajectoryCost:
             "self_collision": cfg.self_collision_weight / n_self * act_self.sum((-1, -2)),
             "limits": cfg.limit_weight * ((hinge_der * hinge_der).sum((-1, -2)) + (hinge_q * hinge_q).sum((-1, -2))),
         }
+        unknown = [(activation_and_slope(d - m["reach"], eta, with_grad), grad, w) for (d, grad), w in m["unknown"]]
+        if unknown:
+            terms["unknown"] = sum(w / n_obs * act.sum((-1, -2)) for (act, _), _, w in unknown)
         total = sum(terms.values())
         if not with_grad:
             return CostEval(total, terms)
@@ -222,7 +235,7 @@ class TrajectoryCost:
         g_q[:, -1] += (2.0 * cfg.goal_weight) * goal_err
         g_obs = (cfg.collision_weight / n_obs) * slope_obs
         g_self = (cfg.self_collision_weight / n_self) * slope_self
-        g_qs = self._motion_backward(m, g_obs, g_self)  # (S, T', D)
+        g_qs = self._motion_backward(m, g_obs, g_self, [(grad, w / n_obs * slope) for (_, slope), grad, w in unknown])
         if time_stride == 1:
             g_q += g_qs
         else:

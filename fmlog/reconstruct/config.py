@@ -34,6 +34,9 @@ class ReconstructConfig:
     distance transform releases the GIL; the occupancy's many small numpy calls would fight the mesh
     for it, so they run first). The optimizer never reads the mesh, so this takes most of its cost off
     the perception time.
+    unknown_space: the field also carries what no camera saw (`fmlog.field.UnknownSpace`: signed
+    distances to the never-seen voxels and to those behind the robot's silhouette, on a grid
+    unknown_stride times coarser), which the optimizer's soft "unknown" cost reads.
     """
 
     voxel_m: float = 0.03
@@ -52,6 +55,8 @@ class ReconstructConfig:
     min_component_faces: int = 20
     min_points: int = 1
     mesh_thread: bool = True
+    unknown_space: bool = False  # also hand the optimizer the never-seen space (`fmlog.reconstruct.unknown`)
+    unknown_stride: int = 2  # its grid is this many times coarser than the occupancy's
 
     def __post_init__(self):
         if not 0.001 <= self.voxel_m <= 0.5:
@@ -74,6 +79,8 @@ class ReconstructConfig:
                               "allowed 0.002 <= mesh_voxel_m <= 0.1 and mesh_voxel_m <= mesh_trunc_m <= 0.5 [m]")
         if not 0.1 <= self.mesh_depth_max_m <= 100.0:
             raise ConfigError(f"ReconstructConfig.mesh_depth_max_m={self.mesh_depth_max_m}: allowed [0.1, 100] m")
+        if isinstance(self.unknown_stride, bool) or not isinstance(self.unknown_stride, int) or not 1 <= self.unknown_stride <= 4:
+            raise ConfigError(f"ReconstructConfig.unknown_stride={self.unknown_stride!r}: allowed an integer in 1..4")
         if self.min_points < 1 or self.min_component_faces < 0:
             raise ConfigError(f"ReconstructConfig min_points={self.min_points}, min_component_faces="
                               f"{self.min_component_faces}: need min_points >= 1, min_component_faces >= 0")

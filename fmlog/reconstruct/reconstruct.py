@@ -21,6 +21,7 @@ from fmlog.field import FREE_DISTANCE_M, VoxelSdf
 from fmlog.reconstruct.carve import free_along_view, robot_shadow, robot_volume, voxel_centres
 from fmlog.reconstruct.config import ReconstructConfig
 from fmlog.reconstruct.mesh import clean_mesh, error_text, mesh_arrays, tsdf_mesh
+from fmlog.reconstruct.unknown import unknown_space
 from fmlog.reconstruct.views import ObservedView
 from fmlog.reconstruct.voxels import edt_sdf, extrude_occupancy, raycast_sdf, surface_mesh
 
@@ -49,6 +50,7 @@ class ReconstructResult:
     mesh_s: float  # on the mesh thread with `mesh_thread`, beside occupancy, carving and the SDF
     sdf_s: float
     time_s: float  # the whole stage, wall
+    unknown_s: float = 0.0  # the never-seen space (`unknown_space`)
     views_without_obstacles: int = 0  # views with no obstacle point (they still carve what their rays prove free)
     warnings: tuple[str, ...] = ()
 
@@ -59,6 +61,7 @@ class ReconstructResult:
             "carve_s": self.carve_s,
             "mesh_s": self.mesh_s,
             "sdf_s": self.sdf_s,
+            "unknown_s": self.unknown_s,
             "views": self.num_views,
             "points_in_grid": self.num_points_in_grid,
             "band_voxels": self.band_voxels,
@@ -97,13 +100,20 @@ def _occupancy(views, robot_q_rad, config: ReconstructConfig):
         carved = int((band & free).sum())
         occ = band & ~free
         if robot_q_rad is not None and len(robot_q_rad):
-            from fmlog.robot import load_ur5e
-
-            spheres = load_ur5e().spheres(np.asarray(robot_q_rad, dtype=np.float64)).reshape(-1, 4)
+            spheres = _robot_spheres(robot_q_rad)
             body = robot_volume(spheres, config.robot_clearance_m, config.origin_m, config.voxel_m, config.shape)
             robot = int((occ & body).sum())
             occ = occ & ~body
     return occ, int(band.sum()), carved, robot, t1 - t0, time.perf_counter() - t1
+
+
+def _robot_spheres(robot_q_rad) -> np.ndarray | None:
+    """(F * K, 4) [m] the robot's spheres (xyz, radius) at configurations (F, 6) [rad], None for None / none."""
+    if robot_q_rad is None or not len(robot_q_rad):
+        return None
+    from fmlog.robot import load_ur5e
+
+    return load_ur5e().spheres(np.asarray(robot_q_rad, dtype=np.float64)).reshape(-1, 4)
 
 
 def reconstruct(views: Sequence[ObservedView], config: ReconstructConfig, robot_q_rad=None) -> ReconstructResult:
@@ -137,14 +147,19 @@ def reconstruct(views: Sequence[ObservedView], config: ReconstructConfig, robot_
         sdf = raycast_sdf(*surface_mesh(occ, config.origin_m, config.voxel_m), config.origin_m, config.voxel_m,
                           config.shape, FREE_DISTANCE_M)
     t_sdf = time.perf_counter() - t1
+    unknown, t_unknown = None, 0.0
+    if config.unknown_space:
+        t2 = time.perf_counter()
+        unknown = unknown_space(views, _robot_spheres(q), config)
+        t_unknown = time.perf_counter() - t2
     if pending is not None:
         mesh, n_parts, t_mesh, warnings = pending.result()
     else:
         mesh, n_parts, t_mesh, warnings = _timed_mesh(views, occ, config)
     verts, tris = mesh_arrays(mesh)
-    field = VoxelSdf(np.asarray(config.origin_m), config.voxel_m, sdf)
+    field = VoxelSdf(np.asarray(config.origin_m), config.voxel_m, sdf, unknown_space=unknown)
     return ReconstructResult(occ, mesh, verts, tris, field, in_grid, len(views), n_band, n_carved, n_robot, n_parts,
-                             t_band, t_carve, t_mesh, t_sdf, time.perf_counter() - t0,
+                             t_band, t_carve, t_mesh, t_sdf, time.perf_counter() - t0, t_unknown,
                              sum(1 for v in views if not len(v.obstacle_xyz_m)), tuple(warnings))
 
 
