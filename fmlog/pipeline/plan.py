@@ -197,8 +197,13 @@ def perceive(problem: Problem, config: PlanConfig, rec, seeds: StageSeeds, camer
             rec.log(text, "WARNING")
         if len(rc.mesh_triangles):
             rec.mesh(tp.PERCEPTION_MESH, rc.mesh_vertices_m, rc.mesh_triangles)
-        rec.arrays(tp.PERCEPTION_SDF, {"voxel_m": float(rc.sdf.voxel_m)}, origin_m=np.asarray(rc.sdf.origin_m, dtype=np.float64),
-                   sdf_m=np.asarray(rc.sdf.sdf_m, dtype=np.float32))
+        space = rc.sdf.unknown_space  # the never-seen space, when reconstructed: replay needs it too
+        extra = {} if space is None else {"unknown_origin_m": space.unknown.origin_m, "unknown_m": space.unknown.sdf_m,
+                                          "hidden_m": space.hidden.sdf_m}
+        rec.arrays(tp.PERCEPTION_SDF, {"voxel_m": float(rc.sdf.voxel_m),
+                                       **({} if space is None else {"unknown_voxel_m": space.unknown.voxel_m})},
+                   origin_m=np.asarray(rc.sdf.origin_m, dtype=np.float64), sdf_m=np.asarray(rc.sdf.sdf_m, dtype=np.float32),
+                   **extra)
         rec.metrics("reconstruct", rc.summary())
     return Perception(points=seg.points.astype(np.float32), sdf=rc.sdf, times_s=times, mesh=rc.mesh)
 

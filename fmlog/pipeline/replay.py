@@ -47,7 +47,7 @@ def _one(path: Path, topic: str):
 
 
 def replay(run_dir) -> ReplayResult:
-    from fmlog.field import VoxelSdf
+    from fmlog.field import UnknownSpace, VoxelSdf
     from fmlog.seed import SeedCondition, make_initializer
 
     run_dir = Path(run_dir)
@@ -73,7 +73,10 @@ def replay(run_dir) -> ReplayResult:
         again = [init.sample(SeedCondition(a["start_rad"], goal, a["points"]), n, gen).trajectories_rad
                  for goal, n in zip(goals, counts)]
         seeds_identical = bool(np.array_equal(torch.cat(again).detach().cpu().float().numpy(), a["seeds_rad"]))
-    field = VoxelSdf(np.asarray(sdf_b.arrays["origin_m"]), float(sdf_b.attrs["voxel_m"]), sdf_b.arrays["sdf_m"])
+    b = sdf_b.arrays
+    space = None if "unknown_m" not in b else UnknownSpace.from_arrays(
+        b["unknown_origin_m"], float(sdf_b.attrs["unknown_voxel_m"]), b["unknown_m"], b["hidden_m"])
+    field = VoxelSdf(np.asarray(b["origin_m"]), float(sdf_b.attrs["voxel_m"]), b["sdf_m"], unknown_space=space)
     opt_cfg = config.optimizer_config()
     q0 = torch.tensor(a["seeds_rad"], dtype=torch.float32)
     groups = [q0[torch.as_tensor(seed_goal == g)] for g in range(len(goals))]

@@ -73,3 +73,26 @@ def test_the_field_carries_it_and_the_robot_at_start_stands_clear_of_it():
     plain = reconstruct([view], dataclasses.replace(cfg, unknown_space=False), robot_q_rad=ARM_AWAY[None])
     assert plain.sdf.unknown_space is None
     np.testing.assert_array_equal(r.sdf.sdf_m, plain.sdf.sdf_m)
+
+
+def test_a_plan_with_the_unknown_cost_replays_identically(tmp_path):
+    """The recording holds the never-seen space, so a replay optimizes on the same field and cost."""
+    from fmlog.check import configs_in_collision
+    from fmlog.optimize import OptimizeConfig
+    from fmlog.pipeline.plan import PlanConfig
+    from fmlog.pipeline.plan_run import plan_to_dir
+    from fmlog.pipeline.replay import replay
+    from fmlog.render import RenderConfig
+    from fmlog.scene import sample_problem
+
+    problem = sample_problem(1, 3, in_collision=configs_in_collision)
+    cfg = PlanConfig(init="linear-batch", num_seeds=3, iterations=6, render=RenderConfig(width=80, height=60, num_cameras=1),
+                     reconstruct=ReconstructConfig(unknown_space=True, mesh_method="none"),
+                     optimize=OptimizeConfig(unknown_weight=200.0, hidden_weight=800.0))
+    plan_to_dir(problem, cfg, tmp_path / "run", writer="inline")
+    again = replay(tmp_path / "run")
+    assert again.trajectories_identical, again.summary()
+    from fmlog.record.read import read_arrays
+
+    (sdf,) = read_arrays(tmp_path / "run", "/perception/sdf")
+    assert sdf.arrays["unknown_m"].shape == (32, 32, 20) and (sdf.arrays["hidden_m"] < 0).any()
