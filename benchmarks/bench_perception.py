@@ -6,8 +6,9 @@ reconstruction grid) for a few band depths, and the one-view perception time (se
 reconstruct + SDF) of the reconstructions timed side by side on the same views, interleaved:
 "old" (band only, the voxel-surface mesh: the reconstruction before issue 14), "new" (carved band,
 robot freed at start and goal, open3d TSDF mesh cleaned with trimesh, built on the mesh thread
-beside the SDF), "new, mesh serial" (the same, mesh on the calling thread), "new, 2 cm mesh" and
-"new, no mesh".
+beside the SDF), "new, mesh serial" (the same, mesh on the calling thread), "new, 2 cm mesh",
+"new, no mesh" and "new, unknown space" (the new one also handing the optimizer the never-seen space,
+issue 29).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_perception.py --problems 4 --views 1 --width 160 --height 120
 """
@@ -26,6 +27,9 @@ from fmlog.reconstruct import ObservedView, ReconstructConfig, reconstruct, scor
 from fmlog.render import RenderConfig, render
 from fmlog.scene import sample_problem
 from fmlog.segment import SegmentConfig, segment
+
+
+PARTS = ("occupancy_s", "carve_s", "mesh_s", "sdf_s", "unknown_s")
 
 
 def _fmt(values) -> str:
@@ -49,7 +53,8 @@ def main() -> None:
     timed = {"old": ReconstructConfig(method="extrude", mesh_method="voxels"), "new": ReconstructConfig(),
              "new, mesh serial": ReconstructConfig(mesh_thread=False),
              "new, 2 cm mesh": ReconstructConfig(mesh_voxel_m=0.02, mesh_trunc_m=0.04),
-             "new, no mesh": ReconstructConfig(mesh_method="none")}
+             "new, no mesh": ReconstructConfig(mesh_method="none"),
+             "new, unknown space": ReconstructConfig(unknown_space=True)}
     stats: dict[int, dict[str, list]] = defaultdict(lambda: defaultdict(list))
     for env in args.families:
         st = stats[env]
@@ -72,8 +77,8 @@ def main() -> None:
                     q = None if cfg.method == "extrude" else np.stack([problem.start_rad, problem.goal_rad])
                     r = reconstruct([ov], cfg, robot_q_rad=q)
                     st[f"perception_s/{name}"].append(s.time_s + r.time_s)
-                    for part in ("occupancy_s", "carve_s", "mesh_s", "sdf_s"):
-                        st[f"{part}/{name}"].append(getattr(r, part))
+                    for part in PARTS:
+                        st[f"{part}/{name}"].append(getattr(r, part, 0.0))
                 for e in args.extrude:
                     cfg = ReconstructConfig(band_m=e, mesh_method="none")
                     occ = reconstruct([ov], cfg, robot_q_rad=np.stack([problem.start_rad, problem.goal_rad])).occupancy
@@ -96,8 +101,8 @@ def main() -> None:
     for name in timed:
         allp = np.concatenate([stats[e][f"perception_s/{name}"] for e in stats])
         parts = "  ".join(f"{p.removesuffix('_s')} {1e3 * np.median(np.concatenate([stats[e][f'{p}/{name}'] for e in stats])):.1f}"
-                          for p in ("occupancy_s", "carve_s", "mesh_s", "sdf_s"))
-        print(f"  {name:16s} median {1e3 * np.median(allp):6.1f}  p90 {1e3 * np.percentile(allp, 90):6.1f}  "
+                          for p in PARTS)
+        print(f"  {name:18s} median {1e3 * np.median(allp):6.1f}  p90 {1e3 * np.percentile(allp, 90):6.1f}  "
               f"min {1e3 * allp.min():6.1f}   ({parts})")
 
 

@@ -14,6 +14,9 @@ def add_arguments(p) -> None:
     p.add_argument("eval_dir", metavar="EVAL_DIR", help="folder written by `fmlog eval --out EVAL_DIR`")
     p.add_argument("--out", default=None, help="output folder (default EVAL_DIR/tables)")
     p.add_argument("--budget", type=int, default=25, help="iterations at which to check the target ordering")
+    p.add_argument("--views", default=None, metavar="EVAL_DIR_K",
+                   help="the same problems evaluated with `fmlog eval --cameras K`: adds the K-views column beside "
+                        "the one view (paired, views.csv)")
 
 
 def run(args) -> int:
@@ -39,8 +42,29 @@ def run(args) -> int:
         print("\n" + pose_md)
         with open(report.paths["tables.md"], "a") as f:
             f.write("\n" + pose_md + "\n")
+    if args.views:
+        views_md = _views_section(df, Path(args.views), out)
+        print("\n" + views_md)
+        with open(report.paths["tables.md"], "a") as f:
+            f.write("\n" + views_md + "\n")
     print(f"wrote {', '.join(sorted(report.paths))} to {out}", file=sys.stderr)
     return 0
+
+
+def _views_section(df, views_dir: Path, out: Path) -> str:
+    """Markdown + views.csv: the one-view evaluation `df` against the K-view one in views_dir."""
+    from fmlog.analyze.load import load_eval
+    from fmlog.analyze.views import recorded_views, views_markdown, views_table
+    from fmlog.errors import RecordingError
+
+    if not views_dir.is_dir():
+        raise RecordingError(f"--views {views_dir}: no such folder; give the folder of `fmlog eval --cameras K --out`")
+    table = views_table(df, load_eval(views_dir))
+    if table.height == 0:
+        raise RecordingError(f"--views {views_dir}: no (problem, init, budget) in common with the one-view evaluation")
+    table.write_csv(out / "views.csv")
+    k = recorded_views(views_dir)
+    return views_markdown(table, k[0] if len(k) == 1 else "/".join(map(str, k)) or "K")
 
 
 def _pose_goal_section(eval_dir: Path, out: Path) -> str:
