@@ -120,3 +120,15 @@ def test_perceive_records_the_mesh_warning_on_log_and_goes_on(tmp_path):
     plain = perceive(problem, dataclasses.replace(cfg, reconstruct=ReconstructConfig(mesh_method="none")),
                      NullRecorder(), StageSeeds.derive(0))
     np.testing.assert_array_equal(perception.sdf.sdf_m, plain.sdf.sdf_m)
+
+
+@pytest.mark.parametrize("env,seed,cameras,size", [(3, 700, 6, "160x120"), (6, 701, 3, "160x120"),
+                                                    (4, 702, 2, "320x240")])
+def test_sweep_cases_perceive_without_raising(env, seed, cameras, size):
+    """A few cases of benchmarks/bench_perception_sweep.py (which runs >= 200 problems x 1-6 views x two sizes)."""
+    sys.path.insert(0, str(Path(__file__).parents[2] / "benchmarks"))
+    from bench_perception_sweep import sweep_case
+
+    row = sweep_case(env, seed, cameras, size)
+    assert row["outcome"] == "ok", row.get("error")
+    assert row["mesh_faces"] > 0 and row["mesh_warnings"] == []
