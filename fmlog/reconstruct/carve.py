@@ -60,15 +60,26 @@ def robot_shadow(view: ObservedView, centres_m: np.ndarray, depth_m: float, marg
 
 
 def robot_volume(spheres: np.ndarray, clearance_m: float, origin_m, voxel_m: float, shape) -> np.ndarray:
-    """(X, Y, Z) bool: voxels whose centre lies within radius + clearance_m of any sphere (K, 4) [m] (xyz, radius)."""
+    """(X, Y, Z) bool: voxels whose centre lies within radius + clearance_m of any sphere (K, 4) [m] (xyz, radius).
+
+    All spheres at once: each tests the voxels of a window as wide as the largest sphere's bounding
+    box of voxels, starting at its own box (voxels past its box are farther than its radius)."""
     out = np.zeros(shape, dtype=bool)
+    spheres = np.asarray(spheres, dtype=np.float64).reshape(-1, 4)
+    if not len(spheres):
+        return out
     origin, dims = np.asarray(origin_m, dtype=np.float64), np.asarray(shape)
-    for c, r in zip(spheres[:, :3], spheres[:, 3] + clearance_m):
-        lo = np.clip(np.floor((c - r - origin) / voxel_m).astype(int), 0, dims)
-        hi = np.clip(np.ceil((c + r - origin) / voxel_m).astype(int) + 1, 0, dims)
-        if np.any(hi <= lo):
-            continue
-        axes = [origin[i] + (np.arange(lo[i], hi[i]) + 0.5) * voxel_m - c[i] for i in range(3)]
-        d2 = axes[0][:, None, None] ** 2 + axes[1][None, :, None] ** 2 + axes[2][None, None, :] ** 2
-        out[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]] |= d2 <= r * r
+    c, r = spheres[:, :3], spheres[:, 3] + clearance_m  # (K, 3), (K,)
+    lo = np.clip(np.floor((c - r[:, None] - origin) / voxel_m).astype(int), 0, dims)
+    hi = np.clip(np.ceil((c + r[:, None] - origin) / voxel_m).astype(int) + 1, 0, dims)
+    width = int((hi - lo).max())
+    if width <= 0:
+        return out
+    j = lo[:, :, None] + np.arange(width)  # (K, 3, W) voxel indices per axis
+    ok = j < hi[:, :, None]
+    ax = origin[None, :, None] + (j + 0.5) * voxel_m - c[:, :, None]  # (K, 3, W) [m] centre - sphere, per axis
+    d2 = ax[:, 0, :, None, None] ** 2 + ax[:, 1, None, :, None] ** 2 + ax[:, 2, None, None, :] ** 2  # (K, W, W, W)
+    hit = (d2 <= (r * r)[:, None, None, None]) & ok[:, 0, :, None, None] & ok[:, 1, None, :, None] & ok[:, 2, None, None, :]
+    k, a, b, e = np.nonzero(hit)
+    out[j[k, 0, a], j[k, 1, b], j[k, 2, e]] = True
     return out

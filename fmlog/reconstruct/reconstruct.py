@@ -75,7 +75,7 @@ class ReconstructResult:
         }
 
 
-def _occupancy(views, robot_q_rad, config: ReconstructConfig):
+def _occupancy(views, spheres, config: ReconstructConfig):
     """Band occupancy, minus what the views prove free, minus the robot; (occ, band, carved, robot, t_band, t_carve)."""
     t0 = time.perf_counter()
     band = np.zeros(config.shape, dtype=bool)
@@ -99,8 +99,7 @@ def _occupancy(views, robot_q_rad, config: ReconstructConfig):
         free = free.reshape(config.shape)
         carved = int((band & free).sum())
         occ = band & ~free
-        if robot_q_rad is not None and len(robot_q_rad):
-            spheres = _robot_spheres(robot_q_rad)
+        if spheres is not None:
             body = robot_volume(spheres, config.robot_clearance_m, config.origin_m, config.voxel_m, config.shape)
             robot = int((occ & body).sum())
             occ = occ & ~body
@@ -136,7 +135,8 @@ def reconstruct(views: Sequence[ObservedView], config: ReconstructConfig, robot_
     lo, hi = np.asarray(config.origin_m), np.asarray(config.upper_m)
     in_grid = int(sum(np.all((v.obstacle_xyz_m >= lo) & (v.obstacle_xyz_m < hi), axis=1).sum() for v in views))
     q = None if robot_q_rad is None else np.asarray(robot_q_rad, dtype=np.float64).reshape(-1, 6)
-    occ, n_band, n_carved, n_robot, t_band, t_carve = _occupancy(views, q, config)
+    spheres = _robot_spheres(q)  # (F * K, 4) the robot at the configurations it is known to occupy
+    occ, n_band, n_carved, n_robot, t_band, t_carve = _occupancy(views, spheres, config)
     pending = None
     if config.mesh_method == "tsdf" and config.mesh_thread:  # beside the SDF: scipy's EDT releases the GIL
         pending = _mesh_pool().submit(_timed_mesh, views, occ, config)
@@ -150,7 +150,7 @@ def reconstruct(views: Sequence[ObservedView], config: ReconstructConfig, robot_
     unknown, t_unknown = None, 0.0
     if config.unknown_space:
         t2 = time.perf_counter()
-        unknown = unknown_space(views, _robot_spheres(q), config)
+        unknown = unknown_space(views, spheres, config)
         t_unknown = time.perf_counter() - t2
     if pending is not None:
         mesh, n_parts, t_mesh, warnings = pending.result()

@@ -96,3 +96,31 @@ def test_a_plan_with_the_unknown_cost_replays_identically(tmp_path):
 
     (sdf,) = read_arrays(tmp_path / "run", "/perception/sdf")
     assert sdf.arrays["unknown_m"].shape == (32, 32, 20) and (sdf.arrays["hidden_m"] < 0).any()
+
+
+def _robot_volume_per_sphere(spheres, clearance_m, origin_m, voxel_m, shape):
+    """The per-sphere loop `carve.robot_volume` replaced (each sphere's own box of voxels)."""
+    out = np.zeros(shape, dtype=bool)
+    origin, dims = np.asarray(origin_m, dtype=np.float64), np.asarray(shape)
+    for c, r in zip(spheres[:, :3], spheres[:, 3] + clearance_m):
+        lo = np.clip(np.floor((c - r - origin) / voxel_m).astype(int), 0, dims)
+        hi = np.clip(np.ceil((c + r - origin) / voxel_m).astype(int) + 1, 0, dims)
+        if np.any(hi <= lo):
+            continue
+        axes = [origin[i] + (np.arange(lo[i], hi[i]) + 0.5) * voxel_m - c[i] for i in range(3)]
+        d2 = axes[0][:, None, None] ** 2 + axes[1][None, :, None] ** 2 + axes[2][None, None, :] ** 2
+        out[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]] |= d2 <= r * r
+    return out
+
+
+def test_robot_volume_equals_the_per_sphere_loop():
+    from fmlog.reconstruct.carve import robot_volume
+
+    rng = np.random.default_rng(0)
+    for trial in range(6):
+        sph = load_ur5e().spheres(rng.uniform(-3, 3, (2, 6))).reshape(-1, 4)
+        sph[:2, :3] += 1.2 * trial  # some partly or wholly outside the grid
+        for voxel, shape, clearance in ((0.03, (64, 64, 40), 0.03), (0.06, (32, 32, 20), 0.06)):
+            want = _robot_volume_per_sphere(sph, clearance, (-0.96, -0.96, -0.06), voxel, shape)
+            np.testing.assert_array_equal(robot_volume(sph, clearance, (-0.96, -0.96, -0.06), voxel, shape), want)
+    assert not robot_volume(np.zeros((0, 4)), 0.03, (0, 0, 0), 0.03, (4, 4, 4)).any()
