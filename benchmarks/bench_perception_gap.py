@@ -30,6 +30,12 @@ solves on the truth but not on the perceived field and says where each colliding
 with the true obstacle lies for camera 0 (seen, hidden by the robot or by an obstacle, outside the
 image). The script uses only `perceive` / `seed_and_optimize`, so
 it runs unchanged against older code (`PYTHONPATH=<old checkout>`).
+
+`--set NAME=VALUE` overrides a ReconstructConfig field, `--opt NAME=VALUE` an OptimizeConfig field of
+every plan (issue 29's unknown space: `--set unknown_space=true --opt unknown_weight=200 --opt
+hidden_weight=800`); `--fields perceived` plans on the perceived field only, for a change that cannot
+reach the true primitives (the unknown-space cost: they have no unknown space), and `--compare`
+then takes the true field's plans from the other file.
 """
 
 from __future__ import annotations
