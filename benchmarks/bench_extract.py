@@ -2,7 +2,7 @@
 
 Prints, per repeat, the problems read, the read's wall time and its CPU time over every process
 (the reader processes included), problems/s by each, the Parquet write (one row per problem and
-camera, `fmlog.pipeline.dataset.write_frame`: lz4, row groups of 2,048 rows) and the rate from
+camera, `fmlog.batch.dataset.write_frame`: lz4, row groups of 2,048 rows) and the rate from
 folder to finished Parquet file. On a loaded machine the CPU figure is the one that says what the
 code costs; on an idle one wall ≈ CPU / workers for a folder of many shards.
 
@@ -33,7 +33,7 @@ def main() -> None:
     ap.add_argument("--no-write", action="store_true", help="time the read only")
     args = ap.parse_args()
     import fmlog
-    from fmlog.pipeline.dataset import load_dataset, to_frame, write_frame
+    from fmlog.batch.dataset import load_dataset, to_frame, write_frame
 
     print(f"fmlog from {Path(fmlog.__file__).parent}; folder {args.folder}; workers {args.workers}")
     for rep in range(args.repeats):

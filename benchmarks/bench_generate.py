@@ -2,7 +2,7 @@
 
     .venv/bin/python benchmarks/bench_generate.py [--preset paper] [--per-env 3] [--seed 300] [--envs 1..7]
 
-Runs the real per-problem function (`fmlog.pipeline.expert_problem.generate_one`) in this one
+Runs the real per-problem function (`fmlog.batch.expert_problem.generate_one`) in this one
 process (one core, torch threads 1) with a real recorder, for problems (env, seed) with seed in
 [--seed, --seed + --per-env) of each env, and prints, per stage (sample, expert, smooth, refine,
 check, render, segment, record), the mean and median seconds per attempt and the seconds per
@@ -25,9 +25,9 @@ from collections import defaultdict
 import torch
 
 from fmlog.check import configs_in_collision
-from fmlog.pipeline.expert_problem import generate_one
-from fmlog.pipeline.generate_command import parse_envs
-from fmlog.pipeline.presets import generate_preset
+from fmlog.batch.expert_problem import generate_one
+from fmlog.cli.generate import parse_envs
+from fmlog.batch.presets import generate_preset
 from fmlog.record import Recorder
 from fmlog.scene import sample_problem
 

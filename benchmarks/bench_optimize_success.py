@@ -56,8 +56,8 @@ def voxel_field(problem, cache: Path | None) -> VoxelSdf:
     if path is not None and path.exists():
         z = np.load(path)
         return VoxelSdf(z["origin_m"], float(z["voxel_m"]), z["sdf_m"])
-    from fmlog.pipeline.plan import PlanConfig, perceive
-    from fmlog.pipeline.rng import StageSeeds
+    from fmlog.plan.plan import PlanConfig, perceive
+    from fmlog.plan.rng import StageSeeds
     from fmlog.record import NullRecorder
     from fmlog.render import RenderConfig
 

@@ -151,7 +151,7 @@ def sphere_penetration(problem, field) -> dict:
 def plan_both(problem, perception, seeds, initializers, cameras) -> dict:
     """Success, feasible and obstacle-collision counts per (field, init, budget)."""
     from fmlog.field import PrimitiveSdf
-    from fmlog.pipeline.plan import Perception, PlanConfig, seed_and_optimize
+    from fmlog.plan.plan import Perception, PlanConfig, seed_and_optimize
 
     fields = {"perceived": perception,
               "true": Perception(points=perception.points, sdf=PrimitiveSdf(problem.obstacles), times_s=dict(perception.times_s))}
@@ -171,9 +171,9 @@ def perceive_problem(env: int, seed: int, cameras: int, overrides: dict):
     """(problem, stage seeds, Perception, CaptureRecorder) of (env, seed), perceived as `fmlog eval` does."""
     import dataclasses
 
-    from fmlog.pipeline.expert_problem import problem_seed
-    from fmlog.pipeline.plan import PlanConfig, perceive
-    from fmlog.pipeline.rng import StageSeeds
+    from fmlog.batch.expert_problem import problem_seed
+    from fmlog.plan.plan import PlanConfig, perceive
+    from fmlog.plan.rng import StageSeeds
     from fmlog.render import RenderConfig
     from fmlog.scene import sample_problem
 
@@ -203,7 +203,7 @@ def where_lost(path: Path, init: str, budget: int, cameras: int, overrides: dict
     import collections
 
     from fmlog.field import PrimitiveSdf
-    from fmlog.pipeline.plan import PlanConfig, seed_and_optimize
+    from fmlog.plan.plan import PlanConfig, seed_and_optimize
     from fmlog.robot import load_ur5e
     from fmlog.seed import make_initializer
 

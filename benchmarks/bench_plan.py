@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from fmlog.check import configs_in_collision
-from fmlog.pipeline.plan import PlanConfig
-from fmlog.pipeline.plan_run import plan_to_dir
+from fmlog.plan.plan import PlanConfig
+from fmlog.plan.plan_run import plan_to_dir
 from fmlog.render import RenderConfig
 from fmlog.scene import sample_problem
 

@@ -29,7 +29,7 @@ import torch
 from fmlog.check import configs_in_collision
 from fmlog.field import VoxelSdf
 from fmlog.optimize import optimize
-from fmlog.pipeline.plan import PlanConfig
+from fmlog.plan.plan import PlanConfig
 from fmlog.scene import sample_problem
 from fmlog.seed import SeedCondition, make_initializer
 
@@ -40,8 +40,8 @@ def perception(problem, cache: Path | None):
     if path is not None and path.exists():
         z = np.load(path)
         return z["points"], VoxelSdf(z["origin_m"], float(z["voxel_m"]), z["sdf_m"])
-    from fmlog.pipeline.plan import perceive
-    from fmlog.pipeline.rng import StageSeeds
+    from fmlog.plan.plan import perceive
+    from fmlog.plan.rng import StageSeeds
     from fmlog.record import NullRecorder
     from fmlog.render import RenderConfig
 
@@ -56,7 +56,7 @@ def perception(problem, cache: Path | None):
 def dataset_problems(folder: Path, limit: int):
     """[(problem, points (N, 4), VoxelSdf)] of `limit` problems of a dataset folder, evenly spaced."""
     from fmlog.field import from_primitives_grid
-    from fmlog.pipeline.dataset import load_dataset
+    from fmlog.batch.dataset import load_dataset
     from fmlog.reconstruct import ReconstructConfig
     from fmlog.scene import problem_from_dict
 

@@ -22,11 +22,11 @@ import numpy as np
 import torch
 
 from fmlog.check import configs_in_collision
-from fmlog.pipeline.eval import EvalConfig
-from fmlog.pipeline.expert_problem import problem_seed
-from fmlog.pipeline.generate_command import parse_envs
-from fmlog.pipeline.plan import perceive, seed_and_optimize
-from fmlog.pipeline.rng import StageSeeds
+from fmlog.batch.eval import EvalConfig
+from fmlog.batch.expert_problem import problem_seed
+from fmlog.cli.generate import parse_envs
+from fmlog.plan.plan import perceive, seed_and_optimize
+from fmlog.plan.rng import StageSeeds
 from fmlog.record import NullRecorder
 from fmlog.scene import sample_problem
 from fmlog.seed import make_initializer

@@ -14,7 +14,7 @@ import warnings
 import polars as pl
 
 from fmlog.errors import RecordingError
-from fmlog.pipeline.rows import EvalRow, polars_schema
+from fmlog.plan.rows import EvalRow, polars_schema
 from fmlog.scene.types import SEEN_ENVS, UNSEEN_ENVS
 from fmlog.seed.registry import INITIALIZER_NAMES, INITIALIZERS
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import polars as pl
 
 from fmlog.analyze.stats import wilson_interval
-from fmlog.pipeline.rows import PoseGoalRow
+from fmlog.plan.rows import PoseGoalRow
 
 
 def pose_goal_rows(metrics: pl.DataFrame) -> pl.DataFrame:

@@ -145,7 +145,7 @@ def _prefixed(stage: str, *keys: str) -> dict[str, str]:
 
 
 # Keys of /metrics rows recorded before the one key style (no stage prefix, `init` for the initializer;
-# see fmlog.pipeline.rows): stage -> {old key: new key}. `read_metrics` renames them on read.
+# see fmlog.plan.rows): stage -> {old key: new key}. `read_metrics` renames them on read.
 LEGACY_KEYS: dict[str, dict[str, str]] = {
     "render": _prefixed("render", "time_s", "setup_s", "images", "image_mean_s", "cameras", "tries", "robot_share_min"),
     "segment": _prefixed("segment", "time_s", "valid_pixels", "points", "robot_points", "obstacle_points", "agreement",

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from fmlog.pipeline.rows import EvalRow
+from fmlog.plan.rows import EvalRow
 from fmlog.record import Recorder
 
 INITS = ("linear", "linear-batch", "transformer", "transformer-batch", "fm-1", "fm-2")

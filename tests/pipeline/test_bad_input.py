@@ -140,7 +140,7 @@ def test_replay_reads_a_salvaged_copy(work, tmp_path, capsys):
     data = run.read_bytes()
     run.write_bytes(data[: len(data) - 100])  # the summary is gone; every message chunk is intact
     assert main(["recordings", "salvage", str(run)]) == 0
-    from fmlog.pipeline.run_dir import recording_path
+    from fmlog.plan.run_dir import recording_path
 
     assert recording_path(tmp_path / "A") == tmp_path / "A" / "run.salvaged.mcap"
     capsys.readouterr()

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from fmlog.errors import ConfigError
-from fmlog.pipeline.dataset import ExpertDataset
-from fmlog.pipeline.eval import EvalConfig, select_problems
+from fmlog.batch.dataset import ExpertDataset
+from fmlog.batch.eval import EvalConfig, select_problems
 
 
 def _dataset(order: np.ndarray) -> ExpertDataset:

@@ -13,8 +13,8 @@ import numpy as np
 import polars as pl
 import pytest
 
-from fmlog.pipeline.dataset import load_dataset
-from fmlog.pipeline.generate import scan
+from fmlog.batch.dataset import load_dataset
+from fmlog.batch.generate import scan
 
 from pipeline_cli import ROOT, fmlog
 
@@ -32,7 +32,7 @@ def test_smoke_dataset_has_kept_problems_with_six_clouds(smoke_dataset):
 
 def test_parallel_read_equals_the_serial_one(smoke_dataset, monkeypatch):
     """Reader processes (used for large folders) give the same dataset, in the same order."""
-    import fmlog.pipeline.dataset as dataset
+    import fmlog.batch.dataset as dataset
 
     from fmlog.record.read import mcap_paths
 
@@ -79,8 +79,8 @@ def test_reader_processes_hand_their_arrays_through_shared_memory_and_free_it(sm
     /dev/shm a reader stacks them as before."""
     from multiprocessing import shared_memory
 
-    import fmlog.pipeline.dataset as dataset
-    import fmlog.pipeline.shared_arrays as shared_arrays
+    import fmlog.batch.dataset as dataset
+    import fmlog.batch.shared_arrays as shared_arrays
     from fmlog.record.read import mcap_paths
 
     names = []

@@ -4,9 +4,9 @@ import pytest
 
 from fmlog.cli import flag_of
 from fmlog.errors import ConfigError
-from fmlog.pipeline import eval_command, plan_command
-from fmlog.pipeline.eval import EvalConfig
-from fmlog.pipeline.plan import PlanConfig
+from fmlog.cli import eval as eval_command, plan as plan_command
+from fmlog.batch.eval import EvalConfig
+from fmlog.plan.plan import PlanConfig
 from fmlog.render import RenderConfig
 
 

@@ -6,7 +6,7 @@ import json
 
 import polars as pl
 
-from fmlog.pipeline.rows import CheckRow, PlanRow, polars_schema
+from fmlog.plan.rows import CheckRow, PlanRow, polars_schema
 from fmlog.reconstruct import load_mesh
 from fmlog.record.read import read_arrays, read_metrics
 

@@ -7,7 +7,7 @@ import polars as pl
 from fmlog.analyze.pose_goals import pose_goal_markdown, pose_goal_table
 from fmlog.analyze.stats import wilson_interval
 from fmlog.check import configs_in_collision
-from fmlog.pipeline.eval import EvalConfig, evaluate_problem, load_initializers
+from fmlog.batch.eval import EvalConfig, evaluate_problem, load_initializers
 from fmlog.record import Recorder
 from fmlog.record.read import read_metrics
 from fmlog.scene import SceneConfig, problem_to_dict, sample_problem
@@ -52,8 +52,8 @@ def test_generate_one_with_pose_goals_records_the_pose(tmp_path):
     import pytest
 
     from fmlog.errors import ConfigError
-    from fmlog.pipeline.expert_problem import generate_one
-    from fmlog.pipeline.presets import generate_preset
+    from fmlog.batch.expert_problem import generate_one
+    from fmlog.batch.presets import generate_preset
     from fmlog.record.read import iter_bundles, mcap_paths
 
     preset = dataclasses.replace(generate_preset("smoke"), goal_kind="pose")

@@ -14,8 +14,8 @@ import numpy as np
 from fmlog.check import configs_in_collision
 from fmlog.expert import ExpertConfig, plan_expert
 from fmlog.expert.validity import SphereValidity
-from fmlog.pipeline.dataset import load_dataset
-from fmlog.pipeline.generate import scan
+from fmlog.batch.dataset import load_dataset
+from fmlog.batch.generate import scan
 from fmlog.robot import load_ur5e
 from fmlog.scene import sample_problem
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from fmlog.pipeline.generate import scan
+from fmlog.batch.generate import scan
 from fmlog.record.read import read_metrics
 from fmlog.seed.registry import initializer_spec
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from fmlog.pipeline.eval import finished
+from fmlog.batch.eval import finished
 from fmlog.record.read import read_metrics
 
 from pipeline_cli import fmlog
@@ -49,7 +49,7 @@ def test_eval_reads_budgets_off_one_run_and_resumes(smoke_dataset, smoke_checkpo
 def test_ship_records_provenance_and_eval_and_tables_carry_it(smoke_dataset, tmp_path):
     import torch
 
-    from fmlog.pipeline.dataset import content_hash, load_dataset
+    from fmlog.batch.dataset import content_hash, load_dataset
     from fmlog.record.read import read_metadata, mcap_paths
     from fmlog.seed.checkpoint import checkpoint_provenance, load_checkpoint, read_meta
 

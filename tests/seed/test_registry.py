@@ -7,7 +7,7 @@ import pytest
 
 from fmlog.analyze.load import INITS, PAPER_METHOD
 from fmlog.errors import ConfigError
-from fmlog.pipeline.eval import EvalConfig
+from fmlog.batch.eval import EvalConfig
 from fmlog.seed import make_initializer
 from fmlog.seed.registry import INITIALIZER_NAMES, INITIALIZERS, initializer_spec
 

@@ -22,12 +22,12 @@ from pathlib import Path
 import numpy as np
 
 from fmlog.errors import ConfigError, ProblemError
-from fmlog.pipeline.expert_problem import problem_seed
-from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
-from fmlog.pipeline.rng import StageSeeds
-from fmlog.pipeline.pose_goal import plan_goals, reached_sampler_pick
-from fmlog.pipeline.rows import EvalRow, PoseGoalRow
-from fmlog.pipeline.shards import run_sharded
+from fmlog.batch.expert_problem import problem_seed
+from fmlog.plan.plan import PlanConfig, perceive, seed_and_optimize
+from fmlog.plan.rng import StageSeeds
+from fmlog.plan.pose_goal import plan_goals, reached_sampler_pick
+from fmlog.plan.rows import EvalRow, PoseGoalRow
+from fmlog.batch.shards import run_sharded
 from fmlog.render import RenderConfig
 from fmlog.seed.registry import INITIALIZER_NAMES, initializer_spec
 from fmlog.record import topics as tp

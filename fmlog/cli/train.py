@@ -59,7 +59,7 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     from fmlog.errors import ConfigError
-    from fmlog.pipeline.dataset import content_hash, dataset_info, load_dataset
+    from fmlog.batch.dataset import content_hash, dataset_info, load_dataset
     from fmlog.record import Recorder
     from fmlog.revision import git_revision
     from fmlog.seed.train import TRAIN_PRESETS, train
@@ -68,8 +68,8 @@ def run(args) -> int:
         raise ConfigError(f"--preset {args.preset!r}: allowed {sorted(TRAIN_PRESETS)}")
     if args.ship_to is not None and not args.ship:
         raise ConfigError(f"--ship-to {args.ship_to}: needs --ship")
-    from fmlog.pipeline import preflight as pf
-    from fmlog.pipeline.run_dir import check_out_dir
+    from fmlog.cli import preflight as pf
+    from fmlog.plan.run_dir import check_out_dir
 
     if args.epochs is not None:
         pf.check_int(args.epochs, "--epochs", 1, pf.MAX_EPOCHS)

@@ -18,8 +18,8 @@ from fmlog.expert import plan_expert, smooth_path
 from fmlog.expert.validity import SphereValidity
 from fmlog.field import PrimitiveSdf
 from fmlog.optimize import OptimizeConfig, optimize
-from fmlog.pipeline.plan import ee_paths
-from fmlog.pipeline.presets import GeneratePreset
+from fmlog.plan.plan import ee_paths
+from fmlog.batch.presets import GeneratePreset
 from fmlog.render import render
 from fmlog.robot import load_ur5e
 from fmlog.scene import SceneConfig, problem_to_dict, sample_problem

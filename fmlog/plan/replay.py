@@ -16,8 +16,8 @@ import torch
 
 from fmlog.errors import CheckpointError, RecordingError
 from fmlog.configs import from_dict
-from fmlog.pipeline.plan import PlanConfig, optimize_groups
-from fmlog.pipeline.run_dir import CONFIG_FILE, recording_path
+from fmlog.plan.plan import PlanConfig, optimize_groups
+from fmlog.plan.run_dir import CONFIG_FILE, recording_path
 from fmlog.record import topics as tp
 
 

@@ -32,7 +32,7 @@ def add_arguments(p) -> None:
     p.add_argument("--cameras", type=int, default=1,
                    help="views fused by the reconstruction, 1..6 (default 1, the paper's setting)")
     p.add_argument("--workers", type=int, default=1)
-    from fmlog.pipeline.generate_command import add_backend_arguments, add_rrd_argument
+    from fmlog.cli.generate import add_backend_arguments, add_rrd_argument
 
     add_backend_arguments(p)
     add_rrd_argument(p, "failures: the problems some initializer fails at the largest budget")
@@ -81,12 +81,12 @@ def check_resume(out_dir, meta: dict) -> None:
 
 def run(args) -> int:
     from fmlog.errors import ConfigError
-    from fmlog.pipeline.dataset import content_hash, dataset_info, load_dataset
-    from fmlog.pipeline.eval import SUBSET_RULE, EvalConfig, evaluate
+    from fmlog.batch.dataset import content_hash, dataset_info, load_dataset
+    from fmlog.batch.eval import SUBSET_RULE, EvalConfig, evaluate
     from fmlog.render import RenderConfig
 
-    from fmlog.pipeline import preflight as pf
-    from fmlog.pipeline.run_dir import check_out_dir
+    from fmlog.cli import preflight as pf
+    from fmlog.plan.run_dir import check_out_dir
 
     pf.check_int(args.seeds, "--seeds", 1, pf.MAX_SEEDS)
     pf.check_int(args.workers, "--workers", 1, pf.MAX_WORKERS)
@@ -104,7 +104,7 @@ def run(args) -> int:
                         budgets=_ints(args.iters, "--iters"), splits=tuple(x.strip() for x in args.splits.split(",")),
                         num_seeds=args.seeds, limit_per_env=args.limit, max_per_split=args.max_per_split,
                         checkpoint_dir=args.checkpoints, render=render, cameras=args.cameras)
-    from fmlog.pipeline.eval import load_initializers
+    from fmlog.batch.eval import load_initializers
 
     load_initializers(config)  # fail fast (unknown initializer, missing checkpoint) before any worker starts
     ds = load_dataset(args.data)
@@ -113,7 +113,7 @@ def run(args) -> int:
     check_resume(args.out, meta)
     if args.address is not None and args.backend != "ray":
         raise ConfigError(f"--address {args.address!r} needs --backend ray")
-    from fmlog.pipeline.generate_command import rrd_resume_note
+    from fmlog.cli.generate import rrd_resume_note
 
     note = rrd_resume_note(args.out, "eval", args.rrd)
     if note:

@@ -18,9 +18,9 @@ from fmlog.check import CheckConfig, check
 from fmlog.errors import ConfigError, PlanningError
 from fmlog.optimize import OptimizeConfig, optimize
 from fmlog.optimize.result import concat_results
-from fmlog.pipeline.preflight import MAX_ITERATIONS, MAX_SEED, MAX_SEEDS
-from fmlog.pipeline.rng import StageSeeds
-from fmlog.pipeline.rows import CheckRow, PlanRow
+from fmlog.cli.preflight import MAX_ITERATIONS, MAX_SEED, MAX_SEEDS
+from fmlog.plan.rng import StageSeeds
+from fmlog.plan.rows import CheckRow, PlanRow
 from fmlog.reconstruct import ObservedView, ReconstructConfig, reconstruct
 from fmlog.robot import load_ur5e
 from fmlog.robot.ik import IkConfig
@@ -206,7 +206,7 @@ def _goal_groups(problem: Problem, goals) -> tuple[np.ndarray, tuple[int, ...] |
     if goals is None:
         if problem.goal_rad is None:
             raise PlanningError(f"{problem.problem_id}: a goal_pose problem needs its goals resolved "
-                                "(fmlog.pipeline.pose_goal.resolve_goal_pose) before seeding")
+                                "(fmlog.plan.pose_goal.resolve_goal_pose) before seeding")
         return np.asarray(problem.goal_rad, dtype=np.float64)[None], None
     return np.asarray(goals.goals_rad, dtype=np.float64), tuple(goals.seed_counts)
 

@@ -2,7 +2,7 @@
 
 Pickling a shard's ~100 MB of clouds through a process pool's pipe cost about a second of wall time
 for a paper-size dataset folder. A shared block costs one copy in the reader (stacking straight into
-it) and one in the parent (`np.concatenate` out of it). `fmlog.pipeline.dataset` uses it when the
+it) and one in the parent (`np.concatenate` out of it). `fmlog.batch.dataset` uses it when the
 shared-memory file system has room for the block with `HEADROOM_BYTES` to spare; otherwise the
 arrays travel pickled, as before.
 """

@@ -10,10 +10,10 @@ from __future__ import annotations
 from pathlib import Path
 
 from fmlog.configs import to_dict
-from fmlog.pipeline.plan import PlanConfig, perceive, seed_and_optimize
-from fmlog.pipeline.pose_goal import plan_goals, reached_sampler_pick
-from fmlog.pipeline.rng import StageSeeds
-from fmlog.pipeline.run_dir import (CONFIG_FILE, MESH_FILE, PROBLEM_FILE, RECORDING_NAME, check_run_out, staged_run_dir,
+from fmlog.plan.plan import PlanConfig, perceive, seed_and_optimize
+from fmlog.plan.pose_goal import plan_goals, reached_sampler_pick
+from fmlog.plan.rng import StageSeeds
+from fmlog.plan.run_dir import (CONFIG_FILE, MESH_FILE, PROBLEM_FILE, RECORDING_NAME, check_run_out, staged_run_dir,
                                    write_json)
 from fmlog.scene.types import Problem
 

@@ -1,6 +1,6 @@
 """The Ray backend of `run_sharded`: the same per-item function on a Ray cluster, the same shards.
 
-Where the local pool (`fmlog.pipeline.shards`) starts W processes, this starts W Ray actors (one
+Where the local pool (`fmlog.batch.shards`) starts W processes, this starts W Ray actors (one
 CPU each); actor k opens the shard `<prefix>-<stamp>-w<k>.mcap/.rrd` in `out_dir`, exactly as
 local worker k would, and the driver hands items to whichever actor is free (the per-item work
 depends only on the item, so the shards hold the same problems and arrays as a local run's; only
@@ -39,7 +39,7 @@ class _ShardWorker:
         torch.set_num_threads(1)
         self.work = work
         self.state = setup() if setup is not None else None
-        from fmlog.pipeline.shards import ShardFiles, part_name
+        from fmlog.batch.shards import ShardFiles, part_name
 
         self.files = ShardFiles(lambda part: Recorder(out_dir, name=part_name(shard, part), metadata=metadata, rrd=rrd))
 

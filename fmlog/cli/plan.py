@@ -50,11 +50,11 @@ def run(args) -> int:
 
         prestart()  # its imports run beside the planner's
     from fmlog.check import configs_in_collision
-    from fmlog.pipeline.plan import PlanConfig
-    from fmlog.pipeline.plan_run import plan_to_dir
+    from fmlog.plan.plan import PlanConfig
+    from fmlog.plan.plan_run import plan_to_dir
     from fmlog.scene import load_problem
-    from fmlog.pipeline import preflight as pf
-    from fmlog.pipeline.run_dir import check_run_out
+    from fmlog.cli import preflight as pf
+    from fmlog.plan.run_dir import check_run_out
     from fmlog.scene.io import tool_pose_from_text
 
     config = PlanConfig(init=args.init, num_seeds=args.seeds, iterations=args.iters, camera=args.camera,

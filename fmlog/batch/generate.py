@@ -17,9 +17,9 @@ import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from fmlog.pipeline.expert_problem import generate_one
-from fmlog.pipeline.presets import GeneratePreset
-from fmlog.pipeline.shards import run_sharded
+from fmlog.batch.expert_problem import generate_one
+from fmlog.batch.presets import GeneratePreset
+from fmlog.batch.shards import run_sharded
 from fmlog.record import topics as tp
 
 DATASET_FILE = "dataset.json"

@@ -17,17 +17,17 @@ from fmlog.errors import FmlogError
 
 # command -> (module, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
-    "scene": ("fmlog.scene.command", "sample one planning problem of a scene family to JSON"),
-    "check": ("fmlog.check.command", "ground-truth feasibility of a trajectory (python-fcl)"),
-    "plan": ("fmlog.pipeline.plan_command", "render -> segment -> reconstruct -> seed -> optimize -> check, recorded"),
-    "replay": ("fmlog.pipeline.replay_command", "re-run a recorded plan from its inputs and compare"),
-    "generate": ("fmlog.pipeline.generate_command", "expert dataset as recordings (resumable, parallel)"),
-    "dataset": ("fmlog.pipeline.dataset_command", "extract a dataset folder of recordings to Parquet"),
-    "train": ("fmlog.pipeline.train_command", "train the fm or transformer initializer from recordings"),
-    "eval": ("fmlog.pipeline.eval_command", "plan every validation problem with every initializer, recorded"),
-    "tables": ("fmlog.analyze.command", "success-rate and planning-time tables from eval recordings"),
-    "recordings": ("fmlog.record.command", "verify or salvage recordings"),
-    "demo": ("fmlog.pipeline.demo_command", "the README's main job on the shipped checkpoints"),
+    "scene": ("fmlog.cli.scene", "sample one planning problem of a scene family to JSON"),
+    "check": ("fmlog.cli.check", "ground-truth feasibility of a trajectory (python-fcl)"),
+    "plan": ("fmlog.cli.plan", "render -> segment -> reconstruct -> seed -> optimize -> check, recorded"),
+    "replay": ("fmlog.cli.replay", "re-run a recorded plan from its inputs and compare"),
+    "generate": ("fmlog.cli.generate", "expert dataset as recordings (resumable, parallel)"),
+    "dataset": ("fmlog.cli.dataset", "extract a dataset folder of recordings to Parquet"),
+    "train": ("fmlog.cli.train", "train the fm or transformer initializer from recordings"),
+    "eval": ("fmlog.cli.eval", "plan every validation problem with every initializer, recorded"),
+    "tables": ("fmlog.cli.tables", "success-rate and planning-time tables from eval recordings"),
+    "recordings": ("fmlog.cli.recordings", "verify or salvage recordings"),
+    "demo": ("fmlog.cli.demo", "the README's main job on the shipped checkpoints"),
 }
 
 

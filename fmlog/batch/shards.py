@@ -1,4 +1,4 @@
-"""Run work items in worker processes (or Ray actors: `fmlog.pipeline.ray_backend`), each writing its
+"""Run work items in worker processes (or Ray actors: `fmlog.batch.backends.ray`), each writing its
 own recording shard.
 
 A shard is `<prefix>-<stamp>-w<k>.mcap/.rrd` in `out_dir`. A worker stops between items when its
@@ -101,7 +101,7 @@ def run_sharded(items: list, work: Callable, out_dir, prefix: str, metadata: dic
     shards = [f"{prefix}-{stamp}-w{k}" for k in range(n)]
     with tqdm(total=len(items), desc=desc, disable=not progress, unit="problem") as bar:
         if backend == "ray":
-            from fmlog.pipeline.ray_backend import run_ray
+            from fmlog.batch.backends.ray import run_ray
 
             return run_ray(items, work, out_dir, shards, metadata, setup, bar, address, rrd)
         return _run_local(items, work, out_dir, shards, metadata, setup, bar, desc or prefix, rrd)

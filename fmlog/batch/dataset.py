@@ -108,7 +108,7 @@ class _FileRows:
 def _read_file(path, share: bool = False) -> _FileRows:
     """Every /dataset/expert bundle of one file, stacked, with the texts of the warnings reading it raised.
 
-    share: stack into a shared-memory block (`fmlog.pipeline.shared_arrays`) when there is room, for a
+    share: stack into a shared-memory block (`fmlog.batch.shared_arrays`) when there is room, for a
     reader process to hand its arrays to the parent without pickling them."""
     from fmlog.record.read import iter_bundles
 
@@ -119,7 +119,7 @@ def _read_file(path, share: bool = False) -> _FileRows:
     if bundles:
         parts = {k: [b.arrays[k] for b in bundles] for k in _ARRAYS}
         if share:
-            from fmlog.pipeline.shared_arrays import stack_shared
+            from fmlog.batch.shared_arrays import stack_shared
 
             shared = stack_shared(parts)
         if shared is None:
@@ -155,7 +155,7 @@ def _read_files(paths: list, workers: int) -> list[_FileRows]:
 
 def _free(rows: list[_FileRows]) -> None:
     """Free the shared blocks of rows that will not be read (a failed or interrupted read)."""
-    from fmlog.pipeline.shared_arrays import release
+    from fmlog.batch.shared_arrays import release
 
     for r in rows:
         if r.shared is not None:
@@ -195,7 +195,7 @@ def load_dataset(folder, val_fraction: float | None = None, workers: int = 1) ->
                 rows.shared = None
         cat = _gather(files, seen, pids, envs, seeds, problems, parts, copy=bool(blocks))
     finally:
-        from fmlog.pipeline.shared_arrays import release
+        from fmlog.batch.shared_arrays import release
 
         _free(files)
         for f in files:

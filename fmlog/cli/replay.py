@@ -12,8 +12,8 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from fmlog.pipeline.replay import replay
-    from fmlog.pipeline.run_dir import recording_path
+    from fmlog.plan.replay import replay
+    from fmlog.plan.run_dir import recording_path
 
     result = replay(args.run_dir)
     json.dump(result.summary(), sys.stdout, indent=2)

@@ -1,6 +1,6 @@
 """Validate before you write: the checks every command makes on its inputs before it creates or
 touches any output (names, devices, checkpoints, sizes, seeds; output paths are checked by
-`fmlog.pipeline.run_dir`). Each raises `ConfigError` (or the stage's own error) naming the flag,
+`fmlog.plan.run_dir`). Each raises `ConfigError` (or the stage's own error) naming the flag,
 the bad value and what is allowed, which the CLI prints as one line with exit code 2.
 
 The limits below bound what one command may allocate; they are far above every preset.

@@ -28,13 +28,13 @@ def run(args) -> int:
     from fmlog.record.writer_process import prestart
 
     prestart()  # the recording writer's imports run beside the planner's
-    from fmlog.pipeline.plan import PlanConfig
-    from fmlog.pipeline.plan_run import plan_to_dir
+    from fmlog.plan.plan import PlanConfig
+    from fmlog.plan.plan_run import plan_to_dir
     from fmlog.check import configs_in_collision
     from fmlog.scene import load_problem
 
-    from fmlog.pipeline import preflight as pf
-    from fmlog.pipeline.run_dir import check_out_dir, check_run_out
+    from fmlog.cli import preflight as pf
+    from fmlog.plan.run_dir import check_out_dir, check_run_out
 
     problem = load_problem(args.problem or builtin_problem_path(), in_collision=configs_in_collision)
     pf.check_int(args.seeds, "--seeds", 1, pf.MAX_SEEDS)

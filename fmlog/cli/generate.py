@@ -85,12 +85,12 @@ def add_backend_arguments(p) -> None:
 
 
 def run(args) -> int:
-    from fmlog.pipeline.generate import DATASET_FILE, generate
-    from fmlog.pipeline.presets import generate_preset
-    from fmlog.pipeline.run_dir import write_json
+    from fmlog.batch.generate import DATASET_FILE, generate
+    from fmlog.batch.presets import generate_preset
+    from fmlog.plan.run_dir import write_json
 
-    from fmlog.pipeline import preflight as pf
-    from fmlog.pipeline.run_dir import check_out_dir
+    from fmlog.cli import preflight as pf
+    from fmlog.plan.run_dir import check_out_dir
 
     envs = parse_envs(args.env)
     preset = generate_preset(args.preset)
@@ -123,7 +123,7 @@ def run(args) -> int:
                       rrd=args.rrd)
     summary = report.summary()
     if summary["kept"]:
-        from fmlog.pipeline.dataset import content_hash, load_dataset
+        from fmlog.batch.dataset import content_hash, load_dataset
 
         summary["content_hash"] = content_hash(load_dataset(out))  # what training and evaluation record
     json.dump(summary, sys.stdout, indent=2)
