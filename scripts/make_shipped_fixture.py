@@ -20,7 +20,7 @@ def main(argv=None) -> int:
     if len(argv) != 2:
         print(__doc__, file=sys.stderr)
         return 2
-    from fmlog.pipeline.dataset import content_hash, load_dataset
+    from fmlog.batch.dataset import content_hash, load_dataset
 
     ds = load_dataset(argv[0])
     order = np.lexsort((ds.seed, ds.env))

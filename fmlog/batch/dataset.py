@@ -88,6 +88,15 @@ def dataset_info(folder) -> dict:
     return info
 
 
+def dataset_render(folder):
+    """The RenderConfig a dataset folder was rendered at (its dataset.json; 160 x 120 when it says
+    none), one camera: what the evaluation perceives the folder's problems with."""
+    from fmlog.render import RenderConfig
+
+    r = dataset_info(folder).get("preset", {}).get("render", {})
+    return RenderConfig(width=int(r.get("width", 160)), height=int(r.get("height", 120)), num_cameras=1)
+
+
 _ARRAYS = ("trajectory_rad", "start_rad", "goal_rad", "clouds")
 
 

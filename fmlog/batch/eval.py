@@ -217,3 +217,28 @@ def evaluate(ds, config: EvalConfig, out_dir, workers: int = 1, progress: bool =
                 backend=backend, address=address, rrd=rrd)
     return {"problems": len(items), "already_done": len(items) - len(todo), "evaluated": len(todo),
             "time_s": time.perf_counter() - t0, "config": dataclasses.asdict(config)}
+
+
+def evaluate_folder(data, config: EvalConfig, out_dir, workers: int = 1, progress: bool = True,
+                    backend: str = "local", address: str | None = None, rrd: str = "all", notify=None) -> dict:
+    """`fmlog eval`: every initializer built (fail fast: unknown name, missing checkpoint), the
+    dataset folder `data` read, the run's provenance (dataset hash, checkpoints, subset rule) checked
+    against what `out_dir` already holds (a resume must be the same experiment), then `evaluate`.
+    notify(line): where a note about the folder goes (a resume with another --rrd), before the run."""
+    from fmlog.batch.dataset import content_hash, dataset_info, load_dataset
+    from fmlog.batch.resume import check_resume, rrd_resume_note, used_checkpoints
+    from fmlog.batch.shards import check_backend
+
+    check_backend(backend, address)
+    load_initializers(config)
+    info = dataset_info(data)
+    ds = load_dataset(data)
+    meta = {"command": "eval", "data": str(data), "dataset": info, "dataset_hash": content_hash(ds),
+            "checkpoints": used_checkpoints(config.inits, config.checkpoint_dir),
+            "subset_rule": SUBSET_RULE if config.max_per_split else "all"}
+    check_resume(out_dir, meta)
+    note = rrd_resume_note(out_dir, "eval", rrd)
+    if note and notify is not None:
+        notify(note)
+    return evaluate(ds, config, out_dir, workers=workers, progress=progress, metadata=meta, backend=backend,
+                    address=address, rrd=rrd)

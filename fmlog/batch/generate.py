@@ -110,3 +110,43 @@ def generate(envs, preset: GeneratePreset, out_dir, base_seed: int = 0, workers:
             (report.kept if kept else report.failed)[env] = (report.kept if kept else report.failed).get(env, 0) + 1
     report.time_s = time.perf_counter() - t0
     return report
+
+
+def generate_folder(envs, preset: GeneratePreset, out_dir, base_seed: int = 0, workers: int = 1, progress: bool = True,
+                    metadata: dict | None = None, backend: str = "local", address: str | None = None,
+                    rrd: str = "all", notify=None) -> dict:
+    """`fmlog generate`: check the backend and the folder (a folder made with another preset or goal
+    kind is refused) before anything is written, record `dataset.json`, complete the dataset
+    (`generate`), and return its summary with the dataset's content hash. notify(line): where a note
+    about the folder goes (a resume with another --rrd), before the run starts."""
+    import json
+
+    from fmlog.batch.resume import rrd_resume_note
+    from fmlog.batch.shards import check_backend
+    from fmlog.errors import ConfigError
+    from fmlog.plan.run_dir import write_json
+
+    check_backend(backend, address)
+    out = Path(out_dir)
+    info = out / DATASET_FILE
+    if info.exists():
+        old = json.loads(info.read_text())
+        if old.get("preset", {}).get("name") != preset.name:
+            raise ConfigError(f"{info}: this folder holds preset {old.get('preset', {}).get('name')!r}, "
+                              f"not {preset.name!r}; use another --out or the same preset")
+        if old.get("preset", {}).get("goal_kind", "joint") != preset.goal_kind:
+            raise ConfigError(f"{info}: this folder holds {old['preset'].get('goal_kind', 'joint')} goals, "
+                              f"not {preset.goal_kind}; use another --out or the same --goal-kind")
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(info, dict(metadata or {}))
+    note = rrd_resume_note(out, "generate", rrd)
+    if note and notify is not None:
+        notify(note)
+    report = generate(envs, preset, out, base_seed=base_seed, workers=workers, progress=progress, metadata=metadata,
+                      backend=backend, address=address, rrd=rrd)
+    summary = report.summary()
+    if summary["kept"]:
+        from fmlog.batch.dataset import content_hash, load_dataset
+
+        summary["content_hash"] = content_hash(load_dataset(out))  # what training and evaluation record
+    return summary

@@ -16,7 +16,7 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     from fmlog.batch.dataset import content_hash, load_dataset, to_frame, write_frame
-    from fmlog.plan.run_dir import check_out_file
+    from fmlog.cli.out_paths import check_out_file
 
     check_out_file(args.out, suffixes=(".parquet",))
     if args.workers < 1:

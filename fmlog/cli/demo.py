@@ -34,7 +34,7 @@ def run(args) -> int:
     from fmlog.scene import load_problem
 
     from fmlog.cli import preflight as pf
-    from fmlog.plan.run_dir import check_out_dir, check_run_out
+    from fmlog.cli.out_paths import check_out_dir, check_run_out
 
     problem = load_problem(args.problem or builtin_problem_path(), in_collision=configs_in_collision)
     pf.check_int(args.seeds, "--seeds", 1, pf.MAX_SEEDS)

@@ -32,7 +32,7 @@ def add_arguments(p) -> None:
     p.add_argument("--cameras", type=int, default=1,
                    help="views fused by the reconstruction, 1..6 (default 1, the paper's setting)")
     p.add_argument("--workers", type=int, default=1)
-    from fmlog.cli.generate import add_backend_arguments, add_rrd_argument
+    from fmlog.cli.batch_flags import add_backend_arguments, add_rrd_argument
 
     add_backend_arguments(p)
     add_rrd_argument(p, "failures: the problems some initializer fails at the largest budget")
@@ -48,45 +48,11 @@ def _ints(text: str, flag: str) -> tuple[int, ...]:
         raise ConfigError(f"{flag} {text!r}: expected comma-separated integers like 0,5,25,100") from None
 
 
-def used_checkpoints(config) -> dict:
-    """{model kind: checkpoint_provenance} of the checkpoints the configured learned initializers load."""
-    from fmlog.seed.checkpoint import checkpoint_provenance
-    from fmlog.seed.interface import checkpoint_folder
-
-    kinds = {"fm" if i.startswith("fm-") else "transformer" for i in config.inits if i.startswith(("fm-", "transformer"))}
-    return {k: checkpoint_provenance(checkpoint_folder(k, config.checkpoint_dir)) for k in sorted(kinds)}
-
-
-def _pathless(v):
-    """Checkpoint summaries without their folder path (the same checkpoint may be named from elsewhere)."""
-    return {k: {kk: vv for kk, vv in s.items() if kk != "path"} for k, s in v.items()} if isinstance(v, dict) else v
-
-
-def check_resume(out_dir, meta: dict) -> None:
-    """ConfigError if `out_dir` already holds eval recordings made from another dataset (content
-    hash) or other checkpoints: their rows would mix into one table."""
-    from pathlib import Path
-
-    from fmlog.errors import ConfigError
-    from fmlog.record.read import command_metadata
-
-    if not Path(out_dir).exists():
-        return
-    for path, old in command_metadata(out_dir, "eval"):
-        for key in ("dataset_hash", "checkpoints"):
-            if key in old and _pathless(old[key]) != _pathless(meta[key]):
-                raise ConfigError(f"{path}: recorded {key} {json.dumps(old[key])[:200]} differs from this run's "
-                                  f"{json.dumps(meta[key])[:200]}; evaluate into another --out")
-
-
 def run(args) -> int:
-    from fmlog.errors import ConfigError
-    from fmlog.batch.dataset import content_hash, dataset_info, load_dataset
-    from fmlog.batch.eval import SUBSET_RULE, EvalConfig, evaluate
-    from fmlog.render import RenderConfig
-
+    from fmlog.batch.dataset import dataset_render
+    from fmlog.batch.eval import EvalConfig, evaluate_folder
     from fmlog.cli import preflight as pf
-    from fmlog.plan.run_dir import check_out_dir
+    from fmlog.cli.out_paths import check_out_dir
 
     pf.check_int(args.seeds, "--seeds", 1, pf.MAX_SEEDS)
     pf.check_int(args.workers, "--workers", 1, pf.MAX_WORKERS)
@@ -97,29 +63,13 @@ def run(args) -> int:
     pf.check_int(args.max_per_split, "--max-per-split", 0, pf.MAX_PROBLEMS_PER_ENV)
     pf.check_checkpoint_dir(args.checkpoints)
     check_out_dir(args.out)
-    info = dataset_info(args.data)
-    r = info.get("preset", {}).get("render", {})
-    render = RenderConfig(width=int(r.get("width", 160)), height=int(r.get("height", 120)), num_cameras=1)
     config = EvalConfig(inits=tuple(x.strip() for x in args.inits.split(",") if x.strip()),
                         budgets=_ints(args.iters, "--iters"), splits=tuple(x.strip() for x in args.splits.split(",")),
                         num_seeds=args.seeds, limit_per_env=args.limit, max_per_split=args.max_per_split,
-                        checkpoint_dir=args.checkpoints, render=render, cameras=args.cameras)
-    from fmlog.batch.eval import load_initializers
-
-    load_initializers(config)  # fail fast (unknown initializer, missing checkpoint) before any worker starts
-    ds = load_dataset(args.data)
-    meta = {"command": "eval", "data": str(args.data), "dataset": info, "dataset_hash": content_hash(ds),
-            "checkpoints": used_checkpoints(config), "subset_rule": SUBSET_RULE if config.max_per_split else "all"}
-    check_resume(args.out, meta)
-    if args.address is not None and args.backend != "ray":
-        raise ConfigError(f"--address {args.address!r} needs --backend ray")
-    from fmlog.cli.generate import rrd_resume_note
-
-    note = rrd_resume_note(args.out, "eval", args.rrd)
-    if note:
-        print(note, file=sys.stderr)
-    report = evaluate(ds, config, args.out, workers=args.workers, progress=not args.no_progress, metadata=meta,
-                      backend=args.backend, address=args.address, rrd=args.rrd)
+                        checkpoint_dir=args.checkpoints, render=dataset_render(args.data), cameras=args.cameras)
+    report = evaluate_folder(args.data, config, args.out, workers=args.workers, progress=not args.no_progress,
+                             backend=args.backend, address=args.address, rrd=args.rrd,
+                             notify=lambda line: print(line, file=sys.stderr))
     json.dump({k: v for k, v in report.items() if k != "config"}, sys.stdout, indent=2)
     print()
     print(f"tables: fmlog tables {args.out}", file=sys.stderr)

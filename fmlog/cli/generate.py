@@ -6,7 +6,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import sys
-from pathlib import Path
 
 from fmlog.errors import ConfigError
 from fmlog.scene.types import ENV_IDS
@@ -48,49 +47,18 @@ def add_arguments(p) -> None:
                    help="joint (default) or pose: goals as tool poses in the families' target regions (shelf "
                         "cell with an approach direction, drawer, bin, ...), goal_rad = the sampler's IK pick")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    from fmlog.cli.batch_flags import add_backend_arguments, add_rrd_argument
+
     add_backend_arguments(p)
     add_rrd_argument(p, "failures: the problems not kept (expert failed, infeasible or perception failed)")
     p.add_argument("--no-progress", action="store_true")
 
 
-def add_rrd_argument(p, failures: str) -> None:
-    """--rrd all|failures|none (shared by generate and eval; `failures` says what fails there)."""
-    from fmlog.record.rrd_filter import RRD_CHOICES, RRD_HELP
-
-    p.add_argument("--rrd", default="all", choices=RRD_CHOICES, help=f"{RRD_HELP}; {failures}")
-
-
-def rrd_resume_note(out, command: str, rrd: str) -> str | None:
-    """A line for stderr when `out` already holds `command` shards recorded with another --rrd: a resume
-    works (the MCAP holds every problem whatever the choice; each shard's metadata says its own), but the
-    folder's .rrd files then follow more than one rule."""
-    from fmlog.record.read import command_metadata
-
-    if not Path(out).exists():
-        return None
-    old = sorted({str(meta.get("rrd", "all")) for _, meta in command_metadata(out, command)} - {rrd})
-    if not old:
-        return None
-    return (f"note: {out} holds shards recorded with --rrd {', '.join(old)}; the shards of this run use --rrd {rrd} "
-            "(the MCAP holds every problem either way)")
-
-
-def add_backend_arguments(p) -> None:
-    """--backend local|ray and --address (shared by generate and eval)."""
-    p.add_argument("--backend", default="local", choices=("local", "ray"),
-                   help="local worker processes (default) or Ray actors")
-    p.add_argument("--address", default=None,
-                   help="Ray cluster to join (host:6379, ray://host:10001 or auto); default: a local Ray instance "
-                        "of --workers CPUs")
-
-
 def run(args) -> int:
-    from fmlog.batch.generate import DATASET_FILE, generate
+    from fmlog.batch.generate import generate_folder
     from fmlog.batch.presets import generate_preset
-    from fmlog.plan.run_dir import write_json
-
     from fmlog.cli import preflight as pf
-    from fmlog.plan.run_dir import check_out_dir
+    from fmlog.cli.out_paths import check_out_dir
 
     envs = parse_envs(args.env)
     preset = generate_preset(args.preset)
@@ -101,31 +69,10 @@ def run(args) -> int:
     pf.check_int(args.workers, "--workers", 1, pf.MAX_WORKERS)
     pf.check_seed(args.seed)
     out = check_out_dir(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     meta = {"command": "generate", "preset": dataclasses.asdict(preset), "envs": envs, "base_seed": args.seed}
-    info = out / DATASET_FILE
-    if info.exists():
-        old = json.loads(info.read_text())
-        if old.get("preset", {}).get("name") != preset.name:
-            raise ConfigError(f"{info}: this folder holds preset {old.get('preset', {}).get('name')!r}, "
-                              f"not {preset.name!r}; use another --out or the same preset")
-        if old.get("preset", {}).get("goal_kind", "joint") != preset.goal_kind:
-            raise ConfigError(f"{info}: this folder holds {old['preset'].get('goal_kind', 'joint')} goals, "
-                              f"not {preset.goal_kind}; use another --out or the same --goal-kind")
-    write_json(info, meta)
-    if args.address is not None and args.backend != "ray":
-        raise ConfigError(f"--address {args.address!r} needs --backend ray")
-    note = rrd_resume_note(out, "generate", args.rrd)
-    if note:
-        print(note, file=sys.stderr)
-    report = generate(envs, preset, out, base_seed=args.seed, workers=args.workers,
-                      progress=not args.no_progress, metadata=meta, backend=args.backend, address=args.address,
-                      rrd=args.rrd)
-    summary = report.summary()
-    if summary["kept"]:
-        from fmlog.batch.dataset import content_hash, load_dataset
-
-        summary["content_hash"] = content_hash(load_dataset(out))  # what training and evaluation record
+    summary = generate_folder(envs, preset, out, base_seed=args.seed, workers=args.workers,
+                              progress=not args.no_progress, metadata=meta, backend=args.backend,
+                              address=args.address, rrd=args.rrd, notify=lambda line: print(line, file=sys.stderr))
     json.dump(summary, sys.stdout, indent=2)
     print()
     return 0

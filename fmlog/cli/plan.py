@@ -54,7 +54,7 @@ def run(args) -> int:
     from fmlog.plan.plan_run import plan_to_dir
     from fmlog.scene import load_problem
     from fmlog.cli import preflight as pf
-    from fmlog.plan.run_dir import check_run_out
+    from fmlog.cli.out_paths import check_run_out
     from fmlog.scene.io import tool_pose_from_text
 
     config = PlanConfig(init=args.init, num_seeds=args.seeds, iterations=args.iters, camera=args.camera,

@@ -1,9 +1,9 @@
 """Validate before you write: the checks every command makes on its inputs before it creates or
 touches any output (names, devices, checkpoints, sizes, seeds; output paths are checked by
-`fmlog.plan.run_dir`). Each raises `ConfigError` (or the stage's own error) naming the flag,
+`fmlog.cli.out_paths`). Each raises `ConfigError` (or the stage's own error) naming the flag,
 the bad value and what is allowed, which the CLI prints as one line with exit code 2.
 
-The limits below bound what one command may allocate; they are far above every preset.
+The limits (`fmlog.plan.limits`, re-exported here) bound what one command may allocate.
 """
 
 from __future__ import annotations
@@ -12,12 +12,8 @@ from pathlib import Path
 
 from fmlog.errors import CheckpointError, ConfigError
 
-MAX_SEED = 2**32 - 1  # numpy SeedSequence / torch generators take any; recorded as JSON ints
-MAX_SEEDS = 1_024  # seeds per problem (the paper uses 10; one seed is 128 x 6 waypoints)
-MAX_ITERATIONS = 10_000  # optimizer iterations (the paper's largest budget is 100)
-MAX_WORKERS = 64
-MAX_PROBLEMS_PER_ENV = 100_000  # the paper's dataset has ~630 per env
-MAX_EPOCHS = 100_000
+from fmlog.plan.limits import (MAX_EPOCHS, MAX_ITERATIONS, MAX_PROBLEMS_PER_ENV, MAX_SEED,  # noqa: F401
+                               MAX_SEEDS, MAX_WORKERS)
 
 
 def check_int(value, flag: str, lo: int, hi: int) -> int:
@@ -32,21 +28,10 @@ def check_seed(value, flag: str = "--seed") -> int:
 
 
 def check_device(device: str, flag: str = "--device") -> str:
-    """cpu, cuda, cuda:N (that device must exist here) or auto."""
-    import torch
+    """cpu, cuda, cuda:N (that device must exist here) or auto (`fmlog.device`, the one device rule)."""
+    from fmlog.device import check_device as check
 
-    if device == "auto" or device == "cpu":
-        return device
-    if not isinstance(device, str) or not (device == "cuda" or device.startswith("cuda:")):
-        raise ConfigError(f"{flag} {device!r}: allowed cpu, cuda, cuda:N or auto")
-    index = device.partition(":")[2]
-    if index and not index.isdigit():
-        raise ConfigError(f"{flag} {device!r}: the device index must be a number (cuda:0)")
-    if not torch.cuda.is_available():
-        raise ConfigError(f"{flag} {device}: no CUDA device is available on this machine; use cpu or auto")
-    if index and int(index) >= torch.cuda.device_count():
-        raise ConfigError(f"{flag} {device}: this machine has {torch.cuda.device_count()} CUDA device(s)")
-    return device
+    return check(device, flag)
 
 
 def check_checkpoint_dir(path, flag: str = "--checkpoints") -> str | None:

@@ -22,7 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from fmlog.cli.preflight import check_seed
-    from fmlog.plan.run_dir import check_out_file
+    from fmlog.cli.out_paths import check_out_file
 
     check_seed(args.seed)
     if not args.out.parent.is_dir():

@@ -25,7 +25,7 @@ def run(args) -> int:
     eval_dir = Path(args.eval_dir)
     if not eval_dir.exists():
         raise RecordingError(f"{eval_dir}: no such folder; run `fmlog eval ... --out {eval_dir}` first")
-    from fmlog.plan.run_dir import check_out_dir
+    from fmlog.cli.out_paths import check_out_dir
 
     if not eval_dir.is_dir():
         raise RecordingError(f"{eval_dir}: is a file; give the folder written by `fmlog eval --out`")

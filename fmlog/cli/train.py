@@ -13,10 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import shutil
 import sys
-import time
-from pathlib import Path
 
 
 def add_arguments(p) -> None:
@@ -59,17 +56,15 @@ def add_arguments(p) -> None:
 
 def run(args) -> int:
     from fmlog.errors import ConfigError
-    from fmlog.batch.dataset import content_hash, dataset_info, load_dataset
-    from fmlog.record import Recorder
-    from fmlog.revision import git_revision
-    from fmlog.seed.train import TRAIN_PRESETS, train
+    from fmlog.batch.train import train_folder
+    from fmlog.seed.train import TRAIN_PRESETS
 
     if args.preset not in TRAIN_PRESETS:
         raise ConfigError(f"--preset {args.preset!r}: allowed {sorted(TRAIN_PRESETS)}")
     if args.ship_to is not None and not args.ship:
         raise ConfigError(f"--ship-to {args.ship_to}: needs --ship")
     from fmlog.cli import preflight as pf
-    from fmlog.plan.run_dir import check_out_dir
+    from fmlog.cli.out_paths import check_out_dir
 
     if args.epochs is not None:
         pf.check_int(args.epochs, "--epochs", 1, pf.MAX_EPOCHS)
@@ -95,80 +90,11 @@ def run(args) -> int:
     if args.num_layers:
         changes["num_layers"] = args.num_layers
     config = dataclasses.replace(TRAIN_PRESETS[args.preset], **changes)
-    ds = load_dataset(args.data)
-    train_set = ds.training_set("train")
-    val_sets = {s: ds.training_set(k) for s, k in (("seen", "val"), ("unseen", "unseen")) if (ds.split == k).any()}
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    provenance = {"command": "fmlog " + " ".join(sys.argv[1:]) if sys.argv and "fmlog" in sys.argv[0] else
-                  f"fmlog train --data {args.data} --model {args.model} --preset {args.preset} --seed {args.seed} "
-                  f"--out {args.out}", "dataset": str(args.data), "dataset_hash": content_hash(ds),
-                  "dataset_info": dataset_info(args.data),
-                  "dataset_problems": {k: int((ds.split == k).sum()) for k in sorted(set(ds.split))},
-                  "model": args.model, "train_config": config.to_dict(), "seed": args.seed, "git_revision": git_revision()}
-    meta = {"command": "train", **provenance}
-    t0 = time.perf_counter()
-    with Recorder(out, name=f"train-{args.model}-{time.strftime('%Y%m%dT%H%M%S')}", metadata=meta) as rec:
-        def on_epoch(epoch: int, metrics: dict) -> None:
-            with rec.stage("epoch"):
-                rec.metrics("train", {"model": args.model, **metrics})
-
-        result = train(args.model, train_set, val_sets, config, out, on_epoch=on_epoch,
-                       provenance={k: provenance[k] for k in ("command", "dataset", "dataset_hash", "git_revision")})
-    provenance["this_run_wall_s"] = time.perf_counter() - t0
-    provenance["train_time_s"] = sum(h.get("epoch_time_s", 0.0) for h in result.history)  # all epochs, resumed ones too
-    provenance["epochs_trained"] = len(result.history)
-    provenance["final"] = result.history[-1] if result.history else {}
-    (out / "PROVENANCE.json").write_text(json.dumps(provenance, indent=2) + "\n")
-    if args.ship:
-        gate = _ship_gate(out, args.model, val_sets)
-        if gate is not None:
-            provenance["cloud_sensitivity"] = gate
-        _ship(out, args.model, provenance, args.ship_to)
-    json.dump({"model": args.model, "epochs": len(result.history), "time_s": round(result.time_s, 1),
-               "final": provenance["final"], "out": str(out)}, sys.stdout, indent=2)
+    command = ("fmlog " + " ".join(sys.argv[1:]) if sys.argv and "fmlog" in sys.argv[0] else
+               f"fmlog train --data {args.data} --model {args.model} --preset {args.preset} --seed {args.seed} "
+               f"--out {args.out}")
+    result = train_folder(args.data, args.model, config, args.out, command=command, ship=args.ship,
+                          ship_to=args.ship_to, notify=lambda line: print(line, file=sys.stderr))
+    json.dump(result, sys.stdout, indent=2)
     print()
     return 0
-
-
-def _ship_gate(out: Path, kind: str, val_sets: dict) -> dict | None:
-    """FM: the best checkpoint's cloud-swap / noise-redraw ratio on the validation problems, printed
-    on stderr; CheckpointError (nothing shipped) below the gate. None for the Transformer (no noise)."""
-    from fmlog.seed import make_initializer
-    from fmlog.seed.sensitivity import SHIP_MIN_SWAP_NOISE_RATIO, cases_from_training_set, ship_gate
-    from fmlog.seed.train import BEST_DIR
-
-    if kind != "fm":
-        return None
-    cases = [c for vs in val_sets.values() for c in cases_from_training_set(vs, per_env=6)]
-    sens = ship_gate(make_initializer("fm-2", out / BEST_DIR), cases)
-    print(f"ship gate: fm-2 cloud-swap / noise-redraw ratio {sens.swap_noise_ratio:.3f} on {len(cases)} validation "
-          f"problems (>= {SHIP_MIN_SWAP_NOISE_RATIO} ships)", file=sys.stderr)
-    return sens.summary()
-
-
-def _ship(out: Path, kind: str, provenance: dict, root=None) -> Path:
-    """Float16 weights + metadata (no optimizer state) of the best-validation epoch into
-    ROOT/<kind>/ (default: fmlog/seed/checkpoints/<kind>/), with PROVENANCE.json."""
-    from fmlog.errors import CheckpointError
-    from fmlog.seed.checkpoint import PROVENANCE_FILE, load_checkpoint, save_checkpoint
-    from fmlog.seed.interface import CHECKPOINT_ROOT
-    from fmlog.seed.train import BEST_DIR, SELECTION_RULE
-
-    best = out / BEST_DIR
-    if not (best / "checkpoint.json").exists():
-        raise CheckpointError(f"{best}: no best-validation checkpoint to ship (the run has no seen validation "
-                              f"split?); ship only what the selection rule '{SELECTION_RULE}' picked")
-    ck = load_checkpoint(best, expect_kind=kind)
-    provenance = {**provenance, "shipped_epoch": int(ck.meta["epoch"]), "selection": SELECTION_RULE,
-                  "shipped_from": str(best)}
-    dest = (CHECKPOINT_ROOT if root is None else Path(root)) / kind
-    if dest.exists():
-        shutil.rmtree(dest)
-    save_checkpoint(dest, ck.model, ck.normalizer, train_config=ck.meta["train_config"], epoch=int(ck.meta["epoch"]),
-                    history=ck.meta["history"], optimizer=None, weights_dtype="float16",
-                    target_normalizer=ck.target_normalizer,
-                    provenance={k: provenance[k] for k in ("command", "dataset", "dataset_hash", "git_revision",
-                                                           "shipped_epoch", "selection")})
-    (dest / PROVENANCE_FILE).write_text(json.dumps(provenance, indent=2) + "\n")
-    return dest

@@ -15,7 +15,8 @@ import torch
 
 from fmlog.errors import ConfigError
 from fmlog.field.analytic_grad import AnalyticField
-from fmlog.scene.types import OBSTACLE_KINDS, UNIT_QUATERNION_TOL, Obstacle, is_unit_quaternion
+from fmlog.rotations import UNIT_QUATERNION_TOL, is_unit_quaternion
+from fmlog.scene.types import OBSTACLE_KINDS, Obstacle
 
 _TINY = 1e-30  # keeps sqrt differentiable at 0 without moving any distance measurably
 

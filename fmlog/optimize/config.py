@@ -95,18 +95,16 @@ class OptimizeConfig:
             raise ConfigError(f"OptimizeConfig.limit_margin must be in [0, 1), got {self.limit_margin}")
         if self.dtype not in ("float32", "float64"):
             raise ConfigError(f"OptimizeConfig.dtype must be 'float32' or 'float64', got {self.dtype!r}")
-        if not (self.device in ("cpu", "auto") or self.device.startswith("cuda")):
+        if not (isinstance(self.device, str) and (self.device in ("cpu", "auto") or self.device.startswith("cuda"))):
             raise ConfigError(f"OptimizeConfig.device must be 'cpu', 'cuda[:N]' or 'auto', got {self.device!r}")
         if any((not isinstance(i, int)) or i < 0 for i in self.snapshot_iterations):
             raise ConfigError(f"OptimizeConfig.snapshot_iterations must be non-negative ints, got {self.snapshot_iterations}")
 
     def torch_device(self) -> torch.device:
-        """The resolved device ("auto" -> cuda when available, else cpu)."""
-        if self.device == "auto":
-            return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-        if self.device.startswith("cuda") and not torch.cuda.is_available():
-            raise ConfigError(f"OptimizeConfig.device is {self.device!r} but no CUDA device is available")
-        return torch.device(self.device)
+        """The resolved device ("auto" -> cuda when available, else cpu; `fmlog.device`)."""
+        from fmlog.device import resolve_device
+
+        return resolve_device(self.device, "OptimizeConfig.device")
 
     def torch_dtype(self) -> torch.dtype:
         return torch.float32 if self.dtype == "float32" else torch.float64

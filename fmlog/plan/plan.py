@@ -18,7 +18,7 @@ from fmlog.check import CheckConfig, check
 from fmlog.errors import ConfigError, PlanningError
 from fmlog.optimize import OptimizeConfig, optimize
 from fmlog.optimize.result import concat_results
-from fmlog.cli.preflight import MAX_ITERATIONS, MAX_SEED, MAX_SEEDS
+from fmlog.plan.limits import MAX_ITERATIONS, MAX_SEED, MAX_SEEDS
 from fmlog.plan.rng import StageSeeds
 from fmlog.plan.rows import CheckRow, PlanRow
 from fmlog.reconstruct import ObservedView, ReconstructConfig, reconstruct

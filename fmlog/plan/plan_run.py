@@ -13,8 +13,8 @@ from fmlog.configs import to_dict
 from fmlog.plan.plan import PlanConfig, perceive, seed_and_optimize
 from fmlog.plan.pose_goal import plan_goals, reached_sampler_pick
 from fmlog.plan.rng import StageSeeds
-from fmlog.plan.run_dir import (CONFIG_FILE, MESH_FILE, PROBLEM_FILE, RECORDING_NAME, check_run_out, staged_run_dir,
-                                   write_json)
+from fmlog.plan.run_dir import (CONFIG_FILE, MESH_FILE, PROBLEM_FILE, RECORDING_NAME, check_replaceable,
+                             staged_run_dir, write_json)
 from fmlog.scene.types import Problem
 
 
@@ -32,7 +32,7 @@ def plan_to_dir(problem: Problem, config: PlanConfig, out: Path, record: bool = 
     from fmlog.record import NullRecorder, Recorder
     from fmlog.scene import save_problem
 
-    out = check_run_out(out)  # never replaces a folder that is not a run folder
+    out = check_replaceable(out)  # never replaces a folder that is not a run folder
     seeds = StageSeeds.derive(config.run_seed)
     meta = {"command": "plan", "config": to_dict(config), "seeds": seeds.as_dict(), "problem_id": problem.problem_id}
     with staged_run_dir(out) as stage:  # the old run (if any) stays until this one has finished

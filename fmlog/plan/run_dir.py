@@ -1,6 +1,6 @@
-"""Layout of a planning run folder (problem.json, config.json, run.mcap, run.rrd,
-mesh.ply) and the checks
-every command makes on its output path before it writes anything.
+"""Layout of a planning run folder (problem.json, config.json, run.mcap, run.rrd, mesh.ply) and
+which folders a run may replace (`check_replaceable`; the commands' checks of their output paths
+are `fmlog.cli.out_paths`).
 
 A plan writes its new run beside the folder it will replace (`.<name>.partial/`) and swaps it in
 only when the run has finished (`staged_run_dir`): a typo, a bad device, a crash or a kill leaves
@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import os
 import shutil
 import uuid
 from pathlib import Path
@@ -47,48 +46,6 @@ def recording_path(run_dir: Path, suffix: str = ".mcap") -> Path:
     return chosen[0]
 
 
-def _nearest_existing(path: Path) -> Path:
-    p = path.absolute()
-    while not p.exists() and p != p.parent:
-        p = p.parent
-    return p
-
-
-def _probe_writable(folder: Path, flag: str, shown: Path) -> None:
-    probe = folder / f".fmlog-write-probe-{os.getpid()}-{uuid.uuid4().hex[:6]}"
-    try:
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as err:
-        raise ConfigError(f"{flag} {shown}: cannot write in {folder} ({err.strerror or err})") from None
-
-
-def check_out_dir(path, flag: str = "--out") -> Path:
-    """An output folder: absent (created later) or a folder; its nearest existing ancestor a writable folder."""
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"{flag} {out}: is a file; give a folder (it is created if missing)")
-    base = _nearest_existing(out)
-    if not base.is_dir():
-        raise ConfigError(f"{flag} {out}: {base} is a file, so no folder can be made under it")
-    _probe_writable(base, flag, out)
-    return out
-
-
-def check_out_file(path, flag: str = "--out", suffixes: tuple[str, ...] = ()) -> Path:
-    """An output file: not a folder, with an allowed suffix; its folder creatable and writable."""
-    out = Path(path)
-    if out.is_dir():
-        raise ConfigError(f"{flag} {out}: is a folder; give a file name")
-    if suffixes and out.suffix not in suffixes:
-        raise ConfigError(f"{flag} {out}: must end in {' or '.join(suffixes)}")
-    base = _nearest_existing(out.parent)
-    if not base.is_dir():
-        raise ConfigError(f"{flag} {out}: {base} is a file, so the output folder cannot be made")
-    _probe_writable(base, flag, out)
-    return out
-
-
 def is_run_dir(path: Path) -> bool:
     """Does `path` look like a folder written by `fmlog plan` (or is it empty)?"""
     known = {PROBLEM_FILE, CONFIG_FILE}
@@ -96,9 +53,11 @@ def is_run_dir(path: Path) -> bool:
     return not entries or any(n in known or n.startswith((RECORDING_NAME, f".{RECORDING_NAME}")) for n in entries)
 
 
-def check_run_out(path, flag: str = "--out") -> Path:
-    """A run folder to (re)place: absent, empty, or an earlier run folder; never any other folder."""
-    out = check_out_dir(path, flag)
+def check_replaceable(out: Path, flag: str = "--out") -> Path:
+    """`out` if a run may be written there: absent, empty, or an earlier run folder; never any other folder."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"{flag} {out}: is a file; give a folder (it is created if missing)")
     if out.is_dir() and not is_run_dir(out):
         raise ConfigError(f"{flag} {out}: exists and is not a run folder (no {PROBLEM_FILE} or {RECORDING_NAME}.*); "
                           f"give a new folder, e.g. {out / 'run1'}")

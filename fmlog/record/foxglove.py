@@ -18,8 +18,7 @@ from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
 from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
-from fmlog.record.geometry import quat_wxyz_from_matrix, quat_wxyz_from_z_to
-from fmlog.scene.types import rotation_from_quat_wxyz
+from fmlog.rotations import quat_wxyz_from_matrix, quat_wxyz_from_z_to, rotation_from_quat_wxyz
 
 BASE_FRAME = "base_link"
 CLASSES = {c.DESCRIPTOR.full_name: c for c in

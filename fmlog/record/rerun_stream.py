@@ -17,7 +17,8 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from fmlog.record import topics as tp
-from fmlog.record.geometry import quat_wxyz_from_z_to, robot_capsules
+from fmlog.record.geometry import robot_capsules
+from fmlog.rotations import quat_wxyz_from_z_to
 from fmlog.robot import load_ur5e
 
 ROBOT_RGBA = (255, 140, 0, 255)

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fmlog.rotations import quat_wxyz_from_yaw
 from fmlog.scene.types import Obstacle
 
 FAMILY_NAMES = {1: "shelves", 2: "tabletop", 3: "dresser", 4: "pillars", 5: "beams", 6: "bins", 7: "wall"}
@@ -71,12 +72,8 @@ class _Frame:
         return Region(self.world(centre), np.asarray(half, float), self.yaw, name, tuple(float(v) for v in world))
 
 
-def _quat_yaw(yaw: float) -> tuple[float, float, float, float]:
-    return (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
-
-
 def _box(name, size, centre, yaw=0.0) -> Obstacle:
-    return Obstacle("box", tuple(float(v) for v in size), tuple(float(v) for v in centre), _quat_yaw(float(yaw)), name)
+    return Obstacle("box", tuple(float(v) for v in size), tuple(float(v) for v in centre), quat_wxyz_from_yaw(float(yaw)), name)
 
 
 def table() -> Obstacle:

@@ -54,10 +54,9 @@ from fmlog.scene.types import (
     CollisionPredicate,
     Obstacle,
     Problem,
-    UNIT_QUATERNION_TOL,
     ToolPose,
-    is_unit_quaternion,
 )
+from fmlog.rotations import UNIT_QUATERNION_TOL, is_unit_quaternion
 
 _FIELDS = ("format_version", "env", "seed", "start_rad", "goal_rad", "goal_pose", "obstacles")
 _OPTIONAL = ("goal_rad", "goal_pose")  # at least one of the two

@@ -16,16 +16,9 @@ import numpy as np
 import torch
 
 from fmlog.robot.ik import IkConfig, solve_ik
+from fmlog.rotations import quat_mul
 from fmlog.scene.families import Region
 from fmlog.scene.types import CollisionPredicate, ToolPose
-
-
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of wxyz quaternions (4,) x (4,)."""
-    w1, x1, y1, z1 = a
-    w2, x2, y2, z2 = b
-    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
 
 
 def approach_quat_wxyz(approach, roll_rad: float) -> np.ndarray:
@@ -40,7 +33,7 @@ def approach_quat_wxyz(approach, roll_rad: float) -> np.ndarray:
         angle = math.atan2(s, a[2])
         align = np.concatenate([[math.cos(angle / 2)], axis / s * math.sin(angle / 2)])
     roll = np.array([math.cos(roll_rad / 2), 0.0, 0.0, math.sin(roll_rad / 2)])
-    q = _quat_mul(align, roll)
+    q = quat_mul(align, roll)
     return q / np.linalg.norm(q)
 
 

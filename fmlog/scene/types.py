@@ -13,6 +13,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from fmlog.rotations import rotation_from_quat_wxyz
+
 FORMAT_VERSION = 1
 OBSTACLE_KINDS = ("box", "cylinder", "sphere")
 NUM_WAYPOINTS = 128  # T: waypoints of every project trajectory, start and goal included
@@ -20,25 +22,6 @@ TRAJECTORY_DT_S = 0.05  # time between waypoints [s]; a trajectory lasts (T - 1)
 ENV_IDS = (1, 2, 3, 4, 5, 6, 7)  # scene families (names: fmlog.scene.families.FAMILY_NAMES)
 UNSEEN_ENVS = (7,)  # held out of training entirely ("unseen"); the others are "seen"
 SEEN_ENVS = tuple(e for e in ENV_IDS if e not in UNSEEN_ENVS)
-
-
-UNIT_QUATERNION_TOL = 1e-6  # allowed | |q| - 1 | of a quat_wxyz (problem files and collision fields alike)
-
-
-def is_unit_quaternion(q_wxyz) -> bool:
-    """|q| within UNIT_QUATERNION_TOL of 1 (and finite)."""
-    n = float(np.linalg.norm(np.asarray(q_wxyz, dtype=np.float64)))
-    return bool(np.isfinite(n) and abs(n - 1.0) <= UNIT_QUATERNION_TOL)
-
-
-def rotation_from_quat_wxyz(q_wxyz) -> np.ndarray:
-    """Unit quaternion wxyz (4,) -> rotation matrix R (3, 3) (the one conversion of the project)."""
-    w, x, y, z = np.asarray(q_wxyz, dtype=np.float64)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,8 @@ from __future__ import annotations
 from fmlog.lazy import lazy_exports
 
 _EXPORTS = {
-    **{n: "fmlog.seed.interface" for n in ("CHECKPOINT_ROOT", "Initializer", "SeedCondition", "SeedResult",
-                                           "make_initializer")},
+    **{n: "fmlog.seed.interface" for n in ("Initializer", "SeedCondition", "SeedResult")},
+    **{n: "fmlog.seed.factory" for n in ("CHECKPOINT_ROOT", "checkpoint_folder", "make_initializer")},
     **{n: "fmlog.seed.registry" for n in ("INITIALIZERS", "INITIALIZER_NAMES", "InitializerSpec", "initializer_spec")},
 }
 __all__ = sorted(_EXPORTS)

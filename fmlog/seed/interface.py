@@ -1,24 +1,19 @@
-"""The initializer contract: `SeedCondition` in, `SeedResult` out, `make_initializer(name)` to get one.
+"""The initializer contract: `SeedCondition` in, `SeedResult` out (`fmlog.seed.factory.make_initializer(name)` builds one).
 
 Sits between perception (a labelled cloud in the robot base frame, start and goal) and the
 batched optimizer, which takes the seeds (S, T, D) [rad]. The names and how each is built are in
 `fmlog.seed.registry` (`linear`, `linear-batch`, `transformer`, `transformer-batch`, `fm-K`).
-Learned ones read their checkpoint folder (default: inside this package).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 import torch
 
-from fmlog.errors import ConfigError, PlanningError
-
-CHECKPOINT_ROOT = Path(__file__).parent / "checkpoints"
-
+from fmlog.errors import PlanningError
 
 def _as_tensor(name: str, value, shape_tail: tuple[int, ...], ndim: int) -> torch.Tensor:
     if not isinstance(value, (np.ndarray, torch.Tensor)):
@@ -88,34 +83,3 @@ def check_num_seeds(num_seeds) -> int:
     if not isinstance(num_seeds, (int, np.integer)) or isinstance(num_seeds, bool) or num_seeds < 1:
         raise PlanningError(f"num_seeds={num_seeds!r}; must be an int >= 1")
     return int(num_seeds)
-
-
-def resolve_device(device: str) -> torch.device:
-    """'auto' -> cuda if available else cpu; anything else must be a valid torch device string."""
-    if device == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    try:
-        return torch.device(device)
-    except (RuntimeError, TypeError) as err:
-        raise ConfigError(f"device={device!r} is not a torch device; use 'cpu', 'cuda', 'cuda:N' or 'auto'") from err
-
-
-def checkpoint_folder(kind: str, checkpoint_dir: str | Path | None) -> Path:
-    """Accept either the checkpoint folder itself or a root holding `fm/` and `transformer/`."""
-    root = CHECKPOINT_ROOT if checkpoint_dir is None else Path(checkpoint_dir)
-    return root if (root / "checkpoint.json").is_file() else root / kind
-
-
-def make_initializer(name: str, checkpoint_dir: str | Path | None = None, device: str = "cpu") -> Initializer:
-    """The initializer called `name`; ConfigError listing valid names, CheckpointError if weights are missing."""
-    from fmlog.seed.checkpoint import load_checkpoint
-    from fmlog.seed.initializers import LearnedInitializer, LinearInitializer
-    from fmlog.seed.registry import initializer_spec
-
-    spec = initializer_spec(name)
-    dev = resolve_device(device)
-    if spec.checkpoint is None:
-        return LinearInitializer(spec.name, replicate=spec.replicate)
-    ckpt = load_checkpoint(checkpoint_folder(spec.checkpoint, checkpoint_dir), expect_kind=spec.checkpoint, device=str(dev))
-    return LearnedInitializer(spec.name, ckpt.model, ckpt.normalizer, num_steps=spec.num_steps, replicate=spec.replicate,
-                              codec=ckpt.codec, guidance=spec.guidance)

@@ -270,7 +270,7 @@ def train(model_kind: str, train_set: TrainingSet, val_sets: dict[str, TrainingS
 
     provenance: stored in every checkpoint written (dataset path and content hash, command).
     """
-    from fmlog.seed.interface import resolve_device
+    from fmlog.device import resolve_device
 
     if model_kind not in LOSSES:
         raise ConfigError(f"model_kind={model_kind!r}; valid: {sorted(LOSSES)}")

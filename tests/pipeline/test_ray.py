@@ -14,10 +14,47 @@ from test_reproducible import _assert_same, _by_problem
 pytest.importorskip("ray", reason="the Ray extra (pip install -e '.[ray]') is not installed")
 
 
-def test_generate_on_ray_equals_the_local_pool(smoke_dataset, tmp_path):
-    out = tmp_path / "ray"
+@pytest.fixture(scope="module")
+def ray_dataset(tmp_path_factory):
+    """The smoke dataset's command, generated on a local Ray instance by 2 actors."""
+    out = tmp_path_factory.mktemp("ray") / "ray"
     fmlog("generate", "--env", "1,7", "--preset", "smoke", "--problems", "2", "--workers", "2", "--backend", "ray",
           "--out", out, "--no-progress")
+    return out
+
+
+def _rerun_recordings(folder) -> list[dict]:
+    """Per Rerun recording of the folder's .rrd shards (Rerun's own reader): {problem_id: its number on
+    the `problem` timeline}, in the order of their recordings' first shard names."""
+    from rerun.chunk import RrdReader
+
+    from fmlog.record import topics as tp
+
+    recordings: dict[str, dict] = {}
+    for path in sorted(folder.glob("*.rrd")):
+        reader = RrdReader(path)
+        (store,) = reader.recordings()
+        assert store.recording_id == path.stem.rsplit("-w", 1)[0]  # every shard of a round: one recording
+        numbers = recordings.setdefault(store.recording_id, {})
+        for chunk in reader.stream(store=store):
+            if str(chunk.entity_path) != tp.SCENE_PROBLEM:
+                continue
+            for row in chunk.to_record_batch().select(["problem", "TextDocument:text"]).to_pylist():
+                for pid in row["TextDocument:text"] or []:
+                    assert pid not in numbers
+                    numbers[pid] = row["problem"]
+    return [recordings[k] for k in sorted(recordings)]
+
+
+def test_ray_shards_open_as_one_recording_numbered_like_a_local_run(smoke_dataset, ray_dataset):
+    local, ray = _rerun_recordings(smoke_dataset), _rerun_recordings(ray_dataset)
+    assert local and ray == local, f"local\n{local}\nray\n{ray}"
+    for numbers in ray:  # the problems of a round are numbered 1..n on its one timeline, none twice
+        assert sorted(numbers.values()) == list(range(1, len(numbers) + 1))
+
+
+def test_generate_on_ray_equals_the_local_pool(smoke_dataset, ray_dataset):
+    out = ray_dataset
     _assert_same(_by_problem(smoke_dataset), _by_problem(out))
     names = [p.name for p in mcap_paths(out)]  # one shard per worker and round, named like the local pool's
     assert names and all(n.startswith("shard-") and n[-8:] in ("-w0.mcap", "-w1.mcap") for n in names)

@@ -3,7 +3,7 @@
 import pytest
 
 from fmlog.errors import RecordingError
-from fmlog.batch import shards as sh
+from fmlog.batch import worker as sh
 from fmlog.record import mcap_stream
 from fmlog.record.read import mcap_paths, read_metrics
 

@@ -9,7 +9,8 @@ from fmlog.check import configs_in_collision
 from fmlog.errors import ProblemError
 from fmlog.robot import load_ur5e
 from fmlog.scene import load_problem, problem_to_dict, sample_problem, save_problem
-from fmlog.scene.types import ToolPose, is_unit_quaternion
+from fmlog.rotations import is_unit_quaternion
+from fmlog.scene.types import ToolPose
 
 POSE = {"position_m": [0.4, 0.1, 0.3], "quat_wxyz": [0.0, 1.0, 0.0, 0.0]}
 

@@ -9,7 +9,7 @@ from fmlog.robot import load_ur5e
 from fmlog.robot.ik import IkConfig
 from fmlog.scene.families import build_scene
 from fmlog.scene.pose_goals import approach_quat_wxyz, sample_pose_goal
-from fmlog.scene.types import rotation_from_quat_wxyz
+from fmlog.rotations import rotation_from_quat_wxyz
 
 
 def test_approach_quaternion_points_tool_z_along_the_approach():

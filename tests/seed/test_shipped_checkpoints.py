@@ -20,7 +20,8 @@ import torch
 from fmlog.seed import make_initializer
 from fmlog.seed.checkpoint import build_network, checkpoint_provenance, load_checkpoint
 from fmlog.seed.initializers import LearnedInitializer, linear_trajectory
-from fmlog.seed.interface import CHECKPOINT_ROOT, SeedCondition
+from fmlog.seed.factory import CHECKPOINT_ROOT
+from fmlog.seed.interface import SeedCondition
 
 FIXTURE = Path(__file__).parent / "data" / "shipped_fixture.npz"
 

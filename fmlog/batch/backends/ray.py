@@ -16,6 +16,7 @@ from __future__ import annotations
 import os
 from typing import Callable
 
+from fmlog.batch.worker import ShardWorker, deal
 from fmlog.errors import ConfigError, FmlogError
 
 
@@ -26,29 +27,6 @@ def _import_ray():
         raise ConfigError(f"--backend ray: Ray is not installed ({err}); install the extra: "
                           "pip install -e '.[ray]'") from None
     return ray
-
-
-class _ShardWorker:
-    """One worker: its own recorder shard, its setup state, items one at a time."""
-
-    def __init__(self, work, setup, out_dir: str, shard: str, metadata: dict, rrd: str = "all"):
-        import torch
-
-        from fmlog.record import Recorder
-
-        torch.set_num_threads(1)
-        self.work = work
-        self.state = setup() if setup is not None else None
-        from fmlog.batch.shards import ShardFiles, part_name
-
-        self.files = ShardFiles(lambda part: Recorder(out_dir, name=part_name(shard, part), metadata=metadata, rrd=rrd))
-
-    def process(self, item) -> dict:
-        return self.work(item, self.files.next(), self.state)
-
-    def close(self) -> bool:
-        self.files.close()
-        return True
 
 
 def _init(ray, workers: int, address: str | None) -> bool:
@@ -74,24 +52,24 @@ def run_ray(items: list, work: Callable, out_dir, shards: list[str], metadata: d
     ray = _import_ray()
     started = _init(ray, len(shards), address)
     try:
-        actor_cls = ray.remote(num_cpus=1, max_restarts=0)(_ShardWorker)
-        actors = [actor_cls.remote(work, setup, str(out_dir), shard, metadata, rrd) for shard in shards]
-        todo = list(reversed(items))
+        actor_cls = ray.remote(num_cpus=1, max_restarts=0)(ShardWorker)
+        actors = [actor_cls.remote(work, setup, str(out_dir), shards, k, metadata, rrd) for k in range(len(shards))]
+        todo = [list(reversed(share)) for share in deal(items, len(shards))]  # actor k: items k, k+n, ... in order
         pending = {}
-        for a in actors:
-            if todo:
-                pending[a.process.remote(todo.pop())] = a
+        for k, a in enumerate(actors):
+            if todo[k]:
+                pending[a.process.remote(todo[k].pop())] = k
         summaries = []
         while pending:
             done, _ = ray.wait(list(pending), num_returns=1)
-            actor = pending.pop(done[0])
+            k = pending.pop(done[0])
             try:
                 summaries.append(ray.get(done[0]))
             except ray.exceptions.RayError as err:
                 raise FmlogError(f"ray worker failed: {err}; run the same command again to resume") from None
             bar.update(1)
-            if todo:
-                pending[actor.process.remote(todo.pop())] = actor
+            if todo[k]:
+                pending[actors[k].process.remote(todo[k].pop())] = k
         ray.get([a.close.remote() for a in actors])
         return summaries
     finally:
