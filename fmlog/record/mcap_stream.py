@@ -1,7 +1,11 @@
 """The MCAP half of a recording: protobuf messages in small (64 KiB) chunks, one file per run.
 
-Written by `Recorder`; read by `fmlog.record.read`. Each (topic, problem_id) gets its own channel
-whose metadata names the run and problem, so a reader can filter on the summary without decoding.
+Written by `Recorder`; read by `fmlog.record.read`. One channel per topic (its metadata names the
+run). A problem is a time window of the file: when the problem of the messages changes, a
+`/problem` message opens its window (problem_id) or closes it ("" ); on close the metadata record
+`fmlog.problems` lists every window ([problem_id, first log time, last log time] [ns]), so a reader
+finds a problem's messages with a time-range query on the summary's index, and a file cut before
+its summary still says which message is whose through the `/problem` messages in its chunks.
 The file is written as `.<name>.mcap.part` and renamed on close: a `.part` file is an unfinished
 (or killed) run whose complete chunks `fmlog recordings salvage` recovers.
 """
@@ -16,9 +20,9 @@ from mcap_protobuf.schema import build_file_descriptor_set
 
 from fmlog.record import foxglove as fx
 from fmlog.record import schema as own
+from fmlog.record import topics as tp
 
 CHUNK_SIZE = 64 * 1024
-MAX_CHANNELS = 65535  # MCAP channel ids are uint16
 PROFILE = "fmlog"
 _COMPRESSION = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4, "none": CompressionType.NONE}
 
@@ -38,6 +42,8 @@ class McapStream:
         self._channels: dict[tuple[str, str], int] = {}
         self._seq = 0
         self.num_messages = 0
+        self._problem = ""  # the problem whose window is open ("" = none)
+        self.windows: list[list] = []  # [problem_id, first log_time, last log_time] [ns], in file order
 
     def metadata(self, name: str, values: dict[str, str]) -> None:
         self._writer.add_metadata(name, values)
@@ -51,25 +57,33 @@ class McapStream:
             self._schemas[name] = self._writer.register_schema(name=name, encoding="protobuf", data=data)
         return self._schemas[name]
 
-    def _channel_id(self, topic: str, schema_name: str, problem_id: str) -> int:
-        key = (topic, problem_id)
+    def _channel_id(self, topic: str, schema_name: str) -> int:
+        key = (topic, schema_name)
         if key not in self._channels:
-            if len(self._channels) >= MAX_CHANNELS:
-                from fmlog.errors import RecordingError
-
-                raise RecordingError(f"{self.path}: an MCAP file holds at most {MAX_CHANNELS} channels (16-bit ids) "
-                                     f"and this one has one per (topic, problem); record fewer problems per file "
-                                     f"(fmlog's shards start a new file every 1,000 problems)")
             self._channels[key] = self._writer.register_channel(
                 topic=topic, message_encoding="protobuf", schema_id=self._schema_id(schema_name),
-                metadata={"run": self.run, "problem_id": problem_id})
+                metadata={"run": self.run})
         return self._channels[key]
 
-    def write(self, topic: str, schema_name: str, data: bytes, t_ns: int, problem_id: str = "") -> None:
-        ch = self._channel_id(topic, schema_name, problem_id)
-        self._writer.add_message(ch, log_time=t_ns, data=data, publish_time=t_ns, sequence=self._seq)
+    def _add(self, topic: str, schema_name: str, data: bytes, t_ns: int) -> None:
+        self._writer.add_message(self._channel_id(topic, schema_name), log_time=t_ns, data=data, publish_time=t_ns,
+                                 sequence=self._seq)
         self._seq += 1
         self.num_messages += 1
+
+    def _enter(self, problem_id: str, t_ns: int) -> None:
+        """The messages from t_ns on belong to `problem_id` ("" = to no problem): one `/problem` message."""
+        self._problem = problem_id
+        if problem_id:
+            self.windows.append([problem_id, t_ns, t_ns])
+        self._add(tp.PROBLEM, own.METRICS, own.encode_metrics(self.run, problem_id, "problem", {}), t_ns)
+
+    def write(self, topic: str, schema_name: str, data: bytes, t_ns: int, problem_id: str = "") -> None:
+        if problem_id != self._problem:
+            self._enter(problem_id, t_ns)
+        elif problem_id:
+            self.windows[-1][2] = t_ns
+        self._add(topic, schema_name, data, t_ns)
 
     def encode_write(self, topic: str, schema_name: str, encode, args: tuple, t_ns: int, problem_id: str = "") -> None:
         """`write` the bytes of encode(*args) (the recorder hands encoders, not bytes, so that a writer
@@ -79,6 +93,10 @@ class McapStream:
     def close(self, final: bool = True) -> None:
         """Finish (summary + index), fsync, rename `.part` to the final name (final=False: keep the
         `.part` name, for a run that ended without closing its recorder)."""
+        if self.windows:
+            import json
+
+            self._writer.add_metadata(tp.PROBLEMS_METADATA, {"windows": json.dumps(self.windows, separators=(",", ":"))})
         self._writer.finish()
         self._file.flush()
         os.fsync(self._file.fileno())

@@ -72,16 +72,81 @@ def iter_raw(path: Path, topics: Iterable[str] | None = None) -> Iterator[tuple[
                   f"that readers then use in its place.", stacklevel=3)
 
 
-def _to_bundle(path: Path, schema_name: str, channel, message) -> Bundle:
+class ProblemWindows:
+    """Which problem a message of one file belongs to, by its log time: the file's windows
+    ([problem_id, first, last log time] [ns], from its `fmlog.problems` metadata record)."""
+
+    def __init__(self, windows: list):
+        import bisect
+
+        rows = sorted((int(a), int(b), str(pid)) for pid, a, b in windows)
+        self._starts = [a for a, _, _ in rows]
+        self._rows = rows
+        self._bisect = bisect.bisect_right
+
+    def at(self, t_ns: int) -> str:
+        i = self._bisect(self._starts, t_ns) - 1
+        if i >= 0 and t_ns <= self._rows[i][1]:
+            return self._rows[i][2]
+        return ""
+
+    def of(self, problem_id: str) -> list[tuple[int, int]]:
+        """The (first, last) log times [ns] of `problem_id`'s windows."""
+        return [(a, b) for a, b, pid in self._rows if pid == problem_id]
+
+
+def problem_windows(path) -> ProblemWindows | None:
+    """The problem windows the file's summary lists (its `fmlog.problems` metadata record), or None
+    (an older recording, one problem per channel, or a file cut before its end)."""
+    from fmlog.record.mcap_index import metadata
+
+    values = metadata(path).get(tp.PROBLEMS_METADATA)
+    if not values or "windows" not in values:
+        return None
     try:
-        return _decode(path, schema_name, channel, message)
+        return ProblemWindows(json.loads(values["windows"]))
+    except (ValueError, TypeError):
+        return None
+
+
+def iter_owned(path: Path, topics: Iterable[str] | None = None) -> Iterator[tuple[str, object, object, str]]:
+    """`iter_raw` with each message's problem: (schema_name, channel, message, problem_id).
+
+    One channel per topic: the problem is the window holding the message's log time, from the
+    summary's windows, or (a file cut before its summary) from the `/problem` messages before it in
+    file order. Legacy recordings (one channel per topic and problem) name it in the channel's metadata."""
+    windows = problem_windows(path)
+    want = None if topics is None else set(topics)
+    walked = want if (want is None or windows is not None) else want | {tp.PROBLEM}
+    current = ""
+    for schema_name, channel, message in iter_raw(path, walked):
+        if channel.topic == tp.PROBLEM:
+            try:
+                current = own.decode_metrics(message.data)[1]
+            except Exception as err:  # noqa: BLE001 - see _to_bundle
+                raise RecordingError(f"{path}: a {tp.PROBLEM} message does not parse ({type(err).__name__})") from err
+            if want is not None and tp.PROBLEM not in want:
+                continue
+        legacy = channel.metadata.get("problem_id")
+        if legacy is not None:
+            pid = legacy
+        elif windows is not None:
+            pid = windows.at(message.log_time)
+        else:
+            pid = current
+        yield schema_name, channel, message, pid
+
+
+def _to_bundle(path: Path, schema_name: str, channel, message, problem_id: str = "") -> Bundle:
+    try:
+        return _decode(path, schema_name, channel, message, problem_id)
     except RecordingError:
         raise
     except Exception as err:  # noqa: BLE001 - a message that does not parse is a damaged recording
         raise RecordingError(f"{path}: a {channel.topic} message does not parse ({type(err).__name__})") from err
 
 
-def _decode(path: Path, schema_name: str, channel, message) -> Bundle:
+def _decode(path: Path, schema_name: str, channel, message, problem_id: str = "") -> Bundle:
     if schema_name == own.ARRAY_BUNDLE:
         run, pid, attrs, arrays = own.decode_bundle(message.data)
     elif schema_name == own.METRICS:
@@ -91,19 +156,28 @@ def _decode(path: Path, schema_name: str, channel, message) -> Bundle:
         from fmlog.record import foxglove as fx
 
         arrays, attrs = fx.decode(schema_name, message.data)
-        run, pid = channel.metadata.get("run", ""), channel.metadata.get("problem_id", "")
+        run, pid = channel.metadata.get("run", ""), problem_id
     else:
         raise RecordingError(f"{path}: topic {channel.topic} has schema {schema_name!r}, which fmlog cannot decode")
     return Bundle(channel.topic, arrays, attrs, run, pid, message.log_time, str(path))
 
 
+def _payload_names_problem(topic: str) -> bool:
+    """Do `topic`'s messages carry their problem_id in the payload (fmlog's own schemas)?"""
+    return tp.TOPICS.get(topic, ("",))[0].startswith("fmlog.")
+
+
 def iter_bundles(paths, topic: str, problem_id: str | None = None) -> Iterator[Bundle]:
     """Every message of `topic` (in every file) as a Bundle, optionally only one problem's."""
     for path in mcap_paths(paths):
-        for schema_name, channel, message in iter_raw(path, [topic]):
-            if problem_id is not None and channel.metadata.get("problem_id", "") != problem_id:
+        if problem_id is None and _payload_names_problem(topic):  # the window is not needed
+            for schema_name, channel, message in iter_raw(path, [topic]):
+                yield _to_bundle(path, schema_name, channel, message)
+            continue
+        for schema_name, channel, message, pid in iter_owned(path, [topic]):
+            if problem_id is not None and pid != problem_id:
                 continue
-            yield _to_bundle(path, schema_name, channel, message)
+            yield _to_bundle(path, schema_name, channel, message, pid)
 
 
 def read_arrays(paths, topic: str, problem_id: str | None = None) -> list[Bundle]:

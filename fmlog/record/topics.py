@@ -37,6 +37,8 @@ DATASET_FAILURE = "/dataset/failure"
 EVAL_PROBLEM = "/eval/problem"
 METRICS = "/metrics"
 LOG = "/log"
+PROBLEM = "/problem"  # a problem's window starts (problem_id set) or ends (problem_id "")
+PROBLEMS_METADATA = "fmlog.problems"  # MCAP metadata record: every problem's time window(s), written on close
 
 # topic -> (MCAP schema, Rerun archetype(s), description)
 TOPICS: dict[str, tuple[str, str, str]] = {
@@ -66,6 +68,8 @@ TOPICS: dict[str, tuple[str, str, str]] = {
     EVAL_PROBLEM: ("fmlog.ArrayBundle", "-", "an evaluated problem is complete (resume marker)"),
     METRICS: ("fmlog.Metrics", "Scalars", "one row per stage summary: run, stage, flat scalars"),
     LOG: ("foxglove.Log", "TextLog", "human-readable log lines"),
+    PROBLEM: ("fmlog.Metrics", "-", "a problem's window opens (problem_id) or closes (\"\"): every message from its "
+                                    "log time on belongs to it; the summary's \"fmlog.problems\" metadata lists the windows"),
 }
 
 # Class ids of `/camera/<i>/segmentation` images (Rerun AnnotationContext at /camera).
