@@ -27,7 +27,11 @@ OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK, OP_MESSAGE_IN
 OP_CHUNK_INDEX, OP_STATISTICS, OP_METADATA, OP_DATA_END = 8, 0x0B, 0x0C, 0x0F
 KNOWN_OPS = set(range(1, 0x10))
 FMLOG_LIBRARIES = ("fmlog.record", "fmlog.record.salvage")
-MAX_CHUNK_BYTES = 1 << 31  # an uncompressed chunk larger than this is a damaged size field
+MAX_CHUNK_BYTES = 256 << 20  # an uncompressed chunk larger than this is damage (fmlog's are 64 KiB, one message
+# larger than that has a chunk of its own: the largest, a paper dataset problem's clouds and images, is a few MiB)
+MAX_RATIO = 1_100  # largest uncompressed/compressed of an honest chunk (zstd and lz4 top out near 255:1 on real data,
+# ~1,000:1 on long runs of one byte); a larger declared size is a bomb or a damaged size field
+RATIO_FREE_BYTES = 16 << 20  # a chunk declaring at most this many bytes is decompressed whatever its ratio
 _FOOTER_LEN = 1 + 8 + 20
 
 
@@ -132,24 +136,48 @@ def parse_record(op: int, content: bytes):
     return record
 
 
-def chunk_records(chunk) -> list:
-    """Decompress one chunk, check its size and CRC, parse its records (schemas, channels, messages)."""
-    if chunk.uncompressed_size > MAX_CHUNK_BYTES:
-        raise ValueError(f"uncompressed size {chunk.uncompressed_size} is not credible")
-    if chunk.compression == "zstd":
-        import zstandard
-
-        raw = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
-    elif chunk.compression == "lz4":
-        import lz4.frame
-
-        raw = lz4.frame.decompress(chunk.data)
-    elif chunk.compression == "":
+def decompressed(chunk) -> bytes:
+    """A chunk's records, decompressed with a cap: the declared uncompressed size is checked against
+    MAX_CHUNK_BYTES and against what the compressed length can hold (MAX_RATIO) before any
+    decompression, and the decompressor never produces more than that size plus one byte, so a
+    decompression bomb costs bounded time and memory and reads as damage (ValueError)."""
+    size = chunk.uncompressed_size
+    if size > MAX_CHUNK_BYTES:
+        raise ValueError(f"declared uncompressed size {size:,} bytes is over the limit of {MAX_CHUNK_BYTES:,}")
+    if chunk.compression == "":
         raw = chunk.data
+    elif chunk.compression in ("zstd", "lz4"):
+        if size > max(len(chunk.data) * MAX_RATIO, RATIO_FREE_BYTES):
+            raise ValueError(f"declared uncompressed size {size:,} bytes from {len(chunk.data):,} compressed "
+                             f"is over {MAX_RATIO}:1")
+        if chunk.compression == "zstd":
+            import zstandard
+
+            parts, got = [], 0
+            with zstandard.ZstdDecompressor().stream_reader(io.BytesIO(chunk.data), read_across_frames=True) as r:
+                while got <= size:
+                    part = r.read(size + 1 - got)
+                    if not part:
+                        break
+                    parts.append(part)
+                    got += len(part)
+            raw = b"".join(parts)
+        else:
+            import lz4.frame
+
+            raw = lz4.frame.LZ4FrameDecompressor().decompress(chunk.data, max_length=size + 1)
     else:
         raise ValueError(f"unknown compression {chunk.compression!r}")
-    if len(raw) != chunk.uncompressed_size:
-        raise ValueError(f"decompressed to {len(raw)} bytes, header says {chunk.uncompressed_size}")
+    if len(raw) != size:
+        got = f"more than {size:,}" if len(raw) > size else f"{len(raw):,}"
+        raise ValueError(f"decompressed to {got} bytes, header says {size:,}")
+    return raw
+
+
+def chunk_records(chunk) -> list:
+    """Decompress one chunk (`decompressed`), check its CRC, parse its records (schemas, channels,
+    messages: the only records a chunk may hold)."""
+    raw = decompressed(chunk)
     if chunk.uncompressed_crc and zlib.crc32(raw) != chunk.uncompressed_crc:
         raise ValueError("CRC mismatch")
     out, pos = [], 0
@@ -159,8 +187,10 @@ def chunk_records(chunk) -> list:
         op, ln = raw[pos], _u64(raw, pos + 1)
         if pos + 9 + ln > len(raw):
             raise ValueError(f"record at chunk byte {pos} overruns the chunk")
-        if op in (OP_SCHEMA, OP_CHANNEL, OP_MESSAGE):
-            out.append((op, parse_record(op, raw[pos + 9: pos + 9 + ln])))
+        if op not in (OP_SCHEMA, OP_CHANNEL, OP_MESSAGE):
+            raise ValueError(f"record of opcode {op:#04x} at chunk byte {pos}; a chunk holds schemas, channels and "
+                             "messages only")
+        out.append((op, parse_record(op, raw[pos + 9: pos + 9 + ln])))
         pos += 9 + ln
     return out
 
@@ -239,6 +269,11 @@ def _parse_summary(data, start: int, stop: int, scan: McapScan) -> _Summary | No
     return s
 
 
+def is_fmlog_schema(schema_name: str) -> bool:
+    """Is `schema_name` one fmlog writes (and so one verify parses every message of)?"""
+    return schema_name.startswith(("fmlog.", "foxglove."))
+
+
 def decode_payload(schema_name: str, payload: bytes):
     """Parse one message with its schema (fmlog.ArrayBundle / fmlog.Metrics / foxglove.*); raises if it does not parse."""
     from fmlog.record import foxglove as fx
@@ -285,6 +320,8 @@ class _Walk:
         self.last_chunk = counts
 
     def _decodes(self, schema_name: str, payload: bytes) -> bool:
+        if not is_fmlog_schema(schema_name):
+            return True  # a schema fmlog does not write (a foreign recording): its chunk CRC is the check
         try:
             decode_payload(schema_name, payload)
             return True
@@ -388,7 +425,10 @@ def _data_end(scan: McapScan, data, pos: int, rec, summary: _Summary | None) -> 
     scan._data_end = True
     if rec.data_section_crc and zlib.crc32(data[:pos]) != rec.data_section_crc:
         scan.problem("data section fails its CRC")
-    if not scan._footer and scan._tail_magic:
+    garbage = _after_closing_magic(data, pos + 9 + _u64(data, pos + 1), len(data)) if not scan._footer else None
+    if garbage:
+        scan.problem(f"{garbage[1]:,} bytes after the closing magic at byte {garbage[0]:,} (the file ends there)")
+    elif not scan._footer and scan._tail_magic:
         scan.problem("the summary or footer after the data section is damaged")
     elif not scan._footer:
         scan._torn = True
@@ -397,3 +437,17 @@ def _data_end(scan: McapScan, data, pos: int, rec, summary: _Summary | None) -> 
         pass  # a file written without a summary: nothing more to check
     elif summary is not None and summary.start != pos + 13:
         scan.problem("the footer's summary offset does not follow the data section")
+
+
+def _after_closing_magic(data, pos: int, size: int) -> tuple[int, int] | None:
+    """(end of the file's own closing magic, bytes after it) when the records after the data section
+    run through a footer and the closing magic with bytes left over, else None."""
+    while pos + 9 <= size:
+        op, ln = data[pos], _u64(data, pos + 1)
+        if op not in KNOWN_OPS or pos + 9 + ln > size:
+            return None
+        pos += 9 + ln
+        if op == OP_FOOTER:
+            end = pos + len(MAGIC)
+            return (end, size - end) if bytes(data[pos:end]) == MAGIC and end < size else None
+    return None
