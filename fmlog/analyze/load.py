@@ -8,15 +8,27 @@ that a resumed run wrote twice.
 
 from __future__ import annotations
 
+import dataclasses
+import typing
+
 import os
 import warnings
 
 import polars as pl
 
 from fmlog.errors import RecordingError
-from fmlog.plan.rows import EvalRow, polars_schema
+from fmlog.plan.rows import EvalRow, Row
 from fmlog.scene.types import SEEN_ENVS, UNSEEN_ENVS
 from fmlog.seed.registry import INITIALIZER_NAMES, INITIALIZERS
+
+
+def polars_schema(row_type: type[Row]) -> dict:
+    """{column: polars dtype} of a row dataclass (str -> String, int -> Int64, float -> Float64, bool -> Boolean)."""
+    import polars as pl
+
+    dtypes = {str: pl.String, int: pl.Int64, float: pl.Float64, bool: pl.Boolean}
+    hints = typing.get_type_hints(row_type)
+    return {f.name: dtypes[hints[f.name]] for f in dataclasses.fields(row_type)}
 
 # column -> dtype of an eval row: the /metrics columns + the fields of the typed row the pipeline records
 EVAL_SCHEMA: dict[str, pl.DataType] = {

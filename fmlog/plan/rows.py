@@ -1,7 +1,7 @@
 """The typed `/metrics` rows that analysis depends on: one dataclass per row kind, one key style.
 
 The pipeline builds these and records `row.summary()` under `row.STAGE`; `fmlog.analyze` derives
-its Polars schema from the same dataclasses (`polars_schema`), so a column is named and typed in
+its Polars schema from the same dataclasses (`fmlog.analyze.load.polars_schema`), so a column is named and typed in
 one place. Key style (every stage): no stage prefix (the `stage` column says it), `init` for the
 initializer name, durations `<what>_s`. Recordings written before this style are renamed on read
 (`fmlog.record.read.LEGACY_KEYS`). Light on purpose: no torch, no polars at import.
@@ -87,12 +87,3 @@ class PoseGoalRow(Row):
     compared: bool  # solved and the problem has the sampler's goal_rad
     differs_from_sampler: bool  # compared and the reached goal is not the sampler's (> 0.01 rad on a joint)
     other_branch_than_sampler: bool  # compared and not even the sampler's IK branch (joints modulo whole turns)
-
-
-def polars_schema(row_type: type[Row]) -> dict:
-    """{column: polars dtype} of a row dataclass (str -> String, int -> Int64, float -> Float64, bool -> Boolean)."""
-    import polars as pl
-
-    dtypes = {str: pl.String, int: pl.Int64, float: pl.Float64, bool: pl.Boolean}
-    hints = typing.get_type_hints(row_type)
-    return {f.name: dtypes[hints[f.name]] for f in dataclasses.fields(row_type)}

@@ -6,7 +6,8 @@ import json
 
 import polars as pl
 
-from fmlog.plan.rows import CheckRow, PlanRow, polars_schema
+from fmlog.analyze.load import polars_schema
+from fmlog.plan.rows import CheckRow, PlanRow
 from fmlog.reconstruct import load_mesh
 from fmlog.record.read import read_arrays, read_metrics
 
