@@ -94,11 +94,13 @@ def _derivative_limits(q: np.ndarray, cfg: CheckConfig):
     return out
 
 
-def _goal_error(problem: Problem, q_last: np.ndarray, config: CheckConfig) -> tuple[float, bool, str]:
-    """(error, reached, message) of the last waypoint (6,). A goal_pose problem: tool0 against the pose
-    (error = the rotation angle [rad]; any IK solution counts); otherwise the joint distance to goal_rad [rad]."""
-    if problem.goal_pose is None:
-        err = float(np.abs(q_last - np.asarray(problem.goal_rad)).max())
+def _goal_error(problem: Problem, q_last: np.ndarray, config: CheckConfig,
+                goal_rad: np.ndarray | None = None) -> tuple[float, bool, str]:
+    """(error, reached, message) of the last waypoint (6,). `goal_rad` given, or a joint-goal problem: the
+    joint distance to that goal [rad]; a goal_pose problem: tool0 against the pose (error = the rotation
+    angle [rad]; any IK solution counts)."""
+    if goal_rad is not None or problem.goal_pose is None:
+        err = float(np.abs(q_last - np.asarray(problem.goal_rad if goal_rad is None else goal_rad)).max())
         return err, err <= config.goal_tol_rad, f"last waypoint is {err:.4g} rad from the goal"
     T, G = load_ur5e().fk(q_last), problem.goal_pose.T_base_tool()
     dp = float(np.linalg.norm(T[:3, 3] - G[:3, 3]))
@@ -107,18 +109,25 @@ def _goal_error(problem: Problem, q_last: np.ndarray, config: CheckConfig) -> tu
     return angle, ok, f"last waypoint's tool0 is {dp:.4g} m / {angle:.4g} rad from the goal pose"
 
 
-def check(problem: Problem, traj_rad, config: CheckConfig = CheckConfig()) -> Verdict:
+def check(problem: Problem, traj_rad, config: CheckConfig = CheckConfig(), goal_rad=None) -> Verdict:
     """Ground-truth feasibility of a trajectory.
 
     problem: start/goal (6,) [rad] (or goal_pose) and obstacles; traj_rad: (T, 6) [rad], waypoints dt_s apart.
+    goal_rad: (6,) [rad], the joint goal this trajectory must reach instead of the problem's goal
+    (goal_rad or goal_pose): a pose-goal plan checks each seed against the IK solution it aimed at.
     """
     t0 = time.perf_counter()
     q = _as_trajectory(traj_rad)
+    if goal_rad is not None:
+        goal_rad = np.asarray(goal_rad, dtype=np.float64)
+        if goal_rad.shape != (q.shape[1],) or not np.isfinite(goal_rad).all():
+            raise ProblemError(f"check: goal_rad has shape {goal_rad.shape} (finite: {bool(np.isfinite(goal_rad).all())}); "
+                                f"expected ({q.shape[1]},) finite joint angles [rad]")
     robot = load_ur5e()
     world = collision_world(problem.obstacles)
     calls0 = world.num_fcl_calls
     start_err = float(np.abs(q[0] - np.asarray(problem.start_rad)).max())
-    goal_err, goal_ok, goal_msg = _goal_error(problem, q[-1], config)
+    goal_err, goal_ok, goal_msg = _goal_error(problem, q[-1], config, goal_rad)
     inside = robot.within_limits(q)
     (v_max, v_bad), (a_max, a_bad), (j_max, j_bad) = _derivative_limits(q, config)
     dense, index = densify(q, config.max_step_rad)
