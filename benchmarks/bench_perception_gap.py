@@ -44,6 +44,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from fmlog.record import NullRecorder
+
 BUDGETS = (5, 25, 100)
 INITS = ("linear-batch", "fm-2")
 SURFACE_GAP_M = 0.02
@@ -51,26 +53,19 @@ NEAR_M = 0.30
 LATTICE_M = 0.01
 
 
-class CaptureRecorder:
-    """A recorder that keeps the camera views and stage summaries `perceive` hands it (nothing written)."""
+class CaptureRecorder(NullRecorder):
+    """A recorder that keeps the camera views and stage summaries `perceive` hands it (nothing written;
+    every other call of `RecorderProtocol` is NullRecorder's no-op)."""
 
     def __init__(self):
         self.views, self.segmentations, self.summaries = {}, {}, {}
 
-    def stage(self, name):
-        import contextlib
-
-        return contextlib.nullcontext()
-
-    def camera(self, i, depth_m, segmentation, K, T_base_cam):
+    def camera(self, i, depth_m, segmentation, K, T_base_cam) -> None:
         self.views[i] = (np.asarray(depth_m), np.asarray(K), np.asarray(T_base_cam))
         self.segmentations[i] = np.asarray(segmentation)
 
-    def metrics(self, stage, summary):
+    def metrics(self, stage, summary) -> None:
         self.summaries[stage] = dict(summary)
-
-    def __getattr__(self, name):  # points, mesh, arrays, trajectories, iterate, ...: ignored
-        return lambda *a, **k: None
 
 
 def surface_points(obstacles, rng: np.random.Generator, per_m2: float = 1e4) -> np.ndarray:

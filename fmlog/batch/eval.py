@@ -31,6 +31,7 @@ from fmlog.batch.shards import run_sharded
 from fmlog.render import RenderConfig
 from fmlog.seed.registry import INITIALIZER_NAMES, initializer_spec
 from fmlog.record import topics as tp
+from fmlog.record.protocol import RecorderProtocol
 
 SPLIT_OF = {"seen": "val", "unseen": "unseen"}  # evaluation split -> dataset split
 
@@ -130,7 +131,7 @@ def load_initializers(config: EvalConfig) -> dict:
             for name in config.inits}
 
 
-def evaluate_problem(item: dict, rec, initializers: dict, config: EvalConfig) -> dict:
+def evaluate_problem(item: dict, rec: RecorderProtocol, initializers: dict, config: EvalConfig) -> dict:
     """Perceive once, then every initializer at every budget; returns a summary for the progress bar."""
     from fmlog.check import configs_in_collision
     from fmlog.scene import problem_from_dict
@@ -153,7 +154,8 @@ def evaluate_problem(item: dict, rec, initializers: dict, config: EvalConfig) ->
     return {**base, **{f"solved_{k}": v for k, v in solved.items()}}
 
 
-def _plan_every_init(problem, goals, base: dict, rec, initializers: dict, config: EvalConfig, seeds) -> dict:
+def _plan_every_init(problem, goals, base: dict, rec: RecorderProtocol, initializers: dict, config: EvalConfig,
+                     seeds) -> dict:
     """Perceive once, plan with every initializer, record the rows; {init: solved at the largest budget}."""
     perception = perceive(problem, config.plan_config(config.inits[0]), rec, seeds)
     perceive_s = sum(perception.times_s.values())
@@ -174,7 +176,7 @@ def _plan_every_init(problem, goals, base: dict, rec, initializers: dict, config
     return solved
 
 
-def _record_unsolved(problem, base: dict, config: EvalConfig, rec) -> dict:
+def _record_unsolved(problem, base: dict, config: EvalConfig, rec: RecorderProtocol) -> dict:
     """Failure rows (no plan ran) for every initializer and budget of a problem the planner cannot pose."""
     for name in config.inits:
         for b in sorted(set(config.budgets)):
@@ -195,7 +197,7 @@ def pose_goal_row(problem, goals, outcome, init: str, budget: int) -> PoseGoalRo
                        reached, same is not None, same is False, branch is False)
 
 
-def _work(item, rec, state, config: EvalConfig) -> dict:
+def _work(item, rec: RecorderProtocol, state, config: EvalConfig) -> dict:
     return evaluate_problem(item, rec, state, config)
 
 

@@ -25,6 +25,7 @@ from fmlog.robot import load_ur5e
 from fmlog.scene import SceneConfig, problem_to_dict, sample_problem
 from fmlog.segment import SegmentConfig, segment
 from fmlog.record import topics as tp
+from fmlog.record.protocol import RecorderProtocol
 
 
 
@@ -55,7 +56,7 @@ def expert_validity(problem, preset: GeneratePreset) -> SphereValidity | None:
     return validity if bool(validity.valid(ends).all()) else None
 
 
-def solve_expert(problem, preset: GeneratePreset, rec):
+def solve_expert(problem, preset: GeneratePreset, rec: RecorderProtocol):
     """Expert trajectory (T, D) [rad] feasible on the ground truth, or (None, reason). Records stages."""
     robot = load_ur5e()
     times = {}
@@ -80,7 +81,7 @@ def solve_expert(problem, preset: GeneratePreset, rec):
     return chosen, "", times
 
 
-def _refine_and_check(problem, smooth: np.ndarray, preset: GeneratePreset, rec, times: dict):
+def _refine_and_check(problem, smooth: np.ndarray, preset: GeneratePreset, rec: RecorderProtocol, times: dict):
     """Optimize copies of the smoothed path on the true obstacles in chunks of `preset.refine_schedule`
     iterations, each chunk continuing from the last; stop at the first chunk with a seed the
     ground-truth checker accepts (lowest cost first). Falls back to the smoothed path itself."""
@@ -115,7 +116,7 @@ def _refine_and_check(problem, smooth: np.ndarray, preset: GeneratePreset, rec, 
     return None, verdict
 
 
-def observe(problem, preset: GeneratePreset, rec, rng: np.random.Generator):
+def observe(problem, preset: GeneratePreset, rec: RecorderProtocol, rng: np.random.Generator):
     """Six cameras -> six (N, 4) labelled clouds, with their K and T_base_cam."""
     times = {}
     with rec.stage("render"):
@@ -140,7 +141,7 @@ def observe(problem, preset: GeneratePreset, rec, rng: np.random.Generator):
     return np.stack(clouds), K, T, times
 
 
-def generate_one(env: int, seed: int, preset: GeneratePreset, rec) -> dict:
+def generate_one(env: int, seed: int, preset: GeneratePreset, rec: RecorderProtocol) -> dict:
     """Generate, record and return the summary of problem (env, seed)."""
     t0 = time.perf_counter()
     problem = sample_problem(env, seed, in_collision=configs_in_collision, config=SceneConfig(goal_kind=preset.goal_kind))

@@ -21,6 +21,7 @@ from fmlog.batch.expert_problem import generate_one
 from fmlog.batch.presets import GeneratePreset
 from fmlog.batch.shards import run_sharded
 from fmlog.record import topics as tp
+from fmlog.record.protocol import RecorderProtocol
 
 DATASET_FILE = "dataset.json"
 
@@ -77,7 +78,7 @@ def plan_round(done: dict, envs, preset: GeneratePreset, base_seed: int) -> tupl
     return items, exhausted
 
 
-def _work(item, rec, state, preset: GeneratePreset) -> dict:
+def _work(item, rec: RecorderProtocol, state, preset: GeneratePreset) -> dict:
     env, seed = item
     return generate_one(env, seed, preset, rec)
 

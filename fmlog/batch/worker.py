@@ -9,7 +9,9 @@ the `problem` timeline follows the run's item order on either backend.
 
 from __future__ import annotations
 
-from typing import Callable
+from typing import Any, Callable
+
+from fmlog.record.protocol import RecorderProtocol
 
 
 def deal(items: list, n: int) -> list[list]:
@@ -17,7 +19,7 @@ def deal(items: list, n: int) -> list[list]:
     return [items[k::n] for k in range(n)]
 
 
-def shard_recorder(out_dir, shards: list[str], k: int, metadata: dict, rrd: str = "all"):
+def shard_recorder(out_dir, shards: list[str], k: int, metadata: dict, rrd: str = "all") -> RecorderProtocol:
     """The Recorder of shard k: the shards of one run share one Rerun recording (their folder opens as
     one view), and worker k numbers its problems k+1, k+1+n, ... (items are dealt out round-robin), so
     the `problem` timeline follows the run's item order. rrd: which problems its .rrd holds (`Recorder`).
@@ -33,14 +35,15 @@ class ShardWorker:
     """Worker k of a run: `process(item)` runs `work(item, rec, state)` on the shard's recorder and
     returns its summary; `close()` finishes the shard's files. `setup()` builds the state once."""
 
-    def __init__(self, work: Callable, setup: Callable | None, out_dir: str, shards: list[str], k: int,
+    def __init__(self, work: Callable[[Any, RecorderProtocol, Any], dict], setup: Callable[[], Any] | None,
+                 out_dir: str, shards: list[str], k: int,
                  metadata: dict, rrd: str = "all"):
         import torch
 
         torch.set_num_threads(1)
         self.work = work
         self.make = lambda: shard_recorder(out_dir, shards, k, metadata, rrd)
-        self.rec = None
+        self.rec: RecorderProtocol | None = None
         self.state = setup() if setup is not None else None
 
     def process(self, item) -> dict:

@@ -27,6 +27,7 @@ from fmlog.robot.ik import IkConfig
 from fmlog.render import RenderConfig, render
 from fmlog.scene.types import Problem
 from fmlog.record import topics as tp
+from fmlog.record.protocol import RecorderProtocol
 from fmlog.seed import SeedCondition, SeedResult, make_initializer
 from fmlog.seed.registry import initializer_spec
 from fmlog.segment import SegmentConfig, segment
@@ -160,8 +161,8 @@ def _robot_configurations(problem: Problem, goals_rad) -> np.ndarray:
     return np.concatenate(q)
 
 
-def perceive(problem: Problem, config: PlanConfig, rec, seeds: StageSeeds, cameras: int | None = None,
-             goals_rad=None) -> Perception:
+def perceive(problem: Problem, config: PlanConfig, rec: RecorderProtocol, seeds: StageSeeds,
+             cameras: int | None = None, goals_rad=None) -> Perception:
     """Render the cameras, segment the perceived views, reconstruct the collision field from them.
 
     `config.camera`'s labelled cloud conditions the seeds; the reconstruction fuses
@@ -226,8 +227,8 @@ def _seed_all(init, problem, perception, config, goals_rad, counts, generator, d
     return groups, SeedResult(torch.cat(groups), sum(sr.time_s for sr in results), results[0].name)
 
 
-def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConfig, rec, seeds: StageSeeds,
-                      initializer=None, budgets=None, goals=None) -> PlanOutcome:
+def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConfig, rec: RecorderProtocol,
+                      seeds: StageSeeds, initializer=None, budgets=None, goals=None) -> PlanOutcome:
     """Seed with `config.init`, optimize on the perceived field, check every seed on the true scene.
 
     budgets: iteration counts (each <= config.iterations) at which the state is also checked, read off
@@ -309,7 +310,8 @@ def optimize_groups(groups, start_rad, goals_rad, field, opt_cfg, generator):
                            for q, goal in zip(groups, goals_rad)])
 
 
-def _check_budget(problem, config, rec, times, res, q0, q1, b, goals_rad, seed_goal) -> BudgetOutcome:
+def _check_budget(problem, config, rec: RecorderProtocol, times, res, q0, q1, b, goals_rad,
+                  seed_goal) -> BudgetOutcome:
     """Ground truth of every seed at budget b, each against its own goal; recorded."""
     if b == config.iterations:
         q, cost, t_opt = q1, res.cost, res.time_s
@@ -318,8 +320,8 @@ def _check_budget(problem, config, rec, times, res, q0, q1, b, goals_rad, seed_g
     else:
         snap = res.snapshots[b]
         q, cost, t_opt = snap.trajectories_rad.detach().cpu().float().numpy(), snap.cost, snap.elapsed_s
-    per_goal = [dataclasses.replace(problem, goal_rad=g, goal_pose=None) for g in goals_rad]  # each seed: its goal
-    verdicts = [check(per_goal[g], traj.astype(np.float64), config.check) for traj, g in zip(q, seed_goal)]
+    verdicts = [check(problem, traj.astype(np.float64), config.check, goal_rad=goals_rad[g])  # each seed: its goal
+                for traj, g in zip(q, seed_goal)]
     feasible = np.array([v.feasible for v in verdicts], dtype=bool)
     cost = np.zeros(len(q)) if cost is None else cost.detach().cpu().numpy()
     best = int(np.flatnonzero(feasible)[np.argmin(cost[feasible])]) if feasible.any() else int(np.argmin(cost))

@@ -15,6 +15,7 @@ import torch
 
 from fmlog.check import configs_in_collision
 from fmlog.errors import ProblemError
+from fmlog.record.protocol import RecorderProtocol
 from fmlog.robot.ik import IkConfig, IkResult, solve_ik
 from fmlog.scene.types import Problem
 
@@ -103,7 +104,7 @@ def resolve_goal_pose(problem: Problem, num_goals: int, num_seeds: int, config: 
     return GoalSet(sol[order[: len(counts)]], counts, ik)
 
 
-def plan_goals(problem: Problem, config, rec, seeds) -> GoalSet | None:
+def plan_goals(problem: Problem, config, rec: RecorderProtocol, seeds) -> GoalSet | None:
     """The pipeline's IK stage: None for a joint-goal problem; else the resolved GoalSet, recorded
     (`/ik/result`, `/ik/solutions`, an "ik" metrics row). config: PlanConfig (num_goals, num_seeds, ik)."""
     if problem.goal_pose is None:

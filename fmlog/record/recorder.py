@@ -29,6 +29,7 @@ import fmlog
 from fmlog.errors import RecordingError
 from fmlog.record import schema as own
 from fmlog.record import topics as tp
+from fmlog.record.protocol import McapSink, RerunSink
 from fmlog.revision import git_revision
 
 WRITERS = ("inline", "process")
@@ -44,6 +45,7 @@ def _shape(name: str, arr, ndim: int, last: int | None = None) -> np.ndarray:
 
 class Recorder:
     """Writes one run. Use as a context manager; see the module docstring and `TOPICS`.
+    Implements `fmlog.record.protocol.RecorderProtocol` (the type a pipeline's `rec` has).
 
     metadata: resolved config, seeds, ... (JSON-able); version, git revision and run id are added.
     compression: MCAP chunk compression, "lz4" (default: a fraction of zstd's CPU time) | "zstd" | "none".
@@ -77,20 +79,23 @@ class Recorder:
         self._problem_index, self._problem_first, self._problem_step = 0, 1, 1
         self._last_t = 0
         self._closed = False
-        self._mcap = self._rerun = self._held = None
+        self._held = None
         for existing in (self.run_dir / f"{name}.mcap", self.run_dir / f"{name}.rrd"):
             if existing.exists():
                 raise RecordingError(f"{existing} exists; pick another run name or directory")
         if writer == "process":  # the streams are built, and mcap / rerun imported, in the writer process only
-            from fmlog.record.writer_process import StreamProxy
+            from fmlog.record.writer_process import McapStreamProxy, RerunStreamProxy
 
             def build(path, factory, *args, **kwargs):
-                return StreamProxy(path, factory, path, *args, **kwargs)
+                proxy = McapStreamProxy if path.suffix == ".mcap" else RerunStreamProxy
+                return proxy(path, factory, path, *args, **kwargs)
         else:
             from fmlog.record.writer_process import resolve
 
             def build(path, factory, *args, **kwargs):
                 return resolve(factory)(path, *args, **kwargs)
+        self._mcap: McapSink | None = None
+        self._rerun: RerunSink | None = None
         if mcap:
             self._mcap = build(self.run_dir / f"{name}.mcap", "fmlog.record.mcap_stream:McapStream", self.run,
                                compression=compression)
@@ -371,7 +376,7 @@ class _Restore:
 
 
 class NullRecorder:
-    """Same API as `Recorder`; records nothing."""
+    """Same API as `Recorder` (`fmlog.record.protocol.RecorderProtocol`); records nothing."""
 
     run = "null"
     problem_id = ""

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from fmlog.errors import RecordingError
+from fmlog.record.protocol import RerunSink
 
 RRD_CHOICES = ("all", "failures", "none")
 RRD_HELP = ("which problems the .rrd shards show: all (default), failures (only the problems that failed; "
@@ -45,23 +46,28 @@ def _snapshot(x):
 
 class HeldRerun:
     """A `RerunStream` whose calls from a problem's start to `end_problem` are held, then replayed
-    in their order (kept) or dropped. Calls outside a problem pass straight through."""
+    in their order (kept) or dropped. Calls outside a problem pass straight through.
 
-    _CALLS = ("set_time", "scene", "ik_solutions", "camera", "points", "mesh", "paths", "iterate", "metrics",
-              "log", "flush")
+    Implements `fmlog.record.protocol.RerunSink`, every call spelled out."""
 
-    def __init__(self, stream):
+    def __init__(self, stream: RerunSink):
         self.stream = stream
-        self._held: list[tuple[str, tuple, dict]] | None = None  # None: no problem open
+        self._held: list[tuple[str, tuple]] | None = None  # None: no problem open
         self.kept = self.dropped = 0
 
     @property
     def path(self):
         return self.stream.path
 
+    def _call(self, name: str, *args) -> None:
+        if self._held is None:
+            getattr(self.stream, name)(*args)
+        else:
+            self._held.append((name, _snapshot(args)))
+
     def new_problem(self, index: int) -> None:
         self.end_problem(keep=True)
-        self._held = [("new_problem", (index,), {})]
+        self._held = [("new_problem", (index,))]
 
     def end_problem(self, keep: bool) -> None:
         """Replay (keep) or drop the open problem's calls; later calls pass through until the next problem."""
@@ -72,24 +78,45 @@ class HeldRerun:
             self.dropped += 1
             return
         self.kept += 1
-        for name, args, kwargs in held:
-            getattr(self.stream, name)(*args, **kwargs)
+        for name, args in held:
+            getattr(self.stream, name)(*args)
+
+    def set_time(self, timeline: str, value: int) -> None:
+        self._call("set_time", timeline, value)
+
+    def scene(self, problem) -> None:
+        self._call("scene", problem)
+
+    def ik_solutions(self, T_base_tool, q_rad, goal_index) -> None:
+        self._call("ik_solutions", T_base_tool, q_rad, goal_index)
+
+    def camera(self, i: int, depth_m, segmentation, K, T_base_cam) -> None:
+        self._call("camera", i, depth_m, segmentation, K, T_base_cam)
+
+    def points(self, topic: str, xyz_m, labels) -> None:
+        self._call("points", topic, xyz_m, labels)
+
+    def mesh(self, topic: str, vertices_m, triangles) -> None:
+        self._call("mesh", topic, vertices_m, triangles)
+
+    def paths(self, topic: str, q_rad, ee_path_m) -> None:
+        self._call("paths", topic, q_rad, ee_path_m)
+
+    def iterate(self, cost, terms: dict) -> None:
+        self._call("iterate", cost, terms)
+
+    def metrics(self, stage: str, summary: dict) -> None:
+        self._call("metrics", stage, summary)
+
+    def log(self, text: str, level: str) -> None:
+        self._call("log", text, level)
+
+    def flush(self) -> None:
+        self._call("flush")
 
     def close(self, final: bool = True) -> None:
         self.end_problem(keep=True)
         self.stream.close(final)
-
-    def __getattr__(self, name):
-        if name not in self._CALLS:
-            raise AttributeError(name)
-        call = getattr(self.stream, name)
-
-        def held_or_direct(*args, **kwargs):
-            if self._held is None:
-                return call(*args, **kwargs)
-            self._held.append((name, _snapshot(args), _snapshot(kwargs)))
-
-        return held_or_direct
 
 
 def held_rerun_stream(path, run: str, metadata: dict, recording_id: str | None = None,

@@ -200,14 +200,19 @@ def _shutdown_shared() -> None:
 class StreamProxy:
     """Stands in for a stream built by `resolve(factory)(*args, **kwargs)` in the writer process.
 
-    Every method call is forwarded (and returns None); `path` is known here; `close()` waits for the
-    writer to finish the file."""
+    `_send` forwards one call (the subclasses spell out each one of their protocol's); `path` is
+    known here; `close()` waits for the writer to finish the file."""
 
-    def __init__(self, path: Path, factory, *args, **kwargs):
+    def __init__(self, path: Path, factory: str, *args, **kwargs):
         self.path = Path(path)
         self._writer = writer()
         self._sid = self._writer.open(factory, args, kwargs)
         self._closed = False
+
+    def _send(self, name: str, *args) -> None:
+        if self._closed:
+            raise RecordingError(f"{self.path} is closed; {name} was not written")
+        self._writer.send(("call", self._sid, name, args, {}))
 
     def begin_close(self) -> None:
         """Ask the writer to finish the file; `close()` waits for it."""
@@ -225,16 +230,62 @@ class StreamProxy:
             kind, message = error
             raise RecordingError(f"writing {self.path} failed in the writer process: {kind}: {message}")
 
-    def __getattr__(self, name):
-        if name.startswith("_"):
-            raise AttributeError(name)
 
-        def forward(*args, **kwargs):
-            if self._closed:
-                raise RecordingError(f"{self.path} is closed; {name} was not written")
-            self._writer.send(("call", self._sid, name, args, kwargs))
+class McapStreamProxy(StreamProxy):
+    """`fmlog.record.protocol.McapSink` in the writer process (an `McapStream` there)."""
 
-        return forward
+    def metadata(self, name: str, values: dict[str, str]) -> None:
+        self._send("metadata", name, values)
+
+    def write(self, topic: str, schema_name: str, data: bytes, t_ns: int, problem_id: str = "") -> None:
+        self._send("write", topic, schema_name, data, t_ns, problem_id)
+
+    def encode_write(self, topic: str, schema_name: str, encode, args: tuple, t_ns: int, problem_id: str = "") -> None:
+        self._send("encode_write", topic, schema_name, encode, args, t_ns, problem_id)
+
+
+class RerunStreamProxy(StreamProxy):
+    """`fmlog.record.protocol.RerunSink` in the writer process (a `RerunStream` or, with
+    `end_problem`, a `HeldRerun` there)."""
+
+    def set_time(self, timeline: str, value: int) -> None:
+        self._send("set_time", timeline, value)
+
+    def new_problem(self, index: int) -> None:
+        self._send("new_problem", index)
+
+    def end_problem(self, keep: bool) -> None:
+        self._send("end_problem", keep)
+
+    def scene(self, problem) -> None:
+        self._send("scene", problem)
+
+    def ik_solutions(self, T_base_tool, q_rad, goal_index) -> None:
+        self._send("ik_solutions", T_base_tool, q_rad, goal_index)
+
+    def camera(self, i: int, depth_m, segmentation, K, T_base_cam) -> None:
+        self._send("camera", i, depth_m, segmentation, K, T_base_cam)
+
+    def points(self, topic: str, xyz_m, labels) -> None:
+        self._send("points", topic, xyz_m, labels)
+
+    def mesh(self, topic: str, vertices_m, triangles) -> None:
+        self._send("mesh", topic, vertices_m, triangles)
+
+    def paths(self, topic: str, q_rad, ee_path_m) -> None:
+        self._send("paths", topic, q_rad, ee_path_m)
+
+    def iterate(self, cost, terms: dict) -> None:
+        self._send("iterate", cost, terms)
+
+    def metrics(self, stage: str, summary: dict) -> None:
+        self._send("metrics", stage, summary)
+
+    def log(self, text: str, level: str) -> None:
+        self._send("log", text, level)
+
+    def flush(self) -> None:
+        self._send("flush")
 
 
 # ---- the writer's side ----------------------------------------------------------------------------
