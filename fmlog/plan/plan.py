@@ -19,6 +19,7 @@ from fmlog.errors import ConfigError, PlanningError
 from fmlog.optimize import OptimizeConfig, optimize
 from fmlog.optimize.result import concat_results
 from fmlog.plan.limits import MAX_ITERATIONS, MAX_SEED, MAX_SEEDS
+from fmlog.plan.payloads import PlanInputs
 from fmlog.plan.rng import StageSeeds
 from fmlog.plan.rows import CheckRow, PlanRow
 from fmlog.reconstruct import ObservedView, ReconstructConfig, reconstruct
@@ -250,10 +251,9 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
         seed_goal = np.concatenate([np.full(len(q), g) for g, q in enumerate(groups)])  # (S,) goal of each seed
         q0 = torch.cat(groups).detach().cpu().float().numpy()
         rec.trajectories(tp.SEED_TRAJECTORIES, q0, ee_paths(q0), init=config.init)
-        rec.arrays(tp.PLAN_INPUTS, {"init": config.init, "stage_seeds": seeds.as_dict(),
-                                    "seed_counts": list(counts) if counts is not None else None},
-                   start_rad=np.asarray(problem.start_rad), goal_rad=goals_rad[0], goals_rad=goals_rad,
-                   seed_goal=seed_goal, points=perception.points, seeds_rad=q0)
+        inputs = PlanInputs(config.init, seeds.as_dict(), tuple(counts) if counts is not None else None,
+                            np.asarray(problem.start_rad), goals_rad, seed_goal, perception.points, q0)
+        rec.arrays(tp.PLAN_INPUTS, inputs.attrs(), **inputs.arrays())
         rec.metrics("seed", sr.summary())
     budgets = sorted(set(budgets or ()) | {config.iterations})
     if budgets[0] < 0 or budgets[-1] != config.iterations:

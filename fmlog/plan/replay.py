@@ -16,6 +16,7 @@ import torch
 
 from fmlog.errors import CheckpointError, RecordingError
 from fmlog.configs import from_dict
+from fmlog.plan.payloads import PlanInputs
 from fmlog.plan.plan import PlanConfig, optimize_groups
 from fmlog.plan.run_dir import CONFIG_FILE, recording_path
 from fmlog.record import topics as tp
@@ -57,11 +58,8 @@ def replay(run_dir) -> ReplayResult:
         raise RecordingError(f"{run_dir}: no {CONFIG_FILE}; expected the folder written by `fmlog plan --out`")
     config: PlanConfig = from_dict(PlanConfig, json.loads(cfg_path.read_text()), where=str(cfg_path))
     inputs, sdf_b, result = _one(mcap, tp.PLAN_INPUTS), _one(mcap, tp.PERCEPTION_SDF), _one(mcap, tp.OPTIMIZE_RESULT)
-    seeds = inputs.attrs["stage_seeds"]
-    a = inputs.arrays
-    goals = a.get("goals_rad", a["goal_rad"][None])  # (G, 6): a pose goal's goal configurations
-    seed_goal = a.get("seed_goal", np.zeros(len(a["seeds_rad"]), dtype=np.int64))  # (S,)
-    counts = inputs.attrs.get("seed_counts") or [config.num_seeds]
+    a = PlanInputs.from_bundle(inputs.attrs, inputs.arrays, where=f"{mcap}")
+    seeds, goals, seed_goal, counts = a.stage_seeds, a.goals_rad, a.seed_goal, a.counts(config.num_seeds)
     t0 = time.perf_counter()
     seeds_identical, seeds_note = None, ""
     try:
@@ -70,14 +68,14 @@ def replay(run_dir) -> ReplayResult:
         init, seeds_note = None, f"seeds not compared: {err}"
     if init is not None:
         gen = torch.Generator().manual_seed(int(seeds["seed"]))
-        again = [init.sample(SeedCondition(a["start_rad"], goal, a["points"]), n, gen).trajectories_rad
+        again = [init.sample(SeedCondition(a.start_rad, goal, a.points), n, gen).trajectories_rad
                  for goal, n in zip(goals, counts)]
-        seeds_identical = bool(np.array_equal(torch.cat(again).detach().cpu().float().numpy(), a["seeds_rad"]))
+        seeds_identical = bool(np.array_equal(torch.cat(again).detach().cpu().float().numpy(), a.seeds_rad))
     field = VoxelSdf(np.asarray(sdf_b.arrays["origin_m"]), float(sdf_b.attrs["voxel_m"]), sdf_b.arrays["sdf_m"])
     opt_cfg = config.optimizer_config()
-    q0 = torch.tensor(a["seeds_rad"], dtype=torch.float32)
+    q0 = torch.tensor(a.seeds_rad, dtype=torch.float32)
     groups = [q0[torch.as_tensor(seed_goal == g)] for g in range(len(goals))]
-    res = optimize_groups(groups, a["start_rad"], goals, field, opt_cfg, torch.Generator().manual_seed(int(seeds["optimize"])))
+    res = optimize_groups(groups, a.start_rad, goals, field, opt_cfg, torch.Generator().manual_seed(int(seeds["optimize"])))
     q = res.trajectories_rad.detach().cpu().float().numpy()  # bit-identical is the CPU target
     recorded = result.arrays["q_rad"]
     same = bool(q.shape == recorded.shape and np.array_equal(q, recorded))
