@@ -49,9 +49,9 @@ def perceived(problem, cache: Path | None):
     if path is not None and path.exists():
         z = np.load(path)
         return z["points"], VoxelSdf(z["origin_m"], float(z["voxel_m"]), z["sdf_m"])
-    from fmlog.pipeline.expert_problem import problem_seed
-    from fmlog.pipeline.plan import PlanConfig, perceive
-    from fmlog.pipeline.rng import StageSeeds
+    from fmlog.batch.expert_problem import problem_seed
+    from fmlog.plan.plan import PlanConfig, perceive
+    from fmlog.plan.rng import StageSeeds
     from fmlog.record import NullRecorder
     from fmlog.render import RenderConfig
 
@@ -145,8 +145,8 @@ def run(args) -> int:
     from fmlog.check import check, configs_in_collision
     from fmlog.field import PrimitiveSdf
     from fmlog.optimize import OptimizeConfig, TrajectoryCost, optimize
-    from fmlog.pipeline.expert_problem import problem_seed
-    from fmlog.pipeline.rng import StageSeeds
+    from fmlog.batch.expert_problem import problem_seed
+    from fmlog.plan.rng import StageSeeds
     from fmlog.robot import load_ur5e
     from fmlog.scene import sample_problem
     from fmlog.seed import SeedCondition, make_initializer

@@ -50,6 +50,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from fmlog.record import NullRecorder
+
 BUDGETS = (5, 25, 100)
 INITS = ("linear-batch", "fm-2")
 SURFACE_GAP_M = 0.02
@@ -57,26 +59,19 @@ NEAR_M = 0.30
 LATTICE_M = 0.01
 
 
-class CaptureRecorder:
-    """A recorder that keeps the camera views and stage summaries `perceive` hands it (nothing written)."""
+class CaptureRecorder(NullRecorder):
+    """A recorder that keeps the camera views and stage summaries `perceive` hands it (nothing written;
+    every other call of `RecorderProtocol` is NullRecorder's no-op)."""
 
     def __init__(self):
         self.views, self.segmentations, self.summaries = {}, {}, {}
 
-    def stage(self, name):
-        import contextlib
-
-        return contextlib.nullcontext()
-
-    def camera(self, i, depth_m, segmentation, K, T_base_cam):
+    def camera(self, i, depth_m, segmentation, K, T_base_cam) -> None:
         self.views[i] = (np.asarray(depth_m), np.asarray(K), np.asarray(T_base_cam))
         self.segmentations[i] = np.asarray(segmentation)
 
-    def metrics(self, stage, summary):
+    def metrics(self, stage, summary) -> None:
         self.summaries[stage] = dict(summary)
-
-    def __getattr__(self, name):  # points, mesh, arrays, trajectories, iterate, ...: ignored
-        return lambda *a, **k: None
 
 
 def surface_points(obstacles, rng: np.random.Generator, per_m2: float = 1e4) -> np.ndarray:
@@ -159,7 +154,7 @@ def plan_both(problem, perception, seeds, initializers, cameras, opt_overrides=N
     import dataclasses
 
     from fmlog.field import PrimitiveSdf
-    from fmlog.pipeline.plan import Perception, PlanConfig, seed_and_optimize
+    from fmlog.plan.plan import Perception, PlanConfig, seed_and_optimize
 
     every = {"perceived": perception,
              "true": Perception(points=perception.points, sdf=PrimitiveSdf(problem.obstacles), times_s=dict(perception.times_s))}
@@ -181,9 +176,9 @@ def perceive_problem(env: int, seed: int, cameras: int, overrides: dict):
     """(problem, stage seeds, Perception, CaptureRecorder) of (env, seed), perceived as `fmlog eval` does."""
     import dataclasses
 
-    from fmlog.pipeline.expert_problem import problem_seed
-    from fmlog.pipeline.plan import PlanConfig, perceive
-    from fmlog.pipeline.rng import StageSeeds
+    from fmlog.batch.expert_problem import problem_seed
+    from fmlog.plan.plan import PlanConfig, perceive
+    from fmlog.plan.rng import StageSeeds
     from fmlog.render import RenderConfig
     from fmlog.scene import sample_problem
 
@@ -213,7 +208,7 @@ def where_lost(path: Path, init: str, budget: int, cameras: int, overrides: dict
     import collections
 
     from fmlog.field import PrimitiveSdf
-    from fmlog.pipeline.plan import PlanConfig, seed_and_optimize
+    from fmlog.plan.plan import PlanConfig, seed_and_optimize
     from fmlog.robot import load_ur5e
     from fmlog.seed import make_initializer
 

@@ -5,7 +5,7 @@
 
 For `--problems` problems (round-robin over the envs, `sample_problem(env, seed)` with seeds from
 `--first-seed`, each perceived with the eval's per-problem stage seeds), every resolution of
-`--sizes` and every view count of `--cameras`, it runs `fmlog.pipeline.plan.perceive` as `fmlog plan
+`--sizes` and every view count of `--cameras`, it runs `fmlog.plan.plan.perceive` as `fmlog plan
 --cameras K` / `fmlog eval` do (K cameras rendered, all K fused) and writes one JSON line per case:
 whether it raised (and what), how many fused views had no obstacle point (the views that crashed the
 TSDF mesh before issue 30), the mesh's faces, the warnings recorded on /log, the time. A
@@ -58,9 +58,9 @@ def _problem(env: int, seed: int):
 def sweep_case(env: int, seed: int, cameras: int, size: str) -> dict:
     """Perceive (env, seed) with `cameras` fused views at `size` ("WxH"); the case's JSON row."""
     from fmlog.errors import PerceptionError
-    from fmlog.pipeline.expert_problem import problem_seed
-    from fmlog.pipeline.plan import PlanConfig, perceive
-    from fmlog.pipeline.rng import StageSeeds
+    from fmlog.batch.expert_problem import problem_seed
+    from fmlog.plan.plan import PlanConfig, perceive
+    from fmlog.plan.rng import StageSeeds
     from fmlog.render import RenderConfig
 
     width, height = (int(x) for x in size.split("x"))

@@ -1,7 +1,7 @@
 """What fmlog may write over, and how: the marker of a folder fmlog wrote, one writer per output
 folder, files that appear whole or not at all, and output paths checked before any work.
 
-Every command's output passes through here (`fmlog.pipeline.run_dir` builds the run-folder rules on
+Every command's output passes through here (`fmlog.plan.run_dir` builds the run-folder rules on
 it):
 
 - **Marker.** A run folder carries `fmlog-run.json` ({"format_version", "kind", "run", "pid",

@@ -97,8 +97,8 @@ def test_no_mesh_at_all_leaves_the_field_unaffected(box_view, thread):
 def test_perceive_records_the_mesh_warning_on_log_and_goes_on(tmp_path):
     """Through the pipeline: the warning naming the view reaches /log, the reconstruct row says no
     mesh, and the field is the one perceive builds without a mesh."""
-    from fmlog.pipeline.plan import PlanConfig, perceive
-    from fmlog.pipeline.rng import StageSeeds
+    from fmlog.plan.plan import PlanConfig, perceive
+    from fmlog.plan.rng import StageSeeds
     from fmlog.record import Recorder
     from fmlog.record.read import read_arrays, read_metrics
     from fmlog.render import RenderConfig

@@ -79,9 +79,9 @@ def test_a_plan_with_the_unknown_cost_replays_identically(tmp_path):
     """The recording holds the never-seen space, so a replay optimizes on the same field and cost."""
     from fmlog.check import configs_in_collision
     from fmlog.optimize import OptimizeConfig
-    from fmlog.pipeline.plan import PlanConfig
-    from fmlog.pipeline.plan_run import plan_to_dir
-    from fmlog.pipeline.replay import replay
+    from fmlog.plan.plan import PlanConfig
+    from fmlog.plan.plan_run import plan_to_dir
+    from fmlog.plan.replay import replay
     from fmlog.render import RenderConfig
     from fmlog.scene import sample_problem
 
