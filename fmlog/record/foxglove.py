@@ -12,6 +12,8 @@ import json
 import numpy as np
 from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
 from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.PackedElementField_pb2 import PackedElementField
 from foxglove_schemas_protobuf.PointCloud_pb2 import PointCloud
@@ -23,9 +25,15 @@ from fmlog.scene.types import rotation_from_quat_wxyz
 
 BASE_FRAME = "base_link"
 CLASSES = {c.DESCRIPTOR.full_name: c for c in
-           (CameraCalibration, FrameTransform, Log, PointCloud, RawImage, SceneUpdate)}
-_POINT_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("label", "<i4")])
-_IMAGE_ENCODINGS = {"32FC1": np.dtype("<f4"), "32SC1": np.dtype("<i4")}
+           (CameraCalibration, FrameTransform, FrameTransforms, Log, PointCloud, RawImage, SceneUpdate)}
+# A cloud's `class_id` field holds the class ids of the segmentation images (topics.SEGMENTATION_CLASSES:
+# 1 robot, 2 obstacle), one label convention for images and clouds; files written before it hold a
+# `label` field in the seed networks' convention (1 robot, 0 obstacle), which readers return as is.
+_POINT_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("class_id", "<i4")])
+_LEGACY_POINT_DTYPE = np.dtype([("x", "<f4"), ("y", "<f4"), ("z", "<f4"), ("label", "<i4")])
+CLASS_OBSTACLE = 2  # topics.SEGMENTATION_CLASSES
+# 8UC1: what Foxglove's Image panel shows for class ids (0/1/2); 32SC1 is read from older files
+_IMAGE_ENCODINGS = {"32FC1": np.dtype("<f4"), "8UC1": np.dtype("u1"), "32SC1": np.dtype("<i4")}
 _F = PackedElementField
 
 
@@ -33,26 +41,40 @@ def _stamp(msg, t_ns: int) -> None:
     msg.timestamp.FromNanoseconds(int(t_ns))
 
 
+def class_ids_from_labels(labels: np.ndarray) -> np.ndarray:
+    """Cloud labels (1 robot, 0 obstacle: `fmlog.seed.SeedCondition`) -> class ids (1 robot, 2 obstacle)."""
+    labels = np.asarray(labels)
+    return np.where(labels == 1, 1, CLASS_OBSTACLE).astype(np.int32)
+
+
+def labels_from_class_ids(class_ids: np.ndarray) -> np.ndarray:
+    """Class ids (1 robot, 2 obstacle) -> cloud labels (1 robot, 0 obstacle); inverse of `class_ids_from_labels`."""
+    return (np.asarray(class_ids) == 1).astype(np.int32)
+
+
 def point_cloud(xyz_m: np.ndarray, labels: np.ndarray, frame_id: str, t_ns: int) -> PointCloud:
-    """xyz_m (N, 3) float32 [m], labels (N,) int -> PointCloud with fields x, y, z, label (int32)."""
+    """xyz_m (N, 3) float32 [m], labels (N,) int (1 robot, 0 obstacle) -> PointCloud with fields x, y, z
+    and class_id (int32, the segmentation images' ids: 1 robot, 2 obstacle; Foxglove colours by it)."""
     packed = np.empty(len(xyz_m), _POINT_DTYPE)
     packed["x"], packed["y"], packed["z"] = xyz_m[:, 0], xyz_m[:, 1], xyz_m[:, 2]
-    packed["label"] = labels
+    packed["class_id"] = class_ids_from_labels(labels)
     msg = PointCloud(frame_id=frame_id, point_stride=16, data=packed.tobytes())
     msg.pose.orientation.w = 1.0
     for i, name in enumerate(("x", "y", "z")):
         msg.fields.add(name=name, offset=4 * i, type=_F.FLOAT32)
-    msg.fields.add(name="label", offset=12, type=_F.INT32)
+    msg.fields.add(name="class_id", offset=12, type=_F.INT32)
     _stamp(msg, t_ns)
     return msg
 
 
 def image(img: np.ndarray, frame_id: str, t_ns: int) -> RawImage:
-    """(H, W) float32 depth [m] -> 32FC1, (H, W) int32 class ids -> 32SC1."""
-    enc = "32FC1" if img.dtype.kind == "f" else "32SC1"
+    """(H, W) float32 depth [m] -> 32FC1; (H, W) integer class ids (0..255) -> 8UC1."""
+    enc = "32FC1" if img.dtype.kind == "f" else "8UC1"
+    if enc == "8UC1" and img.size and (img.min() < 0 or img.max() > 255):
+        raise ValueError(f"class ids must lie in 0..255 for 8UC1, got {img.min()}..{img.max()}")
     arr = np.ascontiguousarray(img, dtype=_IMAGE_ENCODINGS[enc])
     msg = RawImage(frame_id=frame_id, width=arr.shape[1], height=arr.shape[0], encoding=enc,
-                   step=4 * arr.shape[1], data=arr.tobytes())
+                   step=arr.dtype.itemsize * arr.shape[1], data=arr.tobytes())
     _stamp(msg, t_ns)
     return msg
 
@@ -75,6 +97,49 @@ def frame_transform(T_parent_child: np.ndarray, parent: str, child: str, t_ns: i
     msg.rotation.x, msg.rotation.y, msg.rotation.z, msg.rotation.w = x, y, z, w
     _stamp(msg, t_ns)
     return msg
+
+
+def frame_transforms(T_parent_child: np.ndarray, parent: str, children, t_ns: int) -> FrameTransforms:
+    """Frames (F, 4, 4) under one parent, one FrameTransform each (a TF tree's state at t_ns)."""
+    msg = FrameTransforms()
+    for T, child in zip(np.asarray(T_parent_child, dtype=np.float64), children):
+        msg.transforms.append(frame_transform(T, parent, child, t_ns))
+    return msg
+
+
+def robot_links_update(entity_prefix: str, t_ns: int, rgba, metadata: dict) -> SceneUpdate:
+    """The robot's capsules as one frame-locked entity per URDF link frame (`geometry.link_local_capsules`):
+    the entities move with the link frames, so a viewer playing the frames' transforms plays the motion."""
+    from fmlog.record.geometry import link_local_capsules
+
+    up = SceneUpdate()
+    by_frame: dict[str, list] = {}
+    for frame, p0, p1, r, name in link_local_capsules():
+        by_frame.setdefault(frame, []).append((p0, p1, r))
+    for frame, caps in by_frame.items():
+        e = up.entities.add(id=f"{entity_prefix}/{frame}", frame_id=frame, frame_locked=True)
+        _stamp(e, t_ns)
+        for k, v in {**metadata, "link": frame}.items():
+            e.metadata.add(key=k, value=v if isinstance(v, str) else json.dumps(v))
+        for p0, p1, r in caps:
+            _capsule(e, np.asarray(p0), np.asarray(p1), r, rgba)
+    return up
+
+
+def lines_update(entity_prefix: str, paths_m: np.ndarray, t_ns: int, rgba, metadata: list[dict],
+                 thickness_px: np.ndarray | None = None) -> SceneUpdate:
+    """Paths (S, T, 3) [m] as one entity `<prefix>/<s>` each, holding a LINE_STRIP primitive (pixels
+    thick, base frame); metadata[s] goes on entity s (seed index, feasibility, cost)."""
+    up = SceneUpdate()
+    paths_m = np.asarray(paths_m, dtype=np.float64)
+    for s, path in enumerate(paths_m):
+        e = _entity(up, f"{entity_prefix}/{s}", t_ns, metadata[s] if metadata else {})
+        line = e.lines.add(type=LinePrimitive.Type.LINE_STRIP, scale_invariant=True,
+                           thickness=float(2.0 if thickness_px is None else thickness_px[s]))
+        _pose(line, (0, 0, 0), (1, 0, 0, 0))
+        _rgba(line, rgba[s] if np.ndim(rgba) == 2 else rgba)
+        line.MergeFromString(_packed_points(line, path))
+    return up
 
 
 def log(text: str, level: str, name: str, t_ns: int) -> Log:
@@ -128,19 +193,24 @@ def capsules_update(entity_id: str, p0, p1, radii, t_ns: int, rgba, metadata: di
     """Capsules drawn as a cylinder + two end spheres each."""
     up = SceneUpdate()
     e = _entity(up, entity_id, t_ns, metadata)
-    quats = quat_wxyz_from_z_to(p1 - p0)
-    for a, b, r, q in zip(p0, p1, radii, quats):
-        c = e.cylinders.add(bottom_scale=1.0, top_scale=1.0)
-        c.size.x = c.size.y = 2 * r
-        c.size.z = float(np.linalg.norm(b - a))
-        _pose(c, (a + b) / 2, q)
-        _rgba(c, rgba)
-        for end in (a, b):
-            s = e.spheres.add()
-            s.size.x = s.size.y = s.size.z = 2 * r
-            _pose(s, end, (1, 0, 0, 0))
-            _rgba(s, rgba)
+    for a, b, r in zip(p0, p1, radii):
+        _capsule(e, a, b, r, rgba)
     return up
+
+
+def _capsule(e, a: np.ndarray, b: np.ndarray, r: float, rgba) -> None:
+    """One capsule a -> b of radius r [m] on entity e: a cylinder and two end spheres."""
+    (q,) = quat_wxyz_from_z_to((b - a)[None])
+    c = e.cylinders.add(bottom_scale=1.0, top_scale=1.0)
+    c.size.x = c.size.y = 2 * r
+    c.size.z = float(np.linalg.norm(b - a))
+    _pose(c, (a + b) / 2, q)
+    _rgba(c, rgba)
+    for end in (a, b):
+        s = e.spheres.add()
+        s.size.x = s.size.y = s.size.z = 2 * r
+        _pose(s, end, (1, 0, 0, 0))
+        _rgba(s, rgba)
 
 
 def robot_update(entity_id: str, q_rad, t_ns: int, rgba, metadata: dict) -> SceneUpdate:
@@ -195,8 +265,14 @@ def decode(schema_name: str, data: bytes) -> tuple[dict[str, np.ndarray], dict]:
 
 
 def _dec_points(msg: PointCloud):
-    packed = np.frombuffer(msg.data, _POINT_DTYPE)
+    """-> xyz_m (N, 3) and labels (N,) in the seed networks' convention (1 robot, 0 obstacle), plus
+    class_ids (N,) (1 robot, 2 obstacle) for a file that stores them."""
+    fields = {f.name for f in msg.fields}
+    packed = np.frombuffer(msg.data, _POINT_DTYPE if "class_id" in fields else _LEGACY_POINT_DTYPE)
     xyz = np.stack([packed["x"], packed["y"], packed["z"]], axis=-1)
+    if "class_id" in fields:
+        ids = packed["class_id"].copy()
+        return {"xyz_m": xyz, "labels": labels_from_class_ids(ids), "class_ids": ids}, {"frame_id": msg.frame_id}
     return {"xyz_m": xyz, "labels": packed["label"].copy()}, {"frame_id": msg.frame_id}
 
 
@@ -218,6 +294,12 @@ def _dec_transform(msg: FrameTransform):
     return {"T": T}, {"parent": msg.parent_frame_id, "child": msg.child_frame_id}
 
 
+def _dec_transforms(msg: FrameTransforms):
+    decoded = [_dec_transform(t) for t in msg.transforms]
+    T = np.stack([d[0]["T"] for d in decoded]) if decoded else np.zeros((0, 4, 4))
+    return {"T": T}, {"parent": [d[1]["parent"] for d in decoded], "child": [d[1]["child"] for d in decoded]}
+
+
 def _dec_log(msg: Log):
     return {}, {"text": msg.message, "level": Log.Level.Name(msg.level), "name": msg.name}
 
@@ -236,4 +318,5 @@ def _dec_scene(msg: SceneUpdate):
 
 _DECODERS = {"foxglove.PointCloud": _dec_points, "foxglove.RawImage": _dec_image,
              "foxglove.CameraCalibration": _dec_calibration, "foxglove.FrameTransform": _dec_transform,
+             "foxglove.FrameTransforms": _dec_transforms,
              "foxglove.Log": _dec_log, "foxglove.SceneUpdate": _dec_scene}

@@ -42,6 +42,10 @@ class McapStream:
     def metadata(self, name: str, values: dict[str, str]) -> None:
         self._writer.add_metadata(name, values)
 
+    def attachment(self, name: str, media_type: str, data: bytes, t_ns: int) -> None:
+        """An MCAP attachment record (a file carried inside the recording, e.g. the robot's URDF)."""
+        self._writer.add_attachment(create_time=t_ns, log_time=t_ns, name=name, media_type=media_type, data=data)
+
     def _schema_id(self, name: str) -> int:
         if name not in self._schemas:
             if name.startswith("fmlog."):

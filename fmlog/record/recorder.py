@@ -222,11 +222,15 @@ class Recorder:
             self._rerun.ik_solutions(T, q, goals)
 
     def camera(self, i: int, depth_m, segmentation, K, T_base_cam) -> None:
-        """depth_m (H, W) float32 [m], segmentation (H, W) int32, K (3, 3), T_base_cam (4, 4)."""
+        """depth_m (H, W) float32 [m], segmentation (H, W) class ids 0..255 (SEGMENTATION_CLASSES), K (3, 3), T_base_cam (4, 4)."""
         from fmlog.record import foxglove as fx
 
         depth_m = _shape("depth_m", depth_m, 2).astype(np.float32, copy=False)
-        segmentation = _shape("segmentation", segmentation, 2).astype(np.int32, copy=False)
+        segmentation = _shape("segmentation", segmentation, 2)
+        if segmentation.size and (segmentation.min() < 0 or segmentation.max() > 255):
+            raise RecordingError(f"camera {i}: segmentation class ids {segmentation.min()}..{segmentation.max()}; "
+                                 "allowed 0..255 (8UC1; fmlog's are SEGMENTATION_CLASSES 0, 1, 2)")
+        segmentation = segmentation.astype(np.uint8, copy=False)
         if self._mcap is not None:
             t, frame = self._now(), f"camera_{int(i)}"
             h, w = depth_m.shape
@@ -276,7 +280,8 @@ class Recorder:
         arrays = {"q_rad": q_rad} if ee_path_m is None else {"q_rad": q_rad, "ee_path_m": _shape("ee_path_m", ee_path_m, 3, 3)}
         self._bundle(topic, attrs, arrays)
         if self._rerun is not None:
-            self._rerun.paths(topic, q_rad, ee_path_m)
+            best = attrs.get("best_seed")
+            self._rerun.paths(topic, q_rad, ee_path_m, None if best is None else int(best))
 
     def iterate(self, iteration: int, cost, terms: dict | None = None, q_rad=None, ee_path_m=None) -> None:
         """One optimizer iteration: cost (S,), terms {name: (S,)}, optional q (S, T, D) / ee (S, T, 3).
@@ -301,6 +306,53 @@ class Recorder:
             self._rerun.iterate(cost, terms)
             if q_rad is not None or ee_path_m is not None:
                 self._rerun.paths(f"{tp.OPTIMIZE_ITERATE}/paths", q_rad, ee_path_m)
+
+    def motion(self, q_rad, dt_s: float, seeds_rad=None, trajectories_rad=None, feasible=None,
+               best_seed: int | None = None) -> None:
+        """A plan for the viewers: the robot moving along q_rad (T, D) [rad], waypoints dt_s [s] apart, and
+        its candidates, seeds_rad / trajectories_rad (S, T, D) [rad] with feasible (S,) bool and best_seed.
+
+        MCAP: /robot/frames, one foxglove.FrameTransforms per waypoint (base_link -> every URDF link and
+        tool0) at log times dt_s apart from now; /robot/links, the capsules as frame-locked entities of
+        those frames; the URDF as attachment `ur5e.urdf`; /seed/lines and /optimize/lines, one line-strip
+        entity per seed. Rerun: /robot/links/<link> on the `trajectory_time` timeline, /robot/joints."""
+        from fmlog.record import foxglove as fx
+        from fmlog.record.geometry import urdf_frame_names, urdf_link_frames
+        from fmlog.robot import load_ur5e
+
+        q = _shape("q_rad", q_rad, 2, 6).astype(np.float64)
+        if not (isinstance(dt_s, (int, float)) and dt_s > 0):
+            raise RecordingError(f"motion: dt_s = {dt_s!r}; must be a positive number of seconds")
+        candidates = [(t, _shape(name, a, 3, 6)) for t, name, a in ((tp.SEED_LINES, "seeds_rad", seeds_rad),
+                                                                    (tp.OPTIMIZE_LINES, "trajectories_rad", trajectories_rad))
+                      if a is not None]
+        S = len(candidates[-1][1]) if candidates else 0
+        ok = np.zeros(S, dtype=bool) if feasible is None else np.asarray(feasible, dtype=bool).reshape(-1)
+        if len(ok) != S:
+            raise RecordingError(f"motion: {len(ok)} feasibility flags for {S} seeds")
+        if self._mcap is not None:
+            t0 = self._now()
+            step_ns = int(round(dt_s * 1e9))
+            self._mcap.attachment(tp.URDF_ATTACHMENT, "application/xml", load_ur5e().urdf_path.read_bytes(), t0)
+            self._write(tp.ROBOT_LINKS, "foxglove.SceneUpdate", fx.serialized, fx.robot_links_update, "robot", t0,
+                        (1.0, 0.55, 0.0, 1.0), {"best_seed": -1 if best_seed is None else int(best_seed)}, t_ns=t0)
+            names, frames = urdf_frame_names(), urdf_link_frames(q)  # (T, 8, 4, 4)
+            for k, T in enumerate(frames):
+                t = t0 + k * step_ns
+                self._write(tp.ROBOT_FRAMES, "foxglove.FrameTransforms", fx.serialized, fx.frame_transforms, T[1:],
+                            fx.BASE_FRAME, names[1:], t, t_ns=t)
+            for topic, qs in candidates:
+                ee = load_ur5e().tool_positions(qs)  # (S, T, 3)
+                result = topic == tp.OPTIMIZE_LINES
+                rgba = [(0.2, 0.85, 0.35, 1.0) if (result and f) else (0.95, 0.35, 0.3, 0.8) if result else
+                        (0.7, 0.7, 0.75, 0.7) for f in ok]
+                width = np.where(np.arange(len(qs)) == (-1 if best_seed is None else best_seed), 5.0, 2.0)
+                meta = [{"seed": s, "feasible": bool(ok[s]), "best": s == best_seed} for s in range(len(qs))]
+                self._write(topic, "foxglove.SceneUpdate", fx.serialized, fx.lines_update, topic.split("/")[1], ee, t0,
+                            rgba, meta, width, t_ns=t0)
+            self._last_t = max(self._last_t, t0 + (len(q) - 1) * step_ns)  # log times stay in file order
+        if self._rerun is not None:
+            self._rerun.motion(q, float(dt_s), None if best_seed is None else int(best_seed))
 
     def arrays(self, topic: str, attrs: dict | None = None, **arrays) -> None:
         """A generic bundle of named numpy arrays + JSON-able attrs (MCAP only)."""
@@ -397,6 +449,7 @@ class NullRecorder:
     def mesh(self, topic, vertices_m, triangles) -> None: ...
     def trajectories(self, topic, q_rad, ee_path_m=None, **attrs) -> None: ...
     def iterate(self, iteration, cost, terms=None, q_rad=None, ee_path_m=None) -> None: ...
+    def motion(self, q_rad, dt_s, seeds_rad=None, trajectories_rad=None, feasible=None, best_seed=None) -> None: ...
     def arrays(self, topic, attrs=None, **arrays) -> None: ...
     def metrics(self, stage, summary) -> None: ...
     def log(self, text, level="INFO") -> None: ...

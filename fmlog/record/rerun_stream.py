@@ -3,7 +3,10 @@
 Written by `Recorder` alongside MCAP, for looking at a run: a 3-D scene (obstacles, robot capsules,
 clouds, mesh, end-effector paths, cameras), a grid of depth images and the cost plots, laid out by
 a default blueprint that travels inside the file. Timelines: `stage`, `opt_iter` (run-unique),
-`opt_iter_local`, `problem`.
+`opt_iter_local`, `problem`, and `trajectory_time` [s], along which the robot's links follow the
+best plan (`motion`; the blueprint opens on it when a run has one). Seeds and optimized
+trajectories are one entity per seed (`/seed/trajectories/<s>`, `/optimize/result/<s>`), coloured
+as the seed's cost series, so each can be shown or hidden by its index.
 """
 
 from __future__ import annotations
@@ -31,34 +34,55 @@ _OTHER_TERM_RGB = ((80, 220, 200), (250, 120, 190), (160, 160, 160))
 # entity trees drawn in the 3-D view
 IK_GOAL_RGBA = (60, 150, 255, 230)
 IK_OTHER_RGBA = (170, 170, 190, 90)
-_SCENE_ROOTS = (tp.SCENE, tp.IK, tp.PERCEPTION_POINTS, tp.PERCEPTION_MESH, tp.SEED, tp.OPTIMIZE, tp.CAMERA)
+_SCENE_ROOTS = (tp.SCENE, tp.IK, tp.ROBOT, tp.PERCEPTION_POINTS, tp.PERCEPTION_MESH, tp.SEED, tp.OPTIMIZE, tp.CAMERA)
 # cleared when the next problem of a file starts (cameras and clouds are logged again for every problem)
-_PER_PROBLEM_ROOTS = (tp.SCENE, tp.IK, tp.PERCEPTION_MESH, tp.SEED, tp.OPTIMIZE_RESULT, f"{tp.OPTIMIZE_ITERATE}/paths")
+_PER_PROBLEM_ROOTS = (tp.SCENE, tp.IK, tp.ROBOT, tp.PERCEPTION_MESH, tp.SEED, tp.OPTIMIZE_RESULT,
+                      f"{tp.OPTIMIZE_ITERATE}/paths")
+# seed s is drawn (path and cost series) in SEED_RGB[s % len]: a seed's line and its cost curve match
+SEED_RGB = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
+            (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207))
+BEST_RGB = (255, 255, 255)
+_PER_SEED = (tp.SEED_TRAJECTORIES, tp.OPTIMIZE_RESULT)  # `paths` draws these one entity per seed
+
+
+def seed_rgb(num_seeds: int) -> list[tuple[int, int, int]]:
+    return [SEED_RGB[s % len(SEED_RGB)] for s in range(num_seeds)]
 
 
 def blueprint(num_cameras: int, timeline: str = tp.TIMELINE_OPT_ITER) -> rrb.Blueprint:
-    """3-D scene | (row of depth images over the cost plots), on `timeline` (`problem` for a file of many)."""
+    """3-D scene | (row of depth images over the plots), on `timeline` (`problem` for a file of many,
+    `trajectory_time` for a run whose robot moves along its plan: then playing, looped, with the
+    joint angles beside the cost plots)."""
     cams = [rrb.Spatial2DView(name=f"camera {i} depth", origin=f"{tp.CAMERA}/{i}", contents=["$origin/depth"])
             for i in range(num_cameras)]
     right = [rrb.Grid(*cams, name="depth", grid_columns=min(num_cameras, 3))] if cams else []
-    right.append(rrb.Horizontal(
-        rrb.TimeSeriesView(name="cost per seed", origin=f"{tp.OPTIMIZE_ITERATE}/cost",
-                           plot_legend=rrb.PlotLegend(corner="RightTop", visible=True)),
-        rrb.TimeSeriesView(name="cost terms", origin=f"{tp.OPTIMIZE_ITERATE}/terms",
-                           plot_legend=rrb.PlotLegend(corner="RightTop", visible=True))))
+    plots = [rrb.TimeSeriesView(name="cost per seed (timeline opt_iter)", origin=f"{tp.OPTIMIZE_ITERATE}/cost",
+                                plot_legend=rrb.PlotLegend(corner="RightTop", visible=True)),
+             rrb.TimeSeriesView(name="cost terms (timeline opt_iter)", origin=f"{tp.OPTIMIZE_ITERATE}/terms",
+                                plot_legend=rrb.PlotLegend(corner="RightTop", visible=False))]
+    moving = timeline == tp.TIMELINE_TRAJECTORY
+    if moving:  # the cost plots run on opt_iter: a tab behind the joint angles, which run on trajectory_time
+        joints = rrb.TimeSeriesView(name="joint angles [rad]", origin=tp.ROBOT_JOINTS,
+                                    plot_legend=rrb.PlotLegend(corner="RightTop", visible=True))
+        right.append(rrb.Tabs(joints, *plots, active_tab=0))
+    else:
+        right.append(rrb.Horizontal(*plots))
     hidden = [f"- {tp.camera_topic(i, kind)}" for i in range(num_cameras) for kind in ("depth", "segmentation")]
+    panel = (rrb.TimePanel(state="collapsed", timeline=timeline, play_state="playing", loop_mode="all") if moving else
+             rrb.TimePanel(state="collapsed" if timeline == tp.TIMELINE_OPT_ITER else "expanded", timeline=timeline))
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(
                 name="scene", origin="/",
-                contents=[f"{t}/**" for t in _SCENE_ROOTS] + hidden,
-                eye_controls=rrb.archetypes.EyeControls3D(position=(2.2, -1.6, 1.5), look_target=(0.3, 0.0, 0.2),
+                contents=[f"{t}/**" for t in _SCENE_ROOTS] + hidden + ([f"- {tp.SCENE_ROBOT}/**"] if moving else []),
+                eye_controls=rrb.archetypes.EyeControls3D(position=(1.9, -1.3, 1.2) if moving else (2.2, -1.6, 1.5),
+                                                          look_target=(0.25, 0.0, 0.3) if moving else (0.3, 0.0, 0.2),
                                                           eye_up=(0.0, 0.0, 1.0)),
             ),
             rrb.Vertical(*right, row_shares=[1, 2] if cams else None),
             column_shares=[3, 2],
         ),
-        rrb.TimePanel(state="collapsed" if timeline == tp.TIMELINE_OPT_ITER else "expanded", timeline=timeline),
+        panel,
         collapse_panels=True,
     )
 
@@ -92,6 +116,7 @@ class RerunStream:
         self._metric_keys: dict[str, tuple] = {}  # stage -> numeric keys of its first row
         self._metric_named: set[str] = set()
         self._blueprint_timeline = tp.TIMELINE_OPT_ITER
+        self._moving = False  # a motion was logged (the blueprint then opens on trajectory_time)
         self.rec.save(self.part)  # the blueprint follows at the first flush, once the cameras are known
         self.rec.send_recording_name(run)
         self.rec.send_property("fmlog", rr.AnyValues(**{k: v if isinstance(v, str) else json.dumps(v)
@@ -100,6 +125,7 @@ class RerunStream:
                                                       media_type=rr.MediaType.MARKDOWN), static=True)
         self.rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         self.set_time(tp.TIMELINE_OPT_ITER, 0)  # so pre-optimization data shows on the opt_iter timeline
+        self.rec.set_time(tp.TIMELINE_TRAJECTORY, duration=0.0)  # and on trajectory_time, from its start
         self.rec.log(tp.CAMERA, _classes(tp.SEGMENTATION_CLASSES), static=True)
         self.rec.log(tp.PERCEPTION, _classes(tp.POINT_CLASSES), static=True)
 
@@ -186,9 +212,53 @@ class RerunStream:
         self.rec.log(topic, rr.Mesh3D(vertex_positions=vertices_m, triangle_indices=triangles,
                                       albedo_factor=(80, 230, 130, 160)))
 
-    def paths(self, topic: str, q_rad, ee_path_m) -> None:
+    def paths(self, topic: str, q_rad, ee_path_m, best_seed: int | None = None) -> None:
+        """End-effector paths (S, T, 3); seeds and results one entity per seed, `<topic>/<s>`, in the
+        seed's colour (the best result thicker and white)."""
         ee = load_ur5e().tool_positions(q_rad) if ee_path_m is None else np.asarray(ee_path_m)  # (S, T, 3)
-        self.rec.log(topic, rr.LineStrips3D(ee, radii=0.003))
+        if topic not in _PER_SEED:
+            self.rec.log(topic, rr.LineStrips3D(ee, radii=0.003))
+            return
+        for s, (path, rgb) in enumerate(zip(ee, seed_rgb(len(ee)))):
+            best = s == best_seed and topic == tp.OPTIMIZE_RESULT
+            self.rec.log(f"{topic}/{s}", rr.LineStrips3D([path], radii=0.006 if best else 0.003,
+                                                         colors=[BEST_RGB if best else rgb], labels=[f"seed {s}"],
+                                                         show_labels=False))
+
+    def motion(self, q_rad: np.ndarray, dt_s: float, best_seed: int | None) -> None:
+        """The robot along q_rad (T, 6) [rad]: each URDF link an entity `/robot/links/<link>` whose
+        transform follows the plan on `trajectory_time` (waypoint k at k * dt_s), holding its capsules
+        in the link's frame; the joint angles as `/robot/joints` series. Other timelines: the values now."""
+        from fmlog.record.geometry import link_local_capsules, urdf_frame_names, urdf_link_frames
+        from fmlog.robot.geometry import JOINT_NAMES
+
+        self._send_iterates()
+        q = np.asarray(q_rad, dtype=np.float64)
+        T = len(q)
+        times = np.arange(T) * float(dt_s)
+        indexes = [rr.TimeColumn(tp.TIMELINE_TRAJECTORY, duration=times)]
+        indexes += [rr.TimeColumn(t, sequence=[v] * T) for t, v in self._times.items()]
+        names, frames = urdf_frame_names(), urdf_link_frames(q)  # (T, 8, 4, 4)
+        caps: dict[str, list] = {}
+        for frame, p0, p1, r, name in link_local_capsules():
+            caps.setdefault(frame, []).append((p0, p1, r, name))
+        label = "best plan" + ("" if best_seed is None else f" (seed {best_seed})")
+        for j, frame in enumerate(names):
+            entity = f"{tp.ROBOT_LINKS}/{frame}"
+            self.rec.send_columns(entity, indexes=indexes,
+                                  columns=rr.Transform3D.columns(translation=frames[:, j, :3, 3], mat3x3=frames[:, j, :3, :3]))
+            if frame in caps:
+                p0 = np.array([c[0] for c in caps[frame]])
+                p1 = np.array([c[1] for c in caps[frame]])
+                quat = quat_wxyz_from_z_to(p1 - p0)
+                self.rec.log(entity, rr.Capsules3D(lengths=np.linalg.norm(p1 - p0, axis=-1), radii=[c[2] for c in caps[frame]],
+                                                   translations=p0, quaternions=[rr.Quaternion(xyzw=[*v[1:], v[0]]) for v in quat],
+                                                   colors=[ROBOT_RGBA] * len(p0), labels=[label] * len(p0), show_labels=False,
+                                                   fill_mode="solid"))
+        self.rec.log(tp.ROBOT_JOINTS, rr.SeriesLines(names=list(JOINT_NAMES)), static=True)
+        self.rec.send_columns(tp.ROBOT_JOINTS, indexes=indexes,
+                              columns=rr.Scalars.columns(scalars=q.reshape(-1)).partition([q.shape[1]] * T))
+        self._moving = True
 
     def iterate(self, cost, terms: dict) -> None:
         """One iteration's cost (S,) and terms {name: (S,)} at the current times; sent at the next flush."""
@@ -204,7 +274,7 @@ class RerunStream:
             run, rows = rows[:n], rows[n:]
             timelines = [t for t in run[0][0] if all(t in r[0] for r in run)]
             indexes = [rr.TimeColumn(t, sequence=[r[0][t] for r in run]) for t in timelines]
-            entities = {f"{tp.OPTIMIZE_ITERATE}/cost": ([r[1] for r in run], [f"seed {i}" for i in range(S)], None)}
+            entities = {f"{tp.OPTIMIZE_ITERATE}/cost": ([r[1] for r in run], [f"seed {i}" for i in range(S)], seed_rgb(S))}
             for j, k in enumerate(names):
                 rgb = TERM_RGB.get(k, _OTHER_TERM_RGB[j % len(_OTHER_TERM_RGB)])
                 entities[f"{tp.OPTIMIZE_ITERATE}/terms/{k}"] = ([r[2][k] for r in run], [f"{k} seed {i}" for i in range(S)],
@@ -240,7 +310,8 @@ class RerunStream:
     def _send_blueprint(self) -> None:
         """A blueprint with a view per camera seen so far, when that count changed (once per stage at most)."""
         n = max(self._cameras) + 1 if self._cameras else 0
-        timeline = tp.TIMELINE_PROBLEM if self._problems > 1 else tp.TIMELINE_OPT_ITER
+        timeline = (tp.TIMELINE_PROBLEM if self._problems > 1 else
+                    tp.TIMELINE_TRAJECTORY if self._moving else tp.TIMELINE_OPT_ITER)
         if n != self._blueprint_cameras or timeline != self._blueprint_timeline:
             self._blueprint_cameras, self._blueprint_timeline = n, timeline
             self.rec.send_blueprint(blueprint(n, timeline))

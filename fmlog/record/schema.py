@@ -1,7 +1,9 @@
 """fmlog's own protobuf schemas (ArrayBundle, Metrics), built in code: no protoc step.
 
 `ArrayBundle` carries named numpy arrays (name, dtype, shape, raw C-order bytes) plus a JSON attrs
-string; `Metrics` carries one stage summary. Both carry the run id and the problem id, so a file
+string; `Metrics` carries one stage summary: all of it as JSON (`values_json`, what readers use) and
+its numbers again as typed `values` entries {key, value (double)}, so Foxglove can plot a metric
+(message path `/metrics{stage=="optimize"}.values[:]{key=="time_s"}.value`). Both carry the run id and the problem id, so a file
 holding many problems can be filtered without the channel. Used by the MCAP writer and the readers.
 """
 
@@ -22,13 +24,16 @@ METRICS = "fmlog.Metrics"
 
 _T = descriptor_pb2.FieldDescriptorProto
 _FIELDS = {
+    "Value": [("key", 1, _T.TYPE_STRING, False), ("value", 2, _T.TYPE_DOUBLE, False)],
     "Array": [("name", 1, _T.TYPE_STRING, False), ("dtype", 2, _T.TYPE_STRING, False),
               ("shape", 3, _T.TYPE_UINT64, True), ("data", 4, _T.TYPE_BYTES, False)],
     "ArrayBundle": [("run", 1, _T.TYPE_STRING, False), ("problem_id", 2, _T.TYPE_STRING, False),
                     ("attrs_json", 3, _T.TYPE_STRING, False), ("arrays", 4, _T.TYPE_MESSAGE, True)],
     "Metrics": [("run", 1, _T.TYPE_STRING, False), ("problem_id", 2, _T.TYPE_STRING, False),
-                ("stage", 3, _T.TYPE_STRING, False), ("values_json", 4, _T.TYPE_STRING, False)],
+                ("stage", 3, _T.TYPE_STRING, False), ("values_json", 4, _T.TYPE_STRING, False),
+                ("values", 5, _T.TYPE_MESSAGE, True)],
 }
+_MESSAGE_TYPES = {("ArrayBundle", "arrays"): "Array", ("Metrics", "values"): "Value"}
 
 
 @lru_cache(maxsize=1)
@@ -41,7 +46,7 @@ def file_descriptor_proto() -> descriptor_pb2.FileDescriptorProto:
             f = msg.field.add(name=name, number=number, type=ftype)
             f.label = _T.LABEL_REPEATED if repeated else _T.LABEL_OPTIONAL
             if ftype == _T.TYPE_MESSAGE:
-                f.type_name = f".{PACKAGE}.Array"
+                f.type_name = f".{PACKAGE}.{_MESSAGE_TYPES[msg_name, name]}"
     return fdp
 
 
@@ -83,8 +88,12 @@ def decode_bundle(data: bytes) -> tuple[str, str, dict, dict[str, np.ndarray]]:
 
 
 def encode_metrics(run: str, problem_id: str, stage: str, summary: dict) -> bytes:
-    return message_class(METRICS)(run=run, problem_id=problem_id or "", stage=stage,
-                                  values_json=_dumps(summary)).SerializeToString()
+    """One stage summary: every value as JSON, and every number (bools as 0/1) as a typed `values` entry."""
+    msg = message_class(METRICS)(run=run, problem_id=problem_id or "", stage=stage, values_json=_dumps(summary))
+    for k, v in summary.items():
+        if isinstance(v, (bool, int, float, np.number)) and not isinstance(v, str):
+            msg.values.add(key=k, value=float(v))
+    return msg.SerializeToString()
 
 
 def decode_metrics(data: bytes) -> tuple[str, str, str, dict]:

@@ -26,6 +26,12 @@ SEED_TRAJECTORIES = "/seed/trajectories"
 OPTIMIZE = "/optimize"  # entity root
 OPTIMIZE_ITERATE = "/optimize/iterate"
 OPTIMIZE_RESULT = "/optimize/result"
+ROBOT = "/robot"  # entity root: the robot moving along the best plan
+ROBOT_FRAMES = "/robot/frames"
+ROBOT_LINKS = "/robot/links"
+ROBOT_JOINTS = "/robot/joints"
+SEED_LINES = "/seed/lines"
+OPTIMIZE_LINES = "/optimize/lines"
 IK = "/ik"  # entity root
 IK_SOLUTIONS = "/ik/solutions"
 IK_RESULT = "/ik/result"
@@ -46,16 +52,21 @@ TOPICS: dict[str, tuple[str, str, str]] = {
     SCENE_ROBOT: ("foxglove.SceneUpdate", "Capsules3D", "robot collision capsules at the start configuration; per problem"),
     SCENE_GOAL: ("foxglove.SceneUpdate", "Capsules3D, Points3D", "robot at the goal configuration + end-effector marker; per problem"),
     CAMERA + "/<i>/depth": ("foxglove.RawImage (32FC1)", "DepthImage", "depth [m], (H, W) float32"),
-    CAMERA + "/<i>/segmentation": ("foxglove.RawImage (32SC1)", "SegmentationImage", "class ids (H, W) int32, see SEGMENTATION_CLASSES"),
+    CAMERA + "/<i>/segmentation": ("foxglove.RawImage (8UC1)", "SegmentationImage", "class ids (H, W) uint8, see SEGMENTATION_CLASSES"),
     CAMERA + "/<i>/calibration": ("foxglove.CameraCalibration", "Pinhole", "intrinsics K (3, 3), image size"),
     CAMERA + "/<i>/pose": ("foxglove.FrameTransform", "Transform3D", "T_base_cam (4, 4)"),
-    PERCEPTION_POINTS: ("foxglove.PointCloud", "Points3D", "segmented cloud xyz [m] + label (1 robot, 0 obstacle)"),
-    PERCEPTION_POINTS_FULL: ("foxglove.PointCloud", "Points3D", "full fused cloud xyz [m] + label"),
+    PERCEPTION_POINTS: ("foxglove.PointCloud", "Points3D", "the seed networks' cloud xyz [m] + class_id (SEGMENTATION_CLASSES: 1 robot, 2 obstacle)"),
+    PERCEPTION_POINTS_FULL: ("foxglove.PointCloud", "Points3D", "the planning camera's whole cloud xyz [m] + class_id"),
     PERCEPTION_MESH: ("foxglove.SceneUpdate (TriangleListPrimitive)", "Mesh3D", "reconstructed obstacle mesh [m]"),
     PERCEPTION_SDF: ("fmlog.ArrayBundle", "-", "voxel signed distance field + origin/voxel size"),
-    SEED_TRAJECTORIES: ("fmlog.ArrayBundle", "LineStrips3D", "initializer seeds q (S, T, D) [rad] + end-effector paths"),
+    SEED_TRAJECTORIES: ("fmlog.ArrayBundle", "LineStrips3D per seed (<topic>/<s>)", "initializer seeds q (S, T, D) [rad] + end-effector paths"),
     OPTIMIZE_ITERATE: ("fmlog.ArrayBundle", "Scalars, LineStrips3D", "per-iteration cost (S,), cost terms, optional q; timeline opt_iter"),
-    OPTIMIZE_RESULT: ("fmlog.ArrayBundle", "LineStrips3D", "optimized trajectories q (S, T, D) [rad]"),
+    OPTIMIZE_RESULT: ("fmlog.ArrayBundle", "LineStrips3D per seed (<topic>/<s>)", "optimized trajectories q (S, T, D) [rad]"),
+    SEED_LINES: ("foxglove.SceneUpdate (LinePrimitive)", "-", "a plan's seeds as end-effector line strips, entity /seed/lines/<s> per seed"),
+    OPTIMIZE_LINES: ("foxglove.SceneUpdate (LinePrimitive)", "-", "a plan's optimized trajectories as line strips, entity per seed (the best thicker, feasible green)"),
+    ROBOT_FRAMES: ("foxglove.FrameTransforms", "Transform3D (/robot/links/<link>)", "URDF link frames base_link -> tool0 at every waypoint of the best plan, dt apart (log time; Rerun: timeline trajectory_time)"),
+    ROBOT_LINKS: ("foxglove.SceneUpdate (frame-locked)", "Capsules3D", "the robot's capsules in their link frames: they move with /robot/frames; the URDF rides along as the MCAP attachment ur5e.urdf"),
+    ROBOT_JOINTS: ("-", "Scalars", "joint angles [rad] of the best plan on trajectory_time"),
     IK_SOLUTIONS: ("foxglove.SceneUpdate", "Capsules3D, Arrows3D", "robot at each distinct collision-free IK solution of a goal pose (goals opaque), the asked tool pose; per problem"),
     IK_RESULT: ("fmlog.ArrayBundle", "-", "goal pose T_base_tool (4, 4), solutions q (M, 6) [rad], errors, which are goals"),
     CHECK_VERDICT: ("fmlog.ArrayBundle", "-", "ground-truth feasibility per seed (+ budget, verdict details)"),
@@ -85,6 +96,9 @@ TIMELINE_STAGE = "stage"  # sequence, +1 per `Recorder.stage`
 TIMELINE_OPT_ITER = "opt_iter"  # run-unique optimizer iteration counter
 TIMELINE_OPT_ITER_LOCAL = "opt_iter_local"  # iteration within one optimization
 TIMELINE_PROBLEM = "problem"  # +1 per `Recorder.set_problem`
+TIMELINE_TRAJECTORY = "trajectory_time"  # duration [s] along the best plan (waypoint k at k * dt_s)
+
+URDF_ATTACHMENT = "ur5e.urdf"  # the MCAP attachment holding the robot description
 
 
 def camera_topic(i: int, kind: str) -> str:

@@ -18,7 +18,7 @@ def write_small_run(d, name="run"):
                 with rec.stage("render"):
                     rec.camera(i, rng.random((48, 64), dtype=np.float32),
                                rng.integers(0, 3, (48, 64)).astype(np.int32), np.eye(3), np.eye(4))
-                    rec.points("/perception/points", rng.random((1024, 3), dtype=np.float32), rng.integers(0, 2, 1024))
+                    rec.points("/perception/points", rng.random((2048, 3), dtype=np.float32), rng.integers(0, 2, 2048))
             with rec.stage("optimize"):
                 for it in range(30):
                     rec.iterate(it, rng.random(4), {"smooth": rng.random(4)})

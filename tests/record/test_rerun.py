@@ -28,8 +28,8 @@ def test_rrd_has_the_expected_entity_paths(example):
     (store,) = reader.recordings()
     paths = {str(c.entity_path) for c in reader.stream(store=store)}
     for want in ["/scene/obstacles/boxes", "/scene/robot", "/scene/goal", "/camera/0", "/camera/0/depth",
-                 "/camera/2/segmentation", "/perception/points", "/perception/points_full", "/seed/trajectories",
-                 "/optimize/result", "/optimize/iterate/cost", "/optimize/iterate/terms/smooth", "/log",
+                 "/camera/2/segmentation", "/perception/points", "/perception/points_full", "/seed/trajectories/0",
+                 "/optimize/result/0", "/optimize/iterate/cost", "/optimize/iterate/terms/smooth", "/log",
                  "/run/metadata"]:
         assert want in paths, (want, sorted(paths))
     assert reader.blueprints(), "the default blueprint travels inside the file"
