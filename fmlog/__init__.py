@@ -5,7 +5,14 @@ Data flow (one package per stage):
     scene -> render -> segment -> reconstruct -> seed -> optimize -> check
        \\______________ every result -> record -> analyze (Polars)
 
-`import fmlog` stays light: heavy libraries are imported inside their stage.
+The public API is one call (`fmlog.api`)::
+
+    import fmlog
+    plan = fmlog.plan(fmlog.load_problem("problem.json"), init="fm-2")   # -> fmlog.Plan
+    plan.save("recordings/run1"); fmlog.replay("recordings/run1")
+    fmlog.plan(start_rad, goal_rad, perception=fmlog.Perception.from_points(xyz_m, labels))
+
+`import fmlog` stays light: these names, and heavy libraries, load on first use.
 """
 
 __version__ = "0.1.0"
@@ -19,3 +26,19 @@ from fmlog.errors import (  # noqa: F401
     ProblemError,
     RecordingError,
 )
+from fmlog.lazy import lazy_exports
+
+_ERRORS = ("CheckpointError", "ConfigError", "FmlogError", "PerceptionError", "PlanningError", "ProblemError",
+           "RecordingError")
+_EXPORTS = {
+    **{n: "fmlog.api" for n in ("plan", "replay", "load_problem", "Plan", "SeedOutcome")},
+    "Perception": "fmlog.sensor",
+    "PlanConfig": "fmlog.pipeline.plan",
+    "Problem": "fmlog.scene.types",
+}
+__all__ = sorted([*_EXPORTS, *_ERRORS, "__version__"])
+__getattr__, _dir = lazy_exports(__name__, _EXPORTS)
+
+
+def __dir__():
+    return sorted({*_dir(), *_ERRORS, "__version__"})
