@@ -199,6 +199,14 @@ def _work(item, rec, state, config: EvalConfig) -> dict:
     return evaluate_problem(item, rec, state, config)
 
 
+def success_summary(summaries: list[dict], inits, budget: int) -> str:
+    """'fm-2 41/50 82% | linear-batch 30/50 60% (at 100 it.)': each initializer's solved share so far."""
+    n = len(summaries)
+    parts = [f"{name} {k}/{n} {100 * k / n:.0f}%" for name in inits
+             for k in [sum(bool(s.get(f"solved_{name}")) for s in summaries)]]
+    return " | ".join(parts) + f" (at {budget} it.)"
+
+
 def evaluate(ds, config: EvalConfig, out_dir, workers: int = 1, progress: bool = True,
              metadata: dict | None = None, backend: str = "local", address: str | None = None,
              rrd: str = "all") -> dict:
@@ -214,6 +222,7 @@ def evaluate(ds, config: EvalConfig, out_dir, workers: int = 1, progress: bool =
     todo = [it for it in items if it["problem_id"] not in done]
     run_sharded(todo, functools.partial(_work, config=config), out_dir, "eval", dict(metadata or {}),
                 workers=workers, setup=functools.partial(load_initializers, config), progress=progress, desc="eval",
-                backend=backend, address=address, rrd=rrd)
+                backend=backend, address=address, rrd=rrd,
+                summarize=functools.partial(success_summary, inits=config.inits, budget=max(config.budgets)))
     return {"problems": len(items), "already_done": len(items) - len(todo), "evaluated": len(todo),
             "time_s": time.perf_counter() - t0, "config": dataclasses.asdict(config)}

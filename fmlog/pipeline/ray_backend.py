@@ -89,7 +89,7 @@ def run_ray(items: list, work: Callable, out_dir, shards: list[str], metadata: d
                 summaries.append(ray.get(done[0]))
             except ray.exceptions.RayError as err:
                 raise FmlogError(f"ray worker failed: {err}; run the same command again to resume") from None
-            bar.update(1)
+            bar.record(summaries[-1])
             if todo:
                 pending[actor.process.remote(todo.pop())] = actor
         ray.get([a.close.remote() for a in actors])

@@ -83,13 +83,13 @@ BACKENDS = ("local", "ray")
 
 def run_sharded(items: list, work: Callable, out_dir, prefix: str, metadata: dict, workers: int = 1,
                 setup: Callable | None = None, progress: bool = True, desc: str = "", backend: str = "local",
-                address: str | None = None, rrd: str = "all") -> list[dict]:
+                address: str | None = None, rrd: str = "all",
+                summarize: Callable[[list[dict]], str] | None = None) -> list[dict]:
     """Process `items` over `workers` processes (spawned; backend "local") or Ray actors (backend
     "ray", on the cluster at `address`, or a local instance of `workers` CPUs when None); returns
     the summaries in arrival order. rrd: "all" | "failures" | "none", which problems the shards' .rrd
-    files hold (`work` ends each problem with `rec.end_problem(failed=...)`)."""
-    from tqdm import tqdm
-
+    files hold (`work` ends each problem with `rec.end_problem(failed=...)`). summarize(summaries so
+    far) -> a short text shown live beside the progress bar (e.g. success per initializer)."""
     if backend not in BACKENDS:
         raise ConfigError(f"--backend {backend!r}: allowed {', '.join(BACKENDS)}")
     if address is not None and backend != "ray":
@@ -99,12 +99,35 @@ def run_sharded(items: list, work: Callable, out_dir, prefix: str, metadata: dic
     stamp = time.strftime("%Y%m%dT%H%M%S") + "-" + uuid.uuid4().hex[:6]
     n = max(1, min(workers, len(items)))
     shards = [f"{prefix}-{stamp}-w{k}" for k in range(n)]
-    with tqdm(total=len(items), desc=desc, disable=not progress, unit="problem") as bar:
+    with ProgressBar(summarize, total=len(items), desc=desc, disable=not progress, unit="problem") as bar:
         if backend == "ray":
             from fmlog.pipeline.ray_backend import run_ray
 
             return run_ray(items, work, out_dir, shards, metadata, setup, bar, address, rrd)
         return _run_local(items, work, out_dir, shards, metadata, setup, bar, desc or prefix, rrd)
+
+
+class ProgressBar:
+    """A tqdm bar that also shows `summarize(summaries so far)` beside it, updated with every summary."""
+
+    def __init__(self, summarize: Callable[[list[dict]], str] | None, **tqdm_kwargs):
+        from tqdm import tqdm
+
+        self._bar = tqdm(**tqdm_kwargs)
+        self._summarize, self._seen = summarize, []
+
+    def record(self, summary: dict) -> None:
+        self._seen.append(summary)
+        if self._summarize is not None:
+            self._bar.set_postfix_str(self._summarize(self._seen), refresh=False)
+        self._bar.update(1)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self._bar.close()
+        return False
 
 
 def _run_local(items, work, out_dir, shards, metadata, setup, bar, desc: str, rrd: str) -> list[dict]:
@@ -125,7 +148,7 @@ def _run_local(items, work, out_dir, shards, metadata, setup, bar, desc: str, rr
             finished += 1
             continue
         summaries.append(msg)
-        bar.update(1)
+        bar.record(msg)
     for p in procs:
         p.join()
         if p.exitcode not in (0, None):
