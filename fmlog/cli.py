@@ -2,7 +2,9 @@
 
 Each command lives in the stage (or pipeline) module that owns it, as a module exposing
 `add_arguments(parser)` and `run(args) -> int` (and, optionally, `FLAGS`: config field -> flag, so
-an error about `PlanConfig.num_seeds` also names `--seeds`). This file only dispatches, imports
+an error about `PlanConfig.num_seeds` also names `--num-seeds`). The conventions every command
+follows (help with defaults, one naming scheme, deprecated spellings, `--json`) are in
+`fmlog.cliargs`; this file adds `--version`, the examples and `--json` to every command. This file only dispatches, imports
 lazily (so `fmlog --help` stays fast), and turns an `FmlogError` into one clear line and exit code 2.
 `python -m fmlog` runs the same `main` (fmlog/__main__.py).
 """
@@ -26,18 +28,46 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "train": ("fmlog.pipeline.train_command", "train the fm or transformer initializer from recordings"),
     "eval": ("fmlog.pipeline.eval_command", "plan every validation problem with every initializer, recorded"),
     "tables": ("fmlog.analyze.command", "success-rate and planning-time tables from eval recordings"),
-    "recordings": ("fmlog.record.command", "verify or salvage recordings"),
-    "demo": ("fmlog.pipeline.demo_command", "the README's main job on the shipped checkpoints"),
+    "recordings": ("fmlog.record.command", "inspect (info), verify or salvage recordings"),
+    "demo": ("fmlog.pipeline.demo_command", "plan the built-in scene with fm-2 and linear-batch (what `make demo` runs)"),
 }
 
 
+DESCRIPTION = """\
+Motion planning for a UR5e in clutter: a point-cloud-conditioned Flow Matching model seeds a batched
+trajectory optimizer; every stage is recorded to MCAP (Foxglove) and Rerun (.rrd)."""
+
+EPILOG = """\
+examples:
+  fmlog demo                                            plan the built-in scene with fm-2 and linear-batch
+  fmlog plan fmlog/scene/builtin/demo_problem.json --init fm-2 --out recordings/run1
+  rerun recordings/run1/run.rrd                         watch the robot move along its plan
+  fmlog recordings info recordings/run1                 topics, message counts, time span, config
+  fmlog scene --env 3 --seed 7 --out p.json             sample a problem (families 1-7)
+  fmlog generate --env 1..7 --preset smoke --out recordings/data
+  fmlog train recordings/data --model fm --preset tiny --out recordings/train/fm
+  fmlog eval recordings/data --max-per-split 20 --out recordings/eval/run1
+  fmlog tables recordings/eval/run1                     success tables with Wilson intervals
+
+`fmlog COMMAND --help` shows a command's flags and their defaults. Docs: README.md and docs/."""
+
+
 def build_parser(selected: str | None = None) -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="fmlog", description=__doc__.splitlines()[0])
+    from fmlog import __version__
+    from fmlog.cliargs import HelpFormatter, add_json
+
+    parser = argparse.ArgumentParser(prog="fmlog", description=DESCRIPTION, epilog=EPILOG, formatter_class=HelpFormatter)
+    parser.add_argument("--version", action="version", version=f"fmlog {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    parser.commands = {}  # name -> its subparser (argparse keeps no public map)
     for name, (module, help_text) in COMMANDS.items():
-        p = sub.add_parser(name, help=help_text, description=help_text)
+        p = parser.commands[name] = sub.add_parser(name, help=help_text, description=help_text,
+                                                   formatter_class=HelpFormatter)
         if name == selected:
-            importlib.import_module(module).add_arguments(p)
+            mod = importlib.import_module(module)
+            mod.add_arguments(p)
+            if getattr(mod, "JSON", True):  # a module with JSON = False adds --json per action itself
+                add_json(p)
     return parser
 
 
@@ -57,6 +87,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help()
         return 2
+    from fmlog.cliargs import resolve_aliases
+
+    resolve_aliases(parser.commands[args.command], args)
     module = importlib.import_module(COMMANDS[args.command][0])
     try:
         return int(module.run(args) or 0)

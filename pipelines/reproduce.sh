@@ -20,12 +20,12 @@ DATA=recordings/$PRESET
 "$FMLOG" generate --env 1..7 --preset "$PRESET" --workers "$WORKERS" --out "$DATA"
 "$FMLOG" dataset "$DATA" --out "$DATA.parquet"
 # The two trainings are independent; on 2 cores they run side by side, one thread each.
-OMP_NUM_THREADS=1 "$FMLOG" train --data "$DATA" --model fm --preset "$TRAIN" --out "recordings/train-$PRESET/fm" "${SHIP[@]}" --no-progress &
+OMP_NUM_THREADS=1 "$FMLOG" train "$DATA" --model fm --preset "$TRAIN" --out "recordings/train-$PRESET/fm" "${SHIP[@]}" --no-progress &
 FM=$!
-OMP_NUM_THREADS=1 "$FMLOG" train --data "$DATA" --model transformer --preset "$TRAIN" --out "recordings/train-$PRESET/transformer" "${SHIP[@]}" --no-progress &
+OMP_NUM_THREADS=1 "$FMLOG" train "$DATA" --model transformer --preset "$TRAIN" --out "recordings/train-$PRESET/transformer" "${SHIP[@]}" --no-progress &
 TF=$!
 wait "$FM"
 wait "$TF"
-"$FMLOG" eval --data "$DATA" --splits seen,unseen --inits linear,linear-batch,transformer,transformer-batch,fm-1,fm-2 \
-  --iters 0,5,25,100 "${CKPT[@]}" "${LIMIT[@]}" --workers "$WORKERS" --out "recordings/eval/$PRESET"
+"$FMLOG" eval "$DATA" --splits seen,unseen --init linear,linear-batch,transformer,transformer-batch,fm-1,fm-2 \
+  --budgets 0,5,25,100 "${CKPT[@]}" "${LIMIT[@]}" --workers "$WORKERS" --out "recordings/eval/$PRESET"
 "$FMLOG" tables "recordings/eval/$PRESET"

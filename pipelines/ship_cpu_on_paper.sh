@@ -25,19 +25,19 @@ if [[ $STAGE == all || $STAGE == train ]]; then
   COMMON="--preset cpu --representation bspline --residual --cross-attention --num-points 1024 --encoder v2 --sa-norm none
           --per-token-target --ema 0.999 --rotate-aug --patience 0 --ship --no-progress"
   # shellcheck disable=SC2086
-  OMP_NUM_THREADS=1 "$FMLOG" train --data "$DATA" --model fm $COMMON --cloud-dropout 0.1 --epochs "${FM_EPOCHS:-65}" \
+  OMP_NUM_THREADS=1 "$FMLOG" train "$DATA" --model fm $COMMON --cloud-dropout 0.1 --epochs "${FM_EPOCHS:-65}" \
     --out recordings/train-paper/fm &
   FM=$!
   # shellcheck disable=SC2086
-  OMP_NUM_THREADS=1 "$FMLOG" train --data "$DATA" --model transformer $COMMON --dropout 0.1 --weight-decay 0.05 \
+  OMP_NUM_THREADS=1 "$FMLOG" train "$DATA" --model transformer $COMMON --dropout 0.1 --weight-decay 0.05 \
     --epochs "${TF_EPOCHS:-52}" --out recordings/train-paper/transformer &
   TF=$!
   wait "$FM"
   wait "$TF"
 fi
 if [[ $STAGE == all || $STAGE == eval ]]; then
-  "$FMLOG" eval --data "$DATA" --splits seen,unseen --inits linear,linear-batch,transformer,transformer-batch,fm-1,fm-2,fm-2-sel50 \
-    --iters 0,5,25,100 --max-per-split "$MAX" --rrd failures --workers "$WORKERS" --no-progress --out recordings/eval/paper
+  "$FMLOG" eval "$DATA" --splits seen,unseen --init linear,linear-batch,transformer,transformer-batch,fm-1,fm-2,fm-2-sel50 \
+    --budgets 0,5,25,100 --max-per-split "$MAX" --rrd failures --workers "$WORKERS" --no-progress --out recordings/eval/paper
 fi
 if [[ $STAGE == all || $STAGE == tables ]]; then
   "$FMLOG" tables recordings/eval/paper

@@ -16,11 +16,11 @@ FMLOG=${FMLOG:-.venv/bin/fmlog}
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 train() {  # label model flags...
   local label=$1 model=$2; shift 2
-  "$FMLOG" train --data "$DATA" --model "$model" --preset cpu --epochs "$EPOCHS" --patience 25 "$@" \
+  "$FMLOG" train "$DATA" --model "$model" --preset cpu --epochs "$EPOCHS" --patience 25 "$@" \
     --out "$ROOT/train/$label/$model" --ship --ship-to "$ROOT/ship/$label" --no-progress > "$ROOT/train-$label.json"
 }
 evaluate() {  # label inits
-  "$FMLOG" eval --data "$DATA" --splits seen,unseen --inits "$2" --iters "$ITERS" --checkpoints "$ROOT/ship/$1" \
+  "$FMLOG" eval "$DATA" --splits seen,unseen --init "$2" --budgets "$ITERS" --checkpoints "$ROOT/ship/$1" \
     --workers 1 --no-progress --out "$ROOT/eval/$1"
 }
 mkdir -p "$ROOT"

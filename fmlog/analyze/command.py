@@ -12,7 +12,7 @@ from pathlib import Path
 
 def add_arguments(p) -> None:
     p.add_argument("eval_dir", metavar="EVAL_DIR", help="folder written by `fmlog eval --out EVAL_DIR`")
-    p.add_argument("--out", default=None, help="output folder (default EVAL_DIR/tables)")
+    p.add_argument("--out", default=None, help="output folder (default: EVAL_DIR/tables)")
     p.add_argument("--budget", type=int, default=25, help="iterations at which to check the target ordering")
 
 
@@ -33,13 +33,21 @@ def run(args) -> int:
     df = load_eval(eval_dir)
     lines = provenance_markdown(eval_provenance(eval_dir))
     report = write_report(build_report(df, source=str(eval_dir), ordering_budget=args.budget, provenance=lines), out)
-    print(report.markdown)
+    if not args.json:
+        print(report.markdown)
     pose_md = _pose_goal_section(eval_dir, out)
     if pose_md:
         from fmlog.outputs import write_text
 
-        print("\n" + pose_md)
+        if not args.json:
+            print("\n" + pose_md)
         write_text(report.paths["tables.md"], report.markdown + "\n" + "\n" + pose_md + "\n")
+    if args.json:
+        import json
+
+        print(json.dumps({"out": str(out), "files": {k: str(v) for k, v in sorted(report.paths.items())},
+                          "markdown": report.markdown + ("\n\n" + pose_md if pose_md else "")}, indent=2))
+        return 0
     print(f"wrote {', '.join(sorted(report.paths))} to {out}", file=sys.stderr)
     return 0
 

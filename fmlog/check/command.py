@@ -17,9 +17,9 @@ from fmlog.errors import ProblemError
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("problem", type=Path, help="problem JSON (see docs/problem_format.md)")
-    parser.add_argument("trajectory", type=Path, help="trajectory .npy, shape (T, 6) [rad]")
-    parser.add_argument("--dt", type=float, default=DEFAULT_DT_S, help=f"time between waypoints [s] (default {DEFAULT_DT_S})")
+    parser.add_argument("problem", type=Path, metavar="PROBLEM", help="problem JSON (see docs/problem_format.md)")
+    parser.add_argument("trajectory", type=Path, metavar="TRAJ", help="trajectory .npy, shape (T, 6) [rad]")
+    parser.add_argument("--dt", type=float, default=DEFAULT_DT_S, help="time between waypoints [s]")
 
 
 MAX_WAYPOINTS = 100_000  # a trajectory longer than this is not one motion (and would take hours to check)

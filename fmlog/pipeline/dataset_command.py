@@ -9,9 +9,9 @@ from pathlib import Path
 
 
 def add_arguments(p) -> None:
-    p.add_argument("folder", help="dataset folder written by `fmlog generate`")
+    p.add_argument("folder", metavar="DATA", help="dataset folder written by `fmlog generate`")
     p.add_argument("--out", required=True, help="Parquet file to write (an existing file is replaced once the new one is whole)")
-    p.add_argument("--workers", type=int, default=2, help="reader processes for large folders (default 2)")
+    p.add_argument("--workers", type=int, default=1, help="reader processes (2 reads a large folder ~2x faster on 2 cores)")
 
 
 def run(args) -> int:

@@ -1,5 +1,5 @@
-"""`fmlog eval --data recordings/<dataset>/ --splits seen,unseen --inits ... --iters 0,5,25,100 --out recordings/eval/<run>/
-[--rrd all|failures|none]`."""
+"""`fmlog eval recordings/<dataset>/ --splits seen,unseen --init ... --budgets 0,5,25,100 --out recordings/eval/<run>/
+[--rrd all|failures|none]` (old spellings --data, --inits, --iters, --seeds warn and still work)."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import sys
 
 
 # EvalConfig field -> the flag that sets it (the CLI names the flag in a ConfigError about the field)
-FLAGS = {"EvalConfig.splits": "--splits", "EvalConfig.budgets": "--iters", "EvalConfig.inits": "--inits",
-         "EvalConfig.num_seeds": "--seeds", "EvalConfig.max_per_split": "--max-per-split",
+FLAGS = {"EvalConfig.splits": "--splits", "EvalConfig.budgets": "--budgets", "EvalConfig.inits": "--init",
+         "EvalConfig.num_seeds": "--num-seeds", "EvalConfig.max_per_split": "--max-per-split",
          "EvalConfig.limit_per_env": "--limit"}
 
 
@@ -17,26 +17,30 @@ def add_arguments(p) -> None:
     from fmlog.scene.types import SEEN_ENVS, UNSEEN_ENVS
     from fmlog.seed.registry import INITIALIZER_NAMES, NAMES_HELP
 
-    p.add_argument("--data", required=True, help="dataset folder written by `fmlog generate`")
+    from fmlog.cliargs import deprecated_alias, positional_with_alias
+
+    positional_with_alias(p, "data", "--data", "DATA", "dataset folder written by `fmlog generate`")
     p.add_argument("--splits", default="seen,unseen",
                    help=f"seen (val of envs {','.join(map(str, SEEN_ENVS))}) and/or unseen (env {','.join(map(str, UNSEEN_ENVS))})")
-    p.add_argument("--inits", default=",".join(INITIALIZER_NAMES),
-                   help=f"comma list of {NAMES_HELP} (default {','.join(INITIALIZER_NAMES)})")
-    p.add_argument("--iters", default="0,5,25,100", help="iteration budgets, read off one run (default 0,5,25,100)")
-    p.add_argument("--seeds", type=int, default=10, help="seeds per batched initializer (default 10)")
+    p.add_argument("--init", default=",".join(INITIALIZER_NAMES), help=f"comma list of {NAMES_HELP}")
+    deprecated_alias(p, "--inits", "init", "--init")
+    p.add_argument("--budgets", default="0,5,25,100", help="iteration budgets, read off one optimization per initializer")
+    deprecated_alias(p, "--iters", "budgets", "--budgets")
+    p.add_argument("--num-seeds", type=int, default=10, help="seeds per batched initializer")
+    deprecated_alias(p, "--seeds", "num_seeds", "--num-seeds", type=int)
     p.add_argument("--limit", type=int, default=0, help="at most this many problems per env and split (0 = all)")
     p.add_argument("--max-per-split", type=int, default=0,
                    help="at most N problems per split, the first N by sha256(problem_id) (0 = all)")
     p.add_argument("--checkpoints", default=None, help="folder with fm/ and transformer/ (default: shipped)")
     p.add_argument("--out", required=True, help="evaluation folder, e.g. recordings/eval/<run>/")
     p.add_argument("--cameras", type=int, default=1,
-                   help="views fused by the reconstruction, 1..6 (default 1, the paper's setting)")
-    p.add_argument("--workers", type=int, default=1)
+                   help="views fused by the reconstruction, 1..6 (1 is the paper's setting)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (or Ray actors)")
     from fmlog.pipeline.generate_command import add_backend_arguments, add_rrd_argument
 
     add_backend_arguments(p)
     add_rrd_argument(p, "failures: the problems some initializer fails at the largest budget")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar (nor its live success summary)")
 
 
 def _ints(text: str, flag: str) -> tuple[int, ...]:
@@ -88,11 +92,11 @@ def run(args) -> int:
     from fmlog.pipeline import preflight as pf
     from fmlog.pipeline.run_dir import check_out_dir
 
-    pf.check_int(args.seeds, "--seeds", 1, pf.MAX_SEEDS)
+    pf.check_int(args.num_seeds, "--num-seeds", 1, pf.MAX_SEEDS)
     pf.check_int(args.workers, "--workers", 1, pf.MAX_WORKERS)
     pf.check_int(args.cameras, "--cameras", 1, 6)
-    for budget in _ints(args.iters, "--iters"):
-        pf.check_int(budget, "--iters", 0, pf.MAX_ITERATIONS)
+    for budget in _ints(args.budgets, "--budgets"):
+        pf.check_int(budget, "--budgets", 0, pf.MAX_ITERATIONS)
     pf.check_int(args.limit, "--limit", 0, pf.MAX_PROBLEMS_PER_ENV)
     pf.check_int(args.max_per_split, "--max-per-split", 0, pf.MAX_PROBLEMS_PER_ENV)
     pf.check_checkpoint_dir(args.checkpoints)
@@ -100,9 +104,9 @@ def run(args) -> int:
     info = dataset_info(args.data)
     r = info.get("preset", {}).get("render", {})
     render = RenderConfig(width=int(r.get("width", 160)), height=int(r.get("height", 120)), num_cameras=1)
-    config = EvalConfig(inits=tuple(x.strip() for x in args.inits.split(",") if x.strip()),
-                        budgets=_ints(args.iters, "--iters"), splits=tuple(x.strip() for x in args.splits.split(",")),
-                        num_seeds=args.seeds, limit_per_env=args.limit, max_per_split=args.max_per_split,
+    config = EvalConfig(inits=tuple(x.strip() for x in args.init.split(",") if x.strip()),
+                        budgets=_ints(args.budgets, "--budgets"), splits=tuple(x.strip() for x in args.splits.split(",")),
+                        num_seeds=args.num_seeds, limit_per_env=args.limit, max_per_split=args.max_per_split,
                         checkpoint_dir=args.checkpoints, render=render, cameras=args.cameras)
     from fmlog.pipeline.eval import load_initializers
 

@@ -45,19 +45,19 @@ def _shown(text: str) -> str:
 
 
 def add_arguments(p) -> None:
-    p.add_argument("--env", default="1..7", help="family, range or list (default 1..7)")
-    p.add_argument("--preset", default="cpu", help="smoke, cpu or paper (default cpu)")
+    p.add_argument("--env", default="1..7", help="family, range or list")
+    p.add_argument("--preset", default="cpu", help="smoke, cpu or paper")
     p.add_argument("--problems", type=int, default=None,
                    help="kept problems per env (overrides the preset's per-env count, env 7 included)")
-    p.add_argument("--seed", type=int, default=0, help="first problem seed of every env (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="first problem seed of every env")
     p.add_argument("--out", required=True, help="dataset folder, e.g. recordings/<dataset>/")
     p.add_argument("--goal-kind", default="joint",
-                   help="joint (default) or pose: goals as tool poses in the families' target regions (shelf "
+                   help="joint or pose: goals as tool poses in the families' target regions (shelf "
                         "cell with an approach direction, drawer, bin, ...), goal_rad = the sampler's IK pick")
-    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (or Ray actors)")
     add_backend_arguments(p)
     add_rrd_argument(p, "failures: the problems not kept (expert failed, infeasible or perception failed)")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def add_rrd_argument(p, failures: str) -> None:
@@ -85,7 +85,7 @@ def rrd_resume_note(out, command: str, rrd: str) -> str | None:
 def add_backend_arguments(p) -> None:
     """--backend local|ray and --address (shared by generate and eval)."""
     p.add_argument("--backend", default="local", choices=("local", "ray"),
-                   help="local worker processes (default) or Ray actors")
+                   help="local worker processes or Ray actors")
     p.add_argument("--address", default=None,
                    help="Ray cluster to join (host:6379, ray://host:10001 or auto); default: a local Ray instance "
                         "of --workers CPUs")

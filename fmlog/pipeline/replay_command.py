@@ -7,7 +7,7 @@ import sys
 
 
 def add_arguments(p) -> None:
-    p.add_argument("run_dir", help="a folder written by `fmlog plan --out`")
+    p.add_argument("run_dir", metavar="RUN_DIR", help="a folder written by `fmlog plan --out` (or fmlog.Plan.save)")
     p.add_argument("--view", action="store_true", help="open the run's .rrd in the Rerun viewer afterwards")
 
 

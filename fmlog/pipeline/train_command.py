@@ -1,4 +1,4 @@
-"""`fmlog train --data recordings/<dataset>/ --model fm|transformer --preset cpu --out DIR [--ship]`.
+"""`fmlog train recordings/<dataset>/ --model fm|transformer --preset cpu --out DIR [--ship]`.
 
 Trains through the dataset loader; every epoch's losses (train, val seen, val unseen) are recorded
 to `DIR/train-<stamp>.mcap/.rrd`; the checkpoint in DIR resumes an interrupted run. `--ship` also
@@ -25,11 +25,13 @@ MAX_NUM_POINTS = 4_096  # cloud points the encoder sees (the paper's model takes
 
 
 def add_arguments(p) -> None:
-    p.add_argument("--data", required=True, help="dataset folder written by `fmlog generate`")
-    p.add_argument("--model", required=True, choices=("fm", "transformer"))
-    p.add_argument("--preset", default="cpu", help="tiny, cpu or paper (default cpu)")
+    from fmlog.cliargs import positional_with_alias
+
+    positional_with_alias(p, "data", "--data", "DATA", "dataset folder written by `fmlog generate`")
+    p.add_argument("--model", required=True, choices=("fm", "transformer"), help="which initializer network to train")
+    p.add_argument("--preset", default="cpu", help="tiny, cpu or paper")
     p.add_argument("--epochs", type=int, default=None, help="override the preset's epochs")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="training seed (initial weights, batches, noise)")
     p.add_argument("--representation", choices=("waypoints", "bspline"), default=None,
                    help="what the network generates: 128 waypoints (paper) or 16 B-spline control points")
     p.add_argument("--residual", action="store_true", default=None,
@@ -59,7 +61,7 @@ def add_arguments(p) -> None:
     p.add_argument("--ship", action="store_true", help="also install a float16 copy as the shipped checkpoint")
     p.add_argument("--ship-to", default=None, metavar="ROOT",
                    help="with --ship: install into ROOT/<model>/ instead of the package's checkpoint folder")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run(args) -> int:
@@ -111,7 +113,7 @@ def run(args) -> int:
     with folder_lock(out):  # one trainer per folder: a second one into it is refused, naming this pid
         out.mkdir(parents=True, exist_ok=True)
         provenance = {"command": "fmlog " + " ".join(sys.argv[1:]) if sys.argv and "fmlog" in sys.argv[0] else
-                      f"fmlog train --data {args.data} --model {args.model} --preset {args.preset} --seed {args.seed} "
+                      f"fmlog train {args.data} --model {args.model} --preset {args.preset} --seed {args.seed} "
                       f"--out {args.out}", "dataset": str(args.data), "dataset_hash": content_hash(ds),
                       "dataset_info": dataset_info(args.data),
                       "dataset_problems": {k: int((ds.split == k).sum()) for k in sorted(set(ds.split))},

@@ -1,4 +1,6 @@
-"""`fmlog recordings verify TARGET | salvage TARGET [--out OUT]`: check and repair recordings.
+"""`fmlog recordings info PATH | verify TARGET | salvage TARGET [--out OUT]`: inspect, check and repair recordings.
+
+`info` (`fmlog.record.info`): problems, topics and message counts, time span, config and revision.
 
 Exit codes: 0 = every file complete (verify) / a copy was written or none was needed (salvage);
 3 = some file truncated or unfinished, none corrupt (verify); 4 = some file corrupt (verify) /
@@ -9,31 +11,55 @@ from __future__ import annotations
 
 import json
 
+JSON = False  # --json belongs to each action (fmlog.cli adds it to the other commands)
+
 
 def add_arguments(parser) -> None:
+    from fmlog.cliargs import HelpFormatter, add_json
+
     sub = parser.add_subparsers(dest="action", metavar="ACTION", required=True)
-    v = sub.add_parser("verify", help="decode every .mcap/.rrd under TARGET: complete, truncated, corrupt or "
+    i = sub.add_parser("info", formatter_class=HelpFormatter,
+                       help="what a recording holds: problems, topics and message counts, time span, config, revision",
+                       description="what a recording holds (like mcap info / rerun rrd stats): problems, topics "
+                                   "and message counts, time span, config and git revision")
+    i.add_argument("target", metavar="PATH", help="a recording file or a folder of them")
+    add_json(i, "the report")
+    v = sub.add_parser("verify", formatter_class=HelpFormatter, help="decode every .mcap/.rrd under TARGET: complete, truncated, corrupt or "
                                       "unfinished, with readable and lost counts (exit 0 only if all complete; "
                                       "3 truncated/unfinished; 4 corrupt)")
     v.add_argument("target", metavar="TARGET", help="a recording file or a folder of them")
-    v.add_argument("--json", action="store_true", help="print only the JSON report")
-    s = sub.add_parser("salvage", help="write every intact message of a damaged recording to X.salvaged.mcap "
+    add_json(v, "the report")
+    s = sub.add_parser("salvage", formatter_class=HelpFormatter, help="write every intact message of a damaged recording to X.salvaged.mcap "
                                        "(.rrd: X.salvaged.rrd), which readers and replay then use in its place "
                                        "(exit 4 if nothing was recoverable)")
     s.add_argument("target", metavar="TARGET", help="a recording file, or a folder: every damaged recording in it")
     s.add_argument("--out", default=None, help="a new output file for a single TARGET (never an existing file or a "
                                                "link; default: X.salvaged.<fmt> beside it, replacing an earlier copy)")
+    add_json(s, "what was kept and lost")
 
 
 def run(args) -> int:
     from fmlog.record import repair
 
+    if args.action == "info":
+        from fmlog.record.info import recordings_info
+
+        infos = recordings_info(args.target)
+        if args.json:
+            print(json.dumps({"target": args.target, "files": [i.as_dict() for i in infos]}, indent=2, default=str))
+        else:
+            print("\n\n".join(i.describe() for i in infos))
+        return 0
     if args.action == "salvage":
         if args.out is not None:
             _check_new_file(args.out)
         results = repair.salvage(args.target, args.out)
+        if args.json:
+            print(json.dumps([{"source": r.source.as_dict(), "out": str(r.out) if r.out else None,
+                               "describe": r.describe()} for r in results], indent=2, default=str))
         for r in results:
-            print(r.describe())
+            if not args.json:
+                print(r.describe())
         nothing = any(not r.out and r.source.state != "complete" for r in results)
         return repair.EXIT_CORRUPT if nothing else repair.EXIT_OK
     states = repair.verify(args.target)

@@ -16,7 +16,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, required=True, help="sampling seed (>= 0)")
     parser.add_argument("--out", type=Path, required=True, help="problem JSON to write (an existing file is replaced, by one rename once the new one is whole)")
     parser.add_argument("--goal-kind", choices=GOAL_KINDS, default="joint",
-                        help="joint: goal configuration in a target region (default); pose: goal tool pose in "
+                        help="joint: goal configuration in a target region; pose: goal tool pose in "
                              "a target region along its approach (shelf cell, drawer, bin, ...) + the sampler's IK pick")
 
 
@@ -31,5 +31,10 @@ def run(args: argparse.Namespace) -> int:
     problem = sample_problem(args.env, args.seed, in_collision=configs_in_collision,
                              config=SceneConfig(goal_kind=args.goal_kind))
     save_problem(problem, args.out)
-    print(f"{args.out}: {problem.problem_id}, {len(problem.obstacles)} obstacles")
+    if args.json:
+        import json
+
+        print(json.dumps({"path": str(args.out), "problem_id": problem.problem_id, "obstacles": len(problem.obstacles)}))
+    else:
+        print(f"{args.out}: {problem.problem_id}, {len(problem.obstacles)} obstacles")
     return 0

@@ -13,7 +13,7 @@ from fmlog.cli import main
 
 from pipeline_cli import fmlog  # noqa: E402
 
-PLAN = ["plan", "--seeds", "2", "--iters", "2"]
+PLAN = ["plan", "--num-seeds", "2", "--iters", "2"]
 
 
 @pytest.fixture(scope="session")
@@ -27,7 +27,7 @@ def smoke_dataset(tmp_path_factory) -> Path:
 def smoke_checkpoints(smoke_dataset, tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("ckpt")
     for model in ("fm", "transformer"):
-        fmlog("train", "--data", smoke_dataset, "--model", model, "--preset", "tiny", "--epochs", "2",
+        fmlog("train", smoke_dataset, "--model", model, "--preset", "tiny", "--epochs", "2",
               "--out", root / model, "--no-progress")
     return root
 
@@ -37,7 +37,7 @@ def work(tmp_path_factory):
     """The bad-input tables' folder: p.json, one finished run A (2 seeds, 2 iterations), damaged inputs."""
     w = tmp_path_factory.mktemp("bad")
     assert main(["scene", "--env", "1", "--seed", "0", "--out", str(w / "p.json")]) == 0
-    assert main(PLAN + ["--problem", str(w / "p.json"), "--out", str(w / "A")]) == 0
+    assert main(PLAN + [str(w / "p.json"), "--out", str(w / "A")]) == 0
     p = json.loads((w / "p.json").read_text())
     first = p["obstacles"][0]
     (w / "utf8.json").write_bytes((w / "p.json").read_bytes().replace(b'"table"', b'"t\xffble"', 1))

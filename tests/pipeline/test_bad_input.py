@@ -24,21 +24,21 @@ from conftest import PLAN
 
 
 CASES = [  # (defect, argv with {w} for the work folder, fragment of the one line printed)
-    ("9 invalid UTF-8", PLAN + ["--problem", "{w}/utf8.json", "--out", "{w}/B"], "not UTF-8"),
+    ("9 invalid UTF-8", PLAN + ["{w}/utf8.json", "--out", "{w}/B"], "not UTF-8"),
     ("9 .npz renamed .npy", ["check", "{w}/p.json", "{w}/npz.npy"], ".npz archive"),
-    ("9 --seed -1", PLAN + ["--problem", "{w}/p.json", "--seed", "-1", "--out", "{w}/B"], "--seed: PlanConfig.run_seed = -1"),
-    ("9 --seeds 1e9", PLAN + ["--problem", "{w}/p.json", "--seeds", "1000000000", "--out", "{w}/B"], "--seeds"),
-    ("9 --out a file", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/afile"], "is a file"),
-    ("9 --out under a file", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/afile/run"], "is a file"),
-    ("9 --out unwritable", PLAN + ["--problem", "{w}/p.json", "--out", "/proc/fmlog-run"], "cannot write"),
-    ("1 --out a folder of other files", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/notes"], "is not an fmlog plan folder"),
+    ("9 --seed -1", PLAN + ["{w}/p.json", "--seed", "-1", "--out", "{w}/B"], "--seed: PlanConfig.run_seed = -1"),
+    ("9 --seeds 1e9", PLAN + ["{w}/p.json", "--num-seeds", "1000000000", "--out", "{w}/B"], "--num-seeds"),
+    ("9 --out a file", PLAN + ["{w}/p.json", "--out", "{w}/afile"], "is a file"),
+    ("9 --out under a file", PLAN + ["{w}/p.json", "--out", "{w}/afile/run"], "is a file"),
+    ("9 --out unwritable", PLAN + ["{w}/p.json", "--out", "/proc/fmlog-run"], "cannot write"),
+    ("1 --out a folder of other files", PLAN + ["{w}/p.json", "--out", "{w}/notes"], "is not an fmlog plan folder"),
     ("10 complex trajectory", ["check", "{w}/p.json", "{w}/complex.npy"], "real numbers"),
     ("10 string trajectory", ["check", "{w}/p.json", "{w}/strings.npy"], "real numbers"),
     ("10 box of 1e300 m", ["check", "{w}/huge.json", "{w}/ok.npy"], "<= 100 m"),
     ("10 obstacle 1000 km away", ["check", "{w}/far.json", "{w}/ok.npy"], "<= 100 m"),
     ("11 100,000 obstacles", ["check", "{w}/many.json", "{w}/ok.npy"], "at most 1,000"),
-    ("1 bad device", PLAN + ["--problem", "{w}/p.json", "--device", "gpu", "--out", "{w}/B"], "--device"),
-    ("1 missing checkpoint", PLAN + ["--problem", "{w}/p.json", "--init", "fm-2", "--checkpoints", "{w}/none",
+    ("1 bad device", PLAN + ["{w}/p.json", "--device", "gpu", "--out", "{w}/B"], "--device"),
+    ("1 missing checkpoint", PLAN + ["{w}/p.json", "--init", "fm-2", "--checkpoints", "{w}/none",
                                      "--out", "{w}/B"], "--checkpoints"),
     ("4 scene seed", ["scene", "--env", "1", "--seed", "-1", "--out", "{w}/B.json"], "--seed"),
     ("4 generate --out file", ["generate", "--env", "1", "--preset", "smoke", "--out", "{w}/afile"], "is a file"),
@@ -48,33 +48,33 @@ CASES = [  # (defect, argv with {w} for the work folder, fragment of the one lin
      "--workers"),
     ("4 dataset --out folder", ["dataset", "{w}/A", "--out", "{w}/A"], "is a folder"),
     ("4 dataset --out type", ["dataset", "{w}/A", "--out", "{w}/B.csv"], ".parquet"),
-    ("4 train epochs", ["train", "--data", "{w}/A", "--model", "fm", "--preset", "tiny", "--epochs", "0",
+    ("4 train epochs", ["train", "{w}/A", "--model", "fm", "--preset", "tiny", "--epochs", "0",
                         "--out", "{w}/B"], "--epochs"),
-    ("4 train device", ["train", "--data", "{w}/A", "--model", "fm", "--preset", "tiny", "--device", "gpu",
+    ("4 train device", ["train", "{w}/A", "--model", "fm", "--preset", "tiny", "--device", "gpu",
                         "--out", "{w}/B"], "--device"),
-    ("4 train --out file", ["train", "--data", "{w}/A", "--model", "fm", "--preset", "tiny", "--out", "{w}/afile"],
+    ("4 train --out file", ["train", "{w}/A", "--model", "fm", "--preset", "tiny", "--out", "{w}/afile"],
      "is a file"),
-    ("4 eval seeds", ["eval", "--data", "{w}/A", "--seeds", "1000000000", "--out", "{w}/B"], "--seeds"),
-    ("4 eval budget", ["eval", "--data", "{w}/A", "--iters", "0,1000000000", "--out", "{w}/B"], "--iters"),
-    ("4 eval --out file", ["eval", "--data", "{w}/A", "--out", "{w}/afile"], "is a file"),
-    ("4 eval checkpoints", ["eval", "--data", "{w}/A", "--checkpoints", "{w}/none", "--out", "{w}/B"], "--checkpoints"),
+    ("4 eval seeds", ["eval", "{w}/A", "--num-seeds", "1000000000", "--out", "{w}/B"], "--num-seeds"),
+    ("4 eval budget", ["eval", "{w}/A", "--budgets", "0,1000000000", "--out", "{w}/B"], "--budgets"),
+    ("4 eval --out file", ["eval", "{w}/A", "--out", "{w}/afile"], "is a file"),
+    ("4 eval checkpoints", ["eval", "{w}/A", "--checkpoints", "{w}/none", "--out", "{w}/B"], "--checkpoints"),
     ("4 tables --out file", ["tables", "{w}/A", "--out", "{w}/afile"], "is a file"),
     ("4 tables of a file", ["tables", "{w}/afile"], "is a file"),
     ("4 replay of a file", ["replay", "{w}/afile"], "no such run folder"),
     ("4 verify nothing", ["recordings", "verify", "{w}/none"], "no such"),
-    ("4 demo init", ["demo", "--inits", "bogus", "--out", "{w}/B"], "bogus"),
+    ("4 demo init", ["demo", "--init", "bogus", "--out", "{w}/B"], "bogus"),
     # issue 24: unbounded inputs
-    ("24 fm-100000000", PLAN + ["--problem", "{w}/p.json", "--init", "fm-100000000", "--out", "{w}/B"], "K = 1..64"),
-    ("24 fm-<5,000 digits>", PLAN + ["--problem", "{w}/p.json", "--init", "fm-" + "9" * 5000, "--out", "{w}/B"],
+    ("24 fm-100000000", PLAN + ["{w}/p.json", "--init", "fm-100000000", "--out", "{w}/B"], "K = 1..64"),
+    ("24 fm-<5,000 digits>", PLAN + ["{w}/p.json", "--init", "fm-" + "9" * 5000, "--out", "{w}/B"],
      "K = 1..64"),
     ("24 --env 1..300000000", ["generate", "--env", "1..300000000", "--preset", "smoke", "--out", "{w}/B"],
      "families are 1..7"),
     ("24 problem /dev/zero", ["check", "/dev/zero", "{w}/ok.npy"], "is a device, not a regular file"),
-    ("24 problem FIFO", PLAN + ["--problem", "{w}/fifo", "--out", "{w}/B"], "is a FIFO, not a regular file"),
+    ("24 problem FIFO", PLAN + ["{w}/fifo", "--out", "{w}/B"], "is a FIFO, not a regular file"),
     ("24 trajectory FIFO", ["check", "{w}/p.json", "{w}/fifo"], "is a FIFO, not a regular file"),
-    ("24 --num-points 1e8", ["train", "--data", "{w}/A", "--model", "fm", "--preset", "tiny", "--num-points",
+    ("24 --num-points 1e8", ["train", "{w}/A", "--model", "fm", "--preset", "tiny", "--num-points",
                              "100000000", "--out", "{w}/B"], "--num-points 100000000: allowed 1..4,096"),
-    ("24 checkpoint latent_dim 400,000", PLAN + ["--problem", "{w}/p.json", "--init", "fm-2", "--checkpoints",
+    ("24 checkpoint latent_dim 400,000", PLAN + ["{w}/p.json", "--init", "fm-2", "--checkpoints",
                                                  "{w}/ck_big", "--out", "{w}/B"], "latent_dim=400000"),
     # issue 24: tracebacks before
     ("24 JSON 100k deep", ["check", "{w}/deep.json", "{w}/ok.npy"], "nested deeper than 64"),
@@ -82,9 +82,9 @@ CASES = [  # (defect, argv with {w} for the work folder, fragment of the one lin
     ("24 10**400 coordinate", ["check", "{w}/e400.json", "{w}/ok.npy"], "is out of range"),
     ("24 empty .npy", ["check", "{w}/p.json", "{w}/empty.npy"], "empty file"),
     ("24 .npy header of 6e11", ["check", "{w}/p.json", "{w}/claim.npy"], "shape (100000000000, 6); expected (T, 6)"),
-    ("24 checkpoint.json []", PLAN + ["--problem", "{w}/p.json", "--init", "fm-2", "--checkpoints", "{w}/ck_list",
+    ("24 checkpoint.json []", PLAN + ["{w}/p.json", "--init", "fm-2", "--checkpoints", "{w}/ck_list",
                                       "--out", "{w}/B"], "must hold a JSON object"),
-    ("24 normaliser of 5", PLAN + ["--problem", "{w}/p.json", "--init", "fm-2", "--checkpoints", "{w}/ck_norm5",
+    ("24 normaliser of 5", PLAN + ["{w}/p.json", "--init", "fm-2", "--checkpoints", "{w}/ck_norm5",
                                    "--out", "{w}/B"], "'normalizer' has 5 entries"),
     ("24 replay, config.json junk", ["replay", "{w}/cfg_junk"], "malformed JSON"),
     ("24 replay, config.json types", ["replay", "{w}/cfg_badtype"], "not the config of a plan"),
@@ -93,14 +93,14 @@ CASES = [  # (defect, argv with {w} for the work folder, fragment of the one lin
     ("24 10 MB field name", ["check", "{w}/bigname.json", "{w}/ok.npy"], "(10,000,013 characters)"),
     ("24 --dt 1e-300", ["check", "{w}/p.json", "{w}/ok.npy", "--dt", "1e-300"], "--dt: CheckConfig.dt_s = 1e-300"),
     # issue 24: outputs
-    ("24 --out a symlink", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/L"], "is a symbolic link"),
-    ("24 --out in a symlink loop", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/loop1/run"], "cannot be resolved"),
-    ("24 --out run.sh+notes+data", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/foreign"],
+    ("24 --out a symlink", PLAN + ["{w}/p.json", "--out", "{w}/L"], "is a symbolic link"),
+    ("24 --out in a symlink loop", PLAN + ["{w}/p.json", "--out", "{w}/loop1/run"], "cannot be resolved"),
+    ("24 --out run.sh+notes+data", PLAN + ["{w}/p.json", "--out", "{w}/foreign"],
      "is not an fmlog plan folder"),
-    ("24 --out config.json+src", PLAN + ["--problem", "{w}/p.json", "--out", "{w}/project"],
+    ("24 --out config.json+src", PLAN + ["{w}/p.json", "--out", "{w}/project"],
      "is not an fmlog plan folder"),
     ("24 salvage --out existing", ["recordings", "salvage", "{w}/A/run.mcap", "--out", "{w}/afile"], "exists"),
-    ("24 --ship-to a foreign folder", ["train", "--data", "{w}/A", "--model", "fm", "--preset", "tiny", "--ship",
+    ("24 --ship-to a foreign folder", ["train", "{w}/A", "--model", "fm", "--preset", "tiny", "--ship",
                                        "--ship-to", "{w}/shipto", "--out", "{w}/B"], "is not a checkpoint folder"),
 ]
 
@@ -129,7 +129,7 @@ def test_one_line_and_exit_2_before_any_write(work, capsys, defect, argv, fragme
 def test_a_mistyped_replan_leaves_the_run_untouched(work, capsys, typo):
     """Defect 1: the old run.mcap/.rrd stay byte-identical, verify says complete, replay works."""
     before = {p.name: p.read_bytes() for p in (work / "A").iterdir()}
-    assert main(PLAN + ["--problem", str(work / "p.json"), *typo, "--out", str(work / "A")]) == 2
+    assert main(PLAN + [str(work / "p.json"), *typo, "--out", str(work / "A")]) == 2
     assert {p.name: p.read_bytes() for p in (work / "A").iterdir()} == before
     assert main(["recordings", "verify", str(work / "A")]) == 0
 
@@ -139,8 +139,8 @@ def test_a_replan_replaces_the_run_only_when_it_finished(work, tmp_path):
     shutil.copytree(work / "A", tmp_path / "A")
     before = (tmp_path / "A" / "run.mcap").read_bytes()
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    proc = subprocess.Popen([sys.executable, "-m", "fmlog.cli", *PLAN[:1], "--problem", str(work / "p.json"),
-                             "--seeds", "10", "--iters", "500", "--out", str(tmp_path / "A")], env=env,
+    proc = subprocess.Popen([sys.executable, "-m", "fmlog.cli", *PLAN[:1], str(work / "p.json"),
+                             "--num-seeds", "10", "--iters", "500", "--out", str(tmp_path / "A")], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline, part = time.time() + 120, None
     while time.time() < deadline and not (part and part.stat().st_size > 100_000):
@@ -156,7 +156,7 @@ def test_a_replan_replaces_the_run_only_when_it_finished(work, tmp_path):
         if not in_use(part.parent):
             break
         time.sleep(0.05)
-    assert main(PLAN + ["--problem", str(work / "p.json"), "--out", str(tmp_path / "A")]) == 0
+    assert main(PLAN + [str(work / "p.json"), "--out", str(tmp_path / "A")]) == 0
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".A.")]
     names = sorted(p.name for p in (tmp_path / "A").iterdir())
     assert names == ["config.json", "fmlog-run.json", "mesh.ply", "problem.json", "run.mcap", "run.rrd"]
@@ -186,7 +186,7 @@ def test_eval_refuses_a_provenance_that_is_not_an_object(smoke_dataset, tmp_path
     shutil.copytree(shipped, tmp_path / "ck" / "fm")
     (tmp_path / "ck" / "fm" / "PROVENANCE.json").write_text("[1, 2, 3]")
     capsys.readouterr()
-    assert main(["eval", "--data", str(smoke_dataset), "--inits", "fm-2", "--checkpoints", str(tmp_path / "ck"),
+    assert main(["eval", str(smoke_dataset), "--init", "fm-2", "--checkpoints", str(tmp_path / "ck"),
                  "--no-progress", "--out", str(tmp_path / "E")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "PROVENANCE.json: must hold a JSON object" in err[0], err

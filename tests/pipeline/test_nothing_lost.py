@@ -54,7 +54,7 @@ def test_plan_refuses_a_folder_it_did_not_write(work, tmp_path, capsys, files):
     d = _foreign(tmp_path, "p", files)
     before = md5s(d)
     capsys.readouterr()
-    assert main(PLAN + ["--problem", str(work / "p.json"), "--out", str(d)]) == 2
+    assert main(PLAN + [str(work / "p.json"), "--out", str(d)]) == 2
     assert f"--out {d}: exists and is not an fmlog plan folder" in one_line(capsys)
     assert md5s(d) == before
 
@@ -63,7 +63,7 @@ def test_a_run_folder_with_a_foreign_file_is_refused_and_kept(work, tmp_path, ca
     shutil.copytree(work / "A", tmp_path / "A")
     (tmp_path / "A" / "notes.txt").write_text("mine")
     before = md5s(tmp_path / "A")
-    assert main(PLAN + ["--problem", str(work / "p.json"), "--out", str(tmp_path / "A")]) == 2
+    assert main(PLAN + [str(work / "p.json"), "--out", str(tmp_path / "A")]) == 2
     assert "notes.txt" in one_line(capsys)
     assert md5s(tmp_path / "A") == before
 
@@ -72,7 +72,7 @@ def test_plan_out_dot_inside_a_run_folder_replans_it(work, tmp_path, monkeypatch
     shutil.copytree(work / "A", tmp_path / "A")
     run = json.loads((tmp_path / "A" / "fmlog-run.json").read_text())["run"]
     monkeypatch.chdir(tmp_path / "A")
-    assert main(PLAN + ["--problem", str(work / "p.json"), "--out", "."]) == 0
+    assert main(PLAN + [str(work / "p.json"), "--out", "."]) == 0
     marker = json.loads((tmp_path / "A" / "fmlog-run.json").read_text())
     assert marker["kind"] == "plan" and marker["run"] != run
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".A.")]
@@ -92,7 +92,7 @@ def test_a_symlink_out_is_refused_before_any_work(work, tmp_path, capsys, kind):
         out = tmp_path / "x" / "run"
     before = md5s(target)
     t0 = time.perf_counter()
-    assert main(PLAN + ["--problem", str(work / "p.json"), "--out", str(out)]) == 2
+    assert main(PLAN + [str(work / "p.json"), "--out", str(out)]) == 2
     line = one_line(capsys)
     assert ("is a symbolic link" if kind == "link" else "cannot be resolved") in line, line
     assert link.is_symlink() if kind == "link" else True
@@ -175,13 +175,13 @@ def test_a_second_writer_is_refused_and_a_killed_writer_keeps_its_files(work, tm
     in, they are there, salvage recovers them, and the old run is byte-identical throughout."""
     shutil.copytree(work / "A", tmp_path / "A")
     before = md5s(tmp_path / "A")
-    first = subprocess.Popen([sys.executable, "-m", "fmlog.cli", "plan", "--problem", str(work / "p.json"),
-                              "--seeds", "10", "--iters", "5000", "--out", str(tmp_path / "A")], env=ENV,
+    first = subprocess.Popen([sys.executable, "-m", "fmlog.cli", "plan", str(work / "p.json"),
+                              "--num-seeds", "10", "--iters", "5000", "--out", str(tmp_path / "A")], env=ENV,
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         stage = _wait_for_recording(tmp_path, "A", 100_000, first)
         capsys.readouterr()
-        assert main(PLAN + ["--problem", str(work / "p.json"), "--out", str(tmp_path / "A")]) == 2
+        assert main(PLAN + [str(work / "p.json"), "--out", str(tmp_path / "A")]) == 2
         assert f"is being written by pid {first.pid}" in one_line(capsys)
         writers = [pid for pid, cmd in _children(first.pid) if "fmlog.record.writer_process" in cmd]
         assert len(writers) == 1
@@ -209,7 +209,7 @@ def test_generate_and_eval_refuse_a_folder_another_process_writes(smoke_dataset,
     try:
         assert holder.stdout.readline().strip() == "locked"
         for argv in (["generate", "--env", "1", "--preset", "smoke", "--problems", "1", "--no-progress"],
-                     ["eval", "--data", str(smoke_dataset), "--inits", "linear", "--no-progress"]):
+                     ["eval", str(smoke_dataset), "--init", "linear", "--no-progress"]):
             capsys.readouterr()
             assert main(argv + ["--out", str(tmp_path / "D")]) == 2
             assert f"is being written by pid {holder.pid}" in one_line(capsys)

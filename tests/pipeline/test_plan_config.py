@@ -46,9 +46,9 @@ def test_commands_map_fields_to_their_flags():
 def test_plan_command_names_flag_and_field(tmp_path):
     from pipeline_cli import fmlog
 
-    proc = fmlog("plan", "--problem", "fmlog/scene/builtin/demo_problem.json", "--seeds", "0",
+    proc = fmlog("plan", "fmlog/scene/builtin/demo_problem.json", "--num-seeds", "0",
                  "--out", tmp_path / "r", check=False)
     lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("fmlog")]  # pybullet prints a banner
     assert proc.returncode == 2 and len(lines) == 1
-    assert lines[0] == "fmlog plan: error: --seeds: PlanConfig.num_seeds = 0: must be an integer >= 1"
+    assert lines[0] == "fmlog plan: error: --num-seeds: PlanConfig.num_seeds = 0: must be an integer >= 1"
     assert not (tmp_path / "r").exists()

@@ -12,14 +12,14 @@ from fmlog.record.read import read_arrays, read_metrics
 
 from pipeline_cli import fmlog
 
-TINY = ["--seeds", "3", "--iters", "4"]
+TINY = ["--num-seeds", "3", "--iters", "4"]
 
 
 def test_plan_records_every_stage_and_replays_identically(tmp_path, smoke_checkpoints):
     problem = tmp_path / "p.json"
     fmlog("scene", "--env", "2", "--seed", "5", "--out", problem)
     run = tmp_path / "run"
-    proc = fmlog("plan", "--problem", problem, "--init", "fm-2", *TINY, "--out", run, "--checkpoints", smoke_checkpoints)
+    proc = fmlog("plan", problem, "--init", "fm-2", *TINY, "--out", run, "--checkpoints", smoke_checkpoints)
     result = json.loads(proc.stdout)
     assert isinstance(result["success"], bool) and 0 <= result["best_seed"] < 3
     assert set(result["times_s"]) >= {"render", "segment", "reconstruct", "seed", "optimize", "check"}
@@ -48,7 +48,7 @@ def test_plan_refuses_invalid_problem_with_one_line(tmp_path):
     data = json.loads(bad.read_text())
     data["goal_rad"][2] = 3.5  # elbow limit is +-pi
     bad.write_text(json.dumps(data))
-    proc = fmlog("plan", "--problem", bad, "--out", tmp_path / "r", check=False)
+    proc = fmlog("plan", bad, "--out", tmp_path / "r", check=False)
     assert proc.returncode == 2
     lines = [ln for ln in proc.stderr.strip().splitlines() if ln.startswith("fmlog")]
     assert len(lines) == 1 and "goal_rad" in lines[0]

@@ -18,8 +18,8 @@ DOWN = "0,1,0,0"  # tool z pointing down (a half turn about x)
 
 def test_plan_to_a_pose_records_ik_and_replays(tmp_path):
     run = tmp_path / "run"
-    proc = fmlog("plan", "--problem", DEMO, "--goal-pose", f"0.35,0.35,0.35,{DOWN}", "--goals", "2",
-                 "--seeds", "4", "--iters", "3", "--out", run)
+    proc = fmlog("plan", DEMO, "--goal-pose", f"0.35,0.35,0.35,{DOWN}", "--goals", "2",
+                 "--num-seeds", "4", "--iters", "3", "--out", run)
     out = json.loads(proc.stdout)
     assert out["problem_id"].endswith("-pose") and out["goal_pose"] == [0.35, 0.35, 0.35, 0.0, 1.0, 0.0, 0.0]
     assert out["seed_counts"] == [2, 2] and len(out["goals_rad"]) == 2 and out["reached_goal"] in (-1, 0, 1)
@@ -57,7 +57,7 @@ def test_plan_to_a_pose_records_ik_and_replays(tmp_path):
     (f"0.4,0.2,-0.03,{DOWN}", "distinct IK solutions are in collision"),  # tool inside the table
 ])
 def test_bad_pose_one_line_and_exit_2(tmp_path, pose, needle):
-    proc = fmlog("plan", "--problem", DEMO, "--goal-pose", pose, "--seeds", "2", "--iters", "1",
+    proc = fmlog("plan", DEMO, "--goal-pose", pose, "--num-seeds", "2", "--iters", "1",
                  "--out", tmp_path / "r", check=False)
     lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("fmlog")]  # pybullet prints a banner
     assert proc.returncode == 2 and len(lines) == 1, proc.stderr[-2000:]

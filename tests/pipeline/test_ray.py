@@ -40,7 +40,7 @@ def _optimized(folder) -> dict:
 def test_eval_on_ray_equals_the_local_pool(smoke_dataset, tmp_path):
     from fmlog.analyze.load import load_eval
 
-    args = ["eval", "--data", smoke_dataset, "--inits", "linear,linear-batch", "--iters", "0,2", "--seeds", "2",
+    args = ["eval", smoke_dataset, "--init", "linear,linear-batch", "--budgets", "0,2", "--num-seeds", "2",
             "--limit", "1", "--no-progress", "--workers", "2"]
     fmlog(*args, "--out", tmp_path / "local")
     fmlog(*args, "--backend", "ray", "--out", tmp_path / "ray")

@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "record"))
 from rrd_rows import rrd_problem_ids  # noqa: E402  (the helper of tests/record)
 
 # at 16 iterations the smoke dataset's env 1 problem is solved (4 of 4 seeds) and its env 7 one is not
-EVAL = ["--inits", "linear-batch", "--iters", "0,16", "--seeds", "4", "--limit", "1", "--no-progress"]
+EVAL = ["--init", "linear-batch", "--budgets", "0,16", "--num-seeds", "4", "--limit", "1", "--no-progress"]
 KEYS = ["problem_id", "init", "budget", "success", "num_feasible", "num_seeds"]
 
 
@@ -36,7 +36,7 @@ def _eval_rows(folder: Path):
 def evals(smoke_dataset, tmp_path_factory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("rrd")
     for choice in ("all", "failures", "none"):
-        fmlog("eval", "--data", smoke_dataset, *EVAL, "--rrd", choice, "--out", root / choice)
+        fmlog("eval", smoke_dataset, *EVAL, "--rrd", choice, "--out", root / choice)
     return {c: root / c for c in ("all", "failures", "none")}
 
 
@@ -63,7 +63,7 @@ def test_folders_without_or_with_partial_rrd_verify_and_tabulate(evals):
 
 
 def test_eval_resume_with_another_choice_works_and_says_so(smoke_dataset, evals):
-    again = fmlog("eval", "--data", smoke_dataset, *EVAL, "--rrd", "none", "--out", evals["all"])
+    again = fmlog("eval", smoke_dataset, *EVAL, "--rrd", "none", "--out", evals["all"])
     assert json.loads(again.stdout)["evaluated"] == 0
     assert "recorded with --rrd all; the shards of this run use --rrd none" in again.stderr
 
@@ -81,7 +81,7 @@ def test_generate_failures_rrd_holds_the_problems_not_kept(tmp_path):
 
 @pytest.mark.parametrize("command", ["eval", "generate"])
 def test_a_bad_rrd_choice_exits_2_and_writes_nothing(command, smoke_dataset, tmp_path):
-    extra = ["--data", smoke_dataset] if command == "eval" else []
+    extra = [smoke_dataset] if command == "eval" else []
     out = fmlog(command, *extra, "--rrd", "some", "--out", tmp_path / "x", check=False)
     assert out.returncode == 2 and "argument --rrd: invalid choice: 'some'" in out.stderr
     assert all(c in out.stderr.splitlines()[-1] for c in ("all", "failures", "none"))

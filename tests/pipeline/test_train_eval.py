@@ -15,13 +15,13 @@ def test_train_records_losses_and_resumes(smoke_dataset, smoke_checkpoints, tmp_
     m = read_metrics(ck)
     rows = m.filter(m["stage"] == "train")
     assert rows.height == 2 and {"train_loss", "val_seen_loss", "val_unseen_loss"} <= set(rows.columns)
-    again = json.loads(fmlog("train", "--data", smoke_dataset, "--model", "fm", "--preset", "tiny", "--epochs", "2",
+    again = json.loads(fmlog("train", smoke_dataset, "--model", "fm", "--preset", "tiny", "--epochs", "2",
                              "--out", ck, "--no-progress").stdout)
     assert again["epochs"] == 2 and again["final"] == out_of(ck)  # resumed at its end: nothing retrained
-    other = fmlog("train", "--data", smoke_dataset, "--model", "transformer", "--preset", "tiny", "--epochs", "2",
+    other = fmlog("train", smoke_dataset, "--model", "transformer", "--preset", "tiny", "--epochs", "2",
                   "--out", ck, "--no-progress", check=False)
     assert other.returncode == 2 and "checkpoint.json" in other.stderr  # another model's checkpoint: refused
-    longer = fmlog("train", "--data", smoke_dataset, "--model", "fm", "--preset", "tiny", "--epochs", "3",
+    longer = fmlog("train", smoke_dataset, "--model", "fm", "--preset", "tiny", "--epochs", "3",
                    "--out", ck, "--no-progress", check=False)
     assert longer.returncode == 2 and "train_config.epochs" in longer.stderr
 
@@ -32,8 +32,8 @@ def out_of(ck) -> dict:
 
 def test_eval_reads_budgets_off_one_run_and_resumes(smoke_dataset, smoke_checkpoints, tmp_path):
     out = tmp_path / "eval"
-    args = ["eval", "--data", smoke_dataset, "--inits", "linear,linear-batch,transformer,fm-1", "--iters", "0,2,4",
-            "--seeds", "3", "--limit", "1", "--checkpoints", smoke_checkpoints, "--out", out, "--no-progress"]
+    args = ["eval", smoke_dataset, "--init", "linear,linear-batch,transformer,fm-1", "--budgets", "0,2,4",
+            "--num-seeds", "3", "--limit", "1", "--checkpoints", smoke_checkpoints, "--out", out, "--no-progress"]
     first = json.loads(fmlog(*args).stdout)
     assert first["evaluated"] == first["problems"] == 2  # one seen (env 1 val), one unseen (env 7)
     m = read_metrics(out)
@@ -54,7 +54,7 @@ def test_ship_records_provenance_and_eval_and_tables_carry_it(smoke_dataset, tmp
     from fmlog.seed.checkpoint import checkpoint_provenance, load_checkpoint, read_meta
 
     train_dir, shipped = tmp_path / "fm", tmp_path / "shipped"
-    fmlog("train", "--data", smoke_dataset, "--model", "fm", "--preset", "tiny", "--epochs", "3", "--out", train_dir,
+    fmlog("train", smoke_dataset, "--model", "fm", "--preset", "tiny", "--epochs", "3", "--out", train_dir,
           "--representation", "bspline", "--residual", "--ship", "--ship-to", shipped, "--no-progress")
     dataset_hash = content_hash(load_dataset(smoke_dataset))
     history = read_meta(train_dir)["history"]
@@ -76,12 +76,12 @@ def test_ship_records_provenance_and_eval_and_tables_carry_it(smoke_dataset, tmp
     assert summary["content_hash"].startswith("sha256:") and summary["content_hash"] != \
         checkpoint_provenance(train_dir / "best")["content_hash"]  # float16 copy: other bytes
 
-    bad = fmlog("train", "--data", smoke_dataset, "--model", "fm", "--preset", "tiny", "--out", tmp_path / "x",
+    bad = fmlog("train", smoke_dataset, "--model", "fm", "--preset", "tiny", "--out", tmp_path / "x",
                 "--ship-to", shipped, "--no-progress", check=False)
     assert bad.returncode == 2 and "--ship-to" in bad.stderr and "needs --ship" in bad.stderr
 
     out = tmp_path / "eval"
-    fmlog("eval", "--data", smoke_dataset, "--inits", "linear,fm-1", "--iters", "0,2", "--seeds", "2", "--limit", "1",
+    fmlog("eval", smoke_dataset, "--init", "linear,fm-1", "--budgets", "0,2", "--num-seeds", "2", "--limit", "1",
           "--checkpoints", shipped, "--out", out, "--no-progress")
     meta = read_metadata(mcap_paths(out)[0])
     assert meta["dataset_hash"] == dataset_hash and meta["subset_rule"] == "all"
@@ -91,8 +91,8 @@ def test_ship_records_provenance_and_eval_and_tables_carry_it(smoke_dataset, tmp
     assert f"content hash `{dataset_hash}`" in tables and f"shipped epoch {best_epoch}" in tables
     # other checkpoints into the same eval folder would mix rows: refused, nothing lost
     other = tmp_path / "other"
-    fmlog("train", "--data", smoke_dataset, "--model", "fm", "--preset", "tiny", "--epochs", "1", "--seed", "1",
+    fmlog("train", smoke_dataset, "--model", "fm", "--preset", "tiny", "--epochs", "1", "--seed", "1",
           "--out", tmp_path / "fm1", "--ship", "--ship-to", other, "--no-progress")
-    mixed = fmlog("eval", "--data", smoke_dataset, "--inits", "linear,fm-1", "--iters", "0,2", "--seeds", "2",
+    mixed = fmlog("eval", smoke_dataset, "--init", "linear,fm-1", "--budgets", "0,2", "--num-seeds", "2",
                   "--limit", "1", "--checkpoints", other, "--out", out, "--no-progress", check=False)
     assert mixed.returncode == 2 and "checkpoints" in mixed.stderr and "another --out" in mixed.stderr
