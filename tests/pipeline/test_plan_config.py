@@ -36,10 +36,10 @@ def test_eval_config_names_the_field(kwargs, field):
 def test_commands_map_fields_to_their_flags():
     with pytest.raises(ConfigError) as info:
         PlanConfig(num_seeds=0)
-    assert flag_of(plan_command, info.value) == "--seeds: "
+    assert flag_of(plan_command, info.value) == "--num-seeds: "
     with pytest.raises(ConfigError) as info:
         EvalConfig(budgets=(-1,))
-    assert flag_of(eval_command, info.value) == "--iters: "
+    assert flag_of(eval_command, info.value) == "--budgets: "
     assert flag_of(plan_command, ConfigError("no field")) == ""
 
 
