@@ -75,8 +75,8 @@ def blueprint(num_cameras: int, timeline: str = tp.TIMELINE_OPT_ITER) -> rrb.Blu
             rrb.Spatial3DView(
                 name="scene", origin="/",
                 contents=[f"{t}/**" for t in _SCENE_ROOTS] + hidden + ([f"- {tp.SCENE_ROBOT}/**"] if moving else []),
-                eye_controls=rrb.archetypes.EyeControls3D(position=(1.9, -1.3, 1.2) if moving else (2.2, -1.6, 1.5),
-                                                          look_target=(0.25, 0.0, 0.3) if moving else (0.3, 0.0, 0.2),
+                eye_controls=rrb.archetypes.EyeControls3D(position=(1.3, 1.5, 1.3) if moving else (2.2, -1.6, 1.5),
+                                                          look_target=(-0.05, -0.25, 0.3) if moving else (0.3, 0.0, 0.2),
                                                           eye_up=(0.0, 0.0, 1.0)),
             ),
             rrb.Vertical(*right, row_shares=[1, 2] if cams else None),
@@ -255,7 +255,7 @@ class RerunStream:
                                                    translations=p0, quaternions=[rr.Quaternion(xyzw=[*v[1:], v[0]]) for v in quat],
                                                    colors=[ROBOT_RGBA] * len(p0), labels=[label] * len(p0), show_labels=False,
                                                    fill_mode="solid"))
-        self.rec.log(tp.ROBOT_JOINTS, rr.SeriesLines(names=list(JOINT_NAMES)), static=True)
+        self.rec.log(tp.ROBOT_JOINTS, rr.SeriesLines(names=list(JOINT_NAMES), colors=list(SEED_RGB[:len(JOINT_NAMES)])), static=True)
         self.rec.send_columns(tp.ROBOT_JOINTS, indexes=indexes,
                               columns=rr.Scalars.columns(scalars=q.reshape(-1)).partition([q.shape[1]] * T))
         self._moving = True
