@@ -46,6 +46,7 @@ def test_defaults_are_shown_by_the_formatter(capsys):
         main(["plan", "--help"])
     out = " ".join(capsys.readouterr().out.split())
     assert "number of seeds S (default: 10)" in out and "(default: None)" not in out
+    assert "particles (default: 0)" in out  # a default of 0 is shown (0 == False must not hide it)
 
 
 def test_deprecated_spellings_warn_and_still_work(capsys):
