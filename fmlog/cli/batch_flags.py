@@ -16,7 +16,7 @@ def add_backend_arguments(p) -> None:
     from fmlog.batch.shards import BACKENDS
 
     p.add_argument("--backend", default="local", choices=BACKENDS,
-                   help="local worker processes (default) or Ray actors")
+                   help="local worker processes or Ray actors")
     p.add_argument("--address", default=None,
                    help="Ray cluster to join (host:6379, ray://host:10001 or auto); default: a local Ray instance "
                         "of --workers CPUs")

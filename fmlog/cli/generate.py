@@ -44,21 +44,21 @@ def _shown(text: str) -> str:
 
 
 def add_arguments(p) -> None:
-    p.add_argument("--env", default="1..7", help="family, range or list (default 1..7)")
-    p.add_argument("--preset", default="cpu", help="smoke, cpu or paper (default cpu)")
+    p.add_argument("--env", default="1..7", help="family, range or list")
+    p.add_argument("--preset", default="cpu", help="smoke, cpu or paper")
     p.add_argument("--problems", type=int, default=None,
                    help="kept problems per env (overrides the preset's per-env count, env 7 included)")
-    p.add_argument("--seed", type=int, default=0, help="first problem seed of every env (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="first problem seed of every env")
     p.add_argument("--out", required=True, help="dataset folder, e.g. recordings/<dataset>/")
     p.add_argument("--goal-kind", default="joint",
-                   help="joint (default) or pose: goals as tool poses in the families' target regions (shelf "
+                   help="joint or pose: goals as tool poses in the families' target regions (shelf "
                         "cell with an approach direction, drawer, bin, ...), goal_rad = the sampler's IK pick")
-    p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--workers", type=int, default=1, help="worker processes (or Ray actors)")
     from fmlog.cli.batch_flags import add_backend_arguments, add_rrd_argument
 
     add_backend_arguments(p)
     add_rrd_argument(p, "failures: the problems not kept (expert failed, infeasible or perception failed)")
-    p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
 def run(args) -> int:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 def add_arguments(p) -> None:
     p.add_argument("eval_dir", metavar="EVAL_DIR", help="folder written by `fmlog eval --out EVAL_DIR`")
-    p.add_argument("--out", default=None, help="output folder (default EVAL_DIR/tables)")
+    p.add_argument("--out", default=None, help="output folder (default: EVAL_DIR/tables)")
     p.add_argument("--budget", type=int, default=25, help="iterations at which to check the target ordering")
     p.add_argument("--views", default=None, metavar="EVAL_DIR_K",
                    help="the same problems evaluated with `fmlog eval --cameras K`: adds the K-views column beside "
@@ -36,20 +36,26 @@ def run(args) -> int:
     df = load_eval(eval_dir)
     lines = provenance_markdown(eval_provenance(eval_dir))
     report = write_report(build_report(df, source=str(eval_dir), ordering_budget=args.budget, provenance=lines), out)
-    print(report.markdown)
+    if not args.json:
+        print(report.markdown)
     from fmlog.outputs import write_text
 
     markdown = report.markdown
     pose_md = _pose_goal_section(eval_dir, out)
     if pose_md:
-        print("\n" + pose_md)
         markdown += "\n\n" + pose_md
     if args.views:
-        views_md = _views_section(df, Path(args.views), out)
-        print("\n" + views_md)
-        markdown += "\n\n" + views_md
+        markdown += "\n\n" + _views_section(df, Path(args.views), out)
     if markdown != report.markdown:
         write_text(report.paths["tables.md"], markdown + "\n")
+        if not args.json:
+            print(markdown[len(report.markdown):])
+    if args.json:
+        import json
+
+        print(json.dumps({"out": str(out), "files": {k: str(v) for k, v in sorted(report.paths.items())},
+                          "markdown": markdown}, indent=2))
+        return 0
     print(f"wrote {', '.join(sorted(report.paths))} to {out}", file=sys.stderr)
     return 0
 

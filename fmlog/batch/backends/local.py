@@ -47,7 +47,7 @@ def run_local(items: list, work: Callable, out_dir, shards: list[str], metadata:
             finished += 1
             continue
         summaries.append(msg)
-        bar.update(1)
+        bar.record(msg)
     for p in procs:
         p.join()
         if p.exitcode not in (0, None):

@@ -67,7 +67,7 @@ def run_ray(items: list, work: Callable, out_dir, shards: list[str], metadata: d
                 summaries.append(ray.get(done[0]))
             except ray.exceptions.RayError as err:
                 raise FmlogError(f"ray worker failed: {err}; run the same command again to resume") from None
-            bar.update(1)
+            bar.record(summaries[-1])
             if todo[k]:
                 pending[actors[k].process.remote(todo[k].pop())] = k
         ray.get([a.close.remote() for a in actors])
