@@ -11,10 +11,12 @@ PACKAGE = Path(__file__).resolve().parents[1] / "fmlog"
 
 # Room -> level: a room imports only rooms of a lower level (stages of one level never each other).
 LEVELS = {
-    "errors": 0, "configs": 1, "revision": 1, "lazy": 1, "device": 1, "rotations": 1, "__init__": 1,
+    "errors": 0, "configs": 1, "revision": 1, "lazy": 1, "device": 1, "rotations": 1, "outputs": 1, "__init__": 1.5,
+    "inputs": 1.5,
     "robot": 2, "scene": 3, "field": 4,
     "render": 5, "segment": 5, "reconstruct": 5, "check": 5, "optimize": 5, "expert": 5,
-    "seed": 6, "record": 7, "plan": 8, "batch": 9, "analyze": 10, "cli": 11, "__main__": 12,
+    "seed": 6, "record": 7, "plan": 8, "batch": 9, "sensor": 9, "analyze": 10, "api": 10, "cli": 11,
+    "__main__": 12,
 }
 ONLY = {"mcap": {"record"}, "mcap_protobuf": {"record"}, "rerun": {"record"}, "rerun_bindings": {"record"},
         "polars": {"analyze", "record", "batch"}}

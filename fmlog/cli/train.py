@@ -54,6 +54,10 @@ def add_arguments(p) -> None:
     p.add_argument("--device", default=None, help="cpu, cuda or auto (default: the preset's)")
     p.add_argument("--out", required=True, help="checkpoint + recording folder")
     p.add_argument("--ship", action="store_true", help="also install a float16 copy as the shipped checkpoint")
+    p.add_argument("--ship-gate", type=float, default=None, metavar="R",
+                   help="with --ship: the least FM cloud-swap / noise-redraw ratio that ships (default: "
+                        "fmlog.seed.sensitivity.SHIP_MIN_SWAP_NOISE_RATIO, 0.5); 0 ships whatever it measures, "
+                        "and the provenance says so")
     p.add_argument("--ship-to", default=None, metavar="ROOT",
                    help="with --ship: install into ROOT/<model>/ instead of the package's checkpoint folder")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -68,6 +72,8 @@ def run(args) -> int:
         raise ConfigError(f"--preset {args.preset!r}: allowed {sorted(TRAIN_PRESETS)}")
     if args.ship_to is not None and not args.ship:
         raise ConfigError(f"--ship-to {args.ship_to}: needs --ship")
+    if args.ship_gate is not None and not (args.ship and 0.0 <= args.ship_gate <= 10.0):
+        raise ConfigError(f"--ship-gate {args.ship_gate}: needs --ship and a ratio in [0, 10]")
     from fmlog.cli import preflight as pf
     from fmlog.cli.out_paths import check_out_dir
 
@@ -103,7 +109,7 @@ def run(args) -> int:
                f"fmlog train --data {args.data} --model {args.model} --preset {args.preset} --seed {args.seed} "
                f"--out {args.out}")
     result = train_folder(args.data, args.model, config, args.out, command=command, ship=args.ship,
-                          ship_to=args.ship_to, notify=lambda line: print(line, file=sys.stderr))
+                          ship_to=args.ship_to, ship_gate=args.ship_gate, notify=lambda line: print(line, file=sys.stderr))
     json.dump(result, sys.stdout, indent=2)
     print()
     return 0

@@ -41,7 +41,7 @@ def run_plan(problem: Problem, config: PlanConfig, out: Path, record: bool = Tru
 
     perceive_fn(problem, config, rec, seeds, goals_rad=...) -> Perception: how the planner learns the
     scene; `plan.perceive` (render the problem's cameras, segment, reconstruct) by default, or a
-    user's own sensor data (`fmlog.sensor`). metadata: more run metadata (JSON-able).
+    user's own sensor data (`fmlog.plan.sensor`). metadata: more run metadata (JSON-able).
     A recorded run ends with the robot's motion along the best seed (`Recorder.motion`).
     """
     from fmlog.reconstruct import export_mesh

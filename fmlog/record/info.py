@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 from fmlog.errors import RecordingError
+from fmlog.record import topics as tp
 
 
 @dataclass
@@ -108,6 +109,7 @@ def mcap_info(path: Path) -> RecordingInfo:
             for cid, n in st.channel_message_counts.items():
                 counts[cid] += n
             _channels(info, summary.channels, summary.schemas, counts)
+            _windowed_problems(info, path)
             info.attachments = [a.name for a in summary.attachment_indexes]
             f.seek(0)
             try:
@@ -129,18 +131,35 @@ def _channels(info: RecordingInfo, channels: dict, schemas: dict, counts: Counte
     info.problems = sorted(problems)
 
 
+def _windowed_problems(info: RecordingInfo, path: Path) -> None:
+    """The problems of a one-channel-per-topic file, from its summary's windows (`fmlog.problems`)."""
+    from fmlog.record.read import problem_windows
+
+    windows = problem_windows(path)
+    if windows is not None:
+        info.problems = sorted(set(info.problems) | set(windows.problem_ids()))
+
+
 def _count_by_reading(path: Path, info: RecordingInfo) -> RecordingInfo:
     """No summary (a killed or truncated file): read the records in order until the file ends or breaks."""
     from mcap.exceptions import McapError
     from mcap.records import Attachment, Channel, Message, Metadata, Schema
     from mcap.stream_reader import StreamReader
 
-    channels, schemas, counts, meta = {}, {}, Counter(), []
+    from fmlog.record import schema as own
+
+    channels, schemas, counts, meta, opened = {}, {}, Counter(), [], set()
     with open(path, "rb") as f:
         try:
             for r in StreamReader(f, skip_magic=False).records:
                 if isinstance(r, Message):
                     counts[r.channel_id] += 1
+                    ch = channels.get(r.channel_id)
+                    if ch is not None and ch.topic == tp.PROBLEM:  # one channel per topic: /problem opens a window
+                        try:
+                            opened.add(own.decode_metrics(r.data)[1])
+                        except Exception:  # noqa: BLE001 - a damaged message names no problem; verify says what is lost
+                            pass
                     info.messages += 1
                     info.start_ns = r.log_time if info.start_ns is None else min(info.start_ns, r.log_time)
                     info.end_ns = r.log_time if info.end_ns is None else max(info.end_ns, r.log_time)
@@ -155,6 +174,7 @@ def _count_by_reading(path: Path, info: RecordingInfo) -> RecordingInfo:
         except (McapError, ValueError, EOFError, OSError):
             pass  # the readable part is what info reports; `fmlog recordings verify` says what is lost
     _channels(info, channels, schemas, counts)
+    info.problems = sorted(set(info.problems) | opened)
     info.run, info.config = _run_metadata(meta)
     return info
 

@@ -90,6 +90,10 @@ class ProblemWindows:
             return self._rows[i][2]
         return ""
 
+    def problem_ids(self) -> list[str]:
+        """Every problem with a window, in the order of their first windows."""
+        return list(dict.fromkeys(pid for _, _, pid in self._rows))
+
     def of(self, problem_id: str) -> list[tuple[int, int]]:
         """The (first, last) log times [ns] of `problem_id`'s windows."""
         return [(a, b) for a, b, pid in self._rows if pid == problem_id]

@@ -54,8 +54,12 @@ def test_ship_records_provenance_and_eval_and_tables_carry_it(smoke_dataset, tmp
     from fmlog.seed.checkpoint import checkpoint_provenance, load_checkpoint, read_meta
 
     train_dir, shipped = tmp_path / "fm", tmp_path / "shipped"
-    fmlog("train", smoke_dataset, "--model", "fm", "--preset", "tiny", "--epochs", "3", "--out", train_dir,
-          "--representation", "bspline", "--residual", "--ship", "--ship-to", shipped, "--no-progress")
+    args = ("train", smoke_dataset, "--model", "fm", "--preset", "tiny", "--epochs", "3", "--out", train_dir,
+            "--representation", "bspline", "--residual", "--ship", "--ship-to", shipped, "--no-progress")
+    refused = fmlog(*args, check=False)  # 3 tiny epochs do not read the cloud: the gate refuses, nothing shipped
+    assert refused.returncode == 2 and "not shipped" in refused.stderr and "the gate is >= 0.5" in refused.stderr
+    assert not (shipped / "fm").exists()
+    fmlog(*args, "--ship-gate", "0")  # the finished run resumes at its end and ships; the provenance says how
     dataset_hash = content_hash(load_dataset(smoke_dataset))
     history = read_meta(train_dir)["history"]
     best_epoch = 1 + min(range(len(history)), key=lambda k: history[k]["val_seen_loss"])
@@ -63,6 +67,7 @@ def test_ship_records_provenance_and_eval_and_tables_carry_it(smoke_dataset, tmp
     assert prov["dataset_hash"] == dataset_hash and dataset_hash.startswith("sha256:")
     assert prov["shipped_epoch"] == best_epoch and prov["selection"] == "lowest val_seen_loss"
     assert len(prov["git_revision"]) >= 7 and "--ship" in prov["command"]
+    assert prov["cloud_sensitivity"]["ship_gate"] == 0.0 and prov["cloud_sensitivity"]["swap_noise_ratio"] < 0.5
     ck = load_checkpoint(shipped / "fm")
     assert ck.meta["weights_dtype"] == "float16" and ck.meta["epoch"] == best_epoch
     assert ck.meta["provenance"]["dataset_hash"] == dataset_hash  # inside checkpoint.json too
@@ -92,7 +97,7 @@ def test_ship_records_provenance_and_eval_and_tables_carry_it(smoke_dataset, tmp
     # other checkpoints into the same eval folder would mix rows: refused, nothing lost
     other = tmp_path / "other"
     fmlog("train", smoke_dataset, "--model", "fm", "--preset", "tiny", "--epochs", "1", "--seed", "1",
-          "--out", tmp_path / "fm1", "--ship", "--ship-to", other, "--no-progress")
+          "--out", tmp_path / "fm1", "--ship", "--ship-gate", "0", "--ship-to", other, "--no-progress")
     mixed = fmlog("eval", smoke_dataset, "--init", "linear,fm-1", "--budgets", "0,2", "--num-seeds", "2",
                   "--limit", "1", "--checkpoints", other, "--out", out, "--no-progress", check=False)
     assert mixed.returncode == 2 and "checkpoints" in mixed.stderr and "another --out" in mixed.stderr

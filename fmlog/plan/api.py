@@ -29,7 +29,7 @@ from fmlog.errors import PlanningError, ProblemError
 from fmlog.plan.plan import PlanConfig
 from fmlog.plan.replay import ReplayResult
 from fmlog.scene.types import Problem
-from fmlog.sensor import Perception
+from fmlog.plan.sensor import Perception
 
 NO_GROUND_TRUTH = ("no ground truth (no true obstacles): limits, self-collision, start and goal checked; "
                    "obstacles only through the perceived field")
