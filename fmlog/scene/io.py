@@ -21,7 +21,29 @@ them through `load_problem`. A file is one JSON object with exactly these fields
                                            # entries > 0 and <= 100 m, unused entries 0
          "position_m": [x, y, z],          # centre [m], each |coordinate| <= 100 m
          "quat_wxyz": [w, x, y, z]}        # unit quaternion (|q| within UNIT_QUATERNION_TOL = 1e-6 of 1), wxyz
-      ]
+      ],
+      "motions": {                         # optional: a dynamic scenario's moving obstacles (fmlog.scene.motions)
+        "scenario": "human-reach",         # str, the scenario's name (the problem id ends in "-<scenario>")
+        "duration_s": 12.0,                # > 0, how long a session of this problem may last [s]
+        "moving": [                        # moving obstacles, besides the static "obstacles" above
+          {"name": "arm",                  # a chain of capsules through P points (a human arm)
+           "kind": "capsule_chain",
+           "interpolation": "min_jerk",    # "linear" | "min_jerk" (zero velocity/acceleration at waypoints)
+           "segments": ["upper_arm", "forearm", "hand"],  # P - 1 capsule names; obstacles "arm/<segment>"
+           "radii_m": [0.05, 0.04, 0.045], # one radius per capsule, in (0, 1] m
+           "waypoints": [{"t_s": 0.0, "points_m": [[x, y, z], ...]}, ...]},  # P points, times increasing
+          {"name": "box", "kind": "rigid", # one primitive on pose waypoints
+           "shape": {"kind": "box", "size_m": [sx, sy, sz]},  # as for obstacles
+           "interpolation": "linear",
+           "appear_s": null,               # optional: absent before this time [s]
+           "waypoints": [{"t_s": 0.0, "position_m": [x, y, z], "quat_wxyz": [w, x, y, z]}, ...]},
+          {"name": "drop", "kind": "drop_on_plan",  # appears on the robot's current plan mid-motion
+           "shape": {"kind": "box", "size_m": [sx, sy, sz]},
+           "at_s": 2.0,                    # when it appears [s]
+           "lead_s": 1.2,                  # it lands where the current plan's tool0 is at at_s + lead_s
+           "fall_s": 0.3, "fall_height_m": 0.3}  # appears that far above, falls onto the spot (min-jerk)
+        ]
+      }
     }
 
 Units are metres and radians; the base frame is `base_link` (z up, table top at z = 0). Start
@@ -35,6 +57,14 @@ With a `goal_pose` the planner solves IK for it (`fmlog.robot.ik`) and plans to 
 distinct collision-free solutions; a `goal_rad` beside it is the configuration the scene sampler
 picked for that pose (the expert's goal), which the evaluation compares the reached one with.
 On the command line, `fmlog plan --goal-pose x,y,z,qw,qx,qy,qz` sets or replaces it.
+
+A moving obstacle's pose is a function of time: before its first waypoint it rests at the first,
+after its last at the last; between waypoints every coordinate follows the segment's time scaling
+(quaternions are slerped). A capsule chain's capsule i spans points i and i+1; as primitives it is a
+cylinder and two end spheres (`fmlog.scene.motions`). Names are unique among static and moving
+obstacles. `fmlog scene --scenario NAME --seed S` writes a dynamic scenario (`fmlog.scene.scenarios`);
+`fmlog session` runs one closed loop on it (docs/sessions.md). Commands that plan once (`fmlog plan`)
+plan in the static obstacles and ignore `motions`.
 """
 
 from __future__ import annotations
@@ -59,8 +89,9 @@ from fmlog.scene.types import (
     is_unit_quaternion,
 )
 
-_FIELDS = ("format_version", "env", "seed", "start_rad", "goal_rad", "goal_pose", "obstacles")
+_FIELDS = ("format_version", "env", "seed", "start_rad", "goal_rad", "goal_pose", "obstacles", "motions")
 _OPTIONAL = ("goal_rad", "goal_pose")  # at least one of the two
+_NOT_REQUIRED = _OPTIONAL + ("motions",)
 _POSE_FIELDS = ("position_m", "quat_wxyz")
 _OBSTACLE_FIELDS = ("name", "kind", "size_m", "position_m", "quat_wxyz")
 _USED_SIZES = {"box": 3, "cylinder": 2, "sphere": 1}
@@ -94,7 +125,14 @@ def problem_to_dict(problem: Problem) -> dict:
             }
             for o in problem.obstacles
         ],
+        **({} if problem.motions is None else {"motions": _motions_dict(problem.motions)}),
     }
+
+
+def _motions_dict(motions) -> dict:
+    from fmlog.scene.motions import motions_to_dict
+
+    return motions_to_dict(motions)
 
 
 def save_problem(problem: Problem, path) -> Path:
@@ -210,7 +248,7 @@ def problem_from_dict(d, where: str = "problem", *, in_collision: CollisionPredi
     if unknown:
         raise _err(where, unknown[0], f"unknown field; allowed: {', '.join(_FIELDS)}")
     for k in _FIELDS:
-        if k not in d and k not in _OPTIONAL:
+        if k not in d and k not in _NOT_REQUIRED:
             raise _err(where, k, "missing")
     if not any(k in d for k in _OPTIONAL):
         raise _err(where, "goal_rad", "missing (give goal_rad, goal_pose or both)")
@@ -232,7 +270,12 @@ def problem_from_dict(d, where: str = "problem", *, in_collision: CollisionPredi
     dup = next((n for n in names if names.count(n) > 1), None)
     if dup is not None:
         raise _err(where, "obstacles", f"name {_q(dup)} is used twice; names must be unique")
-    problem = Problem(d["env"], d["seed"], obstacles, start, goal, d["format_version"], goal_pose)
+    motions = None
+    if "motions" in d:
+        from fmlog.scene.motions import motions_from_dict
+
+        motions = motions_from_dict(d["motions"], where, static_names=names)
+    problem = Problem(d["env"], d["seed"], obstacles, start, goal, d["format_version"], goal_pose, motions)
     if in_collision is not None:
         named = [(f, q) for f, q in (("start_rad", start), ("goal_rad", goal)) if q is not None]
         hit = np.asarray(in_collision(obstacles, np.stack([q for _, q in named])), dtype=bool)  # (1 or 2,)

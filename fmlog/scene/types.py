@@ -9,9 +9,12 @@ box obstacle whose top face is at z = 0 (named "table").
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from fmlog.scene.motions import Motions
 
 FORMAT_VERSION = 1
 OBSTACLE_KINDS = ("box", "cylinder", "sphere")
@@ -91,11 +94,13 @@ class Problem:
     goal_rad: np.ndarray | None = field(repr=False)  # (6,), or None with a goal_pose
     version: int = FORMAT_VERSION
     goal_pose: ToolPose | None = None
+    motions: "Motions | None" = None  # moving obstacles of a dynamic scenario (fmlog.scene.motions); None: static
 
     @property
     def problem_id(self) -> str:
-        """Stable identifier: env and seed (and "-pose" for a tool-pose goal)."""
-        return f"env{self.env}-seed{self.seed}" + ("-pose" if self.goal_pose is not None else "")
+        """Stable identifier: env and seed (and "-pose" for a tool-pose goal, "-<scenario>" with motions)."""
+        return (f"env{self.env}-seed{self.seed}" + ("-pose" if self.goal_pose is not None else "")
+                + (f"-{self.motions.scenario}" if self.motions is not None else ""))
 
 
 # The scene asks whether configurations are free through a predicate it is given (the pipeline and
