@@ -28,6 +28,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "tables": ("fmlog.analyze.command", "success-rate and planning-time tables from eval recordings"),
     "recordings": ("fmlog.record.command", "verify or salvage recordings"),
     "demo": ("fmlog.pipeline.demo_command", "the README's main job on the shipped checkpoints"),
+    "session": ("fmlog.session.command", "one closed-loop replanning session among moving obstacles, recorded"),
+    "sessions": ("fmlog.session.batch_command", "scenarios x seeds x initializers of sessions as shards (parallel)"),
 }
 
 

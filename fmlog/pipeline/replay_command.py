@@ -7,7 +7,7 @@ import sys
 
 
 def add_arguments(p) -> None:
-    p.add_argument("run_dir", help="a folder written by `fmlog plan --out`")
+    p.add_argument("run_dir", help="a folder written by `fmlog plan --out` (or by `fmlog session --out`: the session is re-run)")
     p.add_argument("--view", action="store_true", help="open the run's .rrd in the Rerun viewer afterwards")
 
 
@@ -15,7 +15,14 @@ def run(args) -> int:
     from fmlog.pipeline.replay import replay
     from fmlog.pipeline.run_dir import recording_path
 
-    result = replay(args.run_dir)
+    from fmlog.session.run_dir import is_session_dir
+
+    if is_session_dir(args.run_dir):  # a closed-loop session: re-run it and compare every tick
+        from fmlog.session.replay import replay_session
+
+        result = replay_session(args.run_dir)
+    else:
+        result = replay(args.run_dir)
     json.dump(result.summary(), sys.stdout, indent=2)
     print()
     if args.view:

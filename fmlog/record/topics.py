@@ -37,6 +37,17 @@ DATASET_FAILURE = "/dataset/failure"
 EVAL_PROBLEM = "/eval/problem"
 METRICS = "/metrics"
 LOG = "/log"
+SESSION = "/session"  # entity root of a closed-loop session (fmlog.record.session_recorder)
+SESSION_CONFIG = "/session/config"
+SESSION_OBSTACLES = "/session/obstacles"
+SESSION_ROBOT = "/session/robot"
+SESSION_TICK = "/session/tick"
+SESSION_SEEDS = "/session/seeds"
+SESSION_PLAN = "/session/plan"
+SESSION_EXECUTED = "/session/executed"
+SESSION_EVENTS = "/session/events"
+SESSION_LATENCY = "/session/latency"
+SESSION_RESULT = "/session/result"
 
 # topic -> (MCAP schema, Rerun archetype(s), description)
 TOPICS: dict[str, tuple[str, str, str]] = {
@@ -66,6 +77,16 @@ TOPICS: dict[str, tuple[str, str, str]] = {
     EVAL_PROBLEM: ("fmlog.ArrayBundle", "-", "an evaluated problem is complete (resume marker)"),
     METRICS: ("fmlog.Metrics", "Scalars", "one row per stage summary: run, stage, flat scalars"),
     LOG: ("foxglove.Log", "TextLog", "human-readable log lines"),
+    SESSION_CONFIG: ("fmlog.ArrayBundle", "TextDocument", "a session's config, problem (with motions) and camera; static"),
+    SESSION_OBSTACLES: ("foxglove.SceneUpdate", "Boxes3D, Cylinders3D, Ellipsoids3D", "the true moving obstacles at every executed waypoint; session_time"),
+    SESSION_ROBOT: ("foxglove.SceneUpdate", "Capsules3D", "the robot at every executed waypoint (20 Hz); session_time"),
+    SESSION_TICK: ("fmlog.ArrayBundle", "-", "one tick: event, timings, q (6,), seeds (S, T, 6), plan (T, 6), command (N, 6) [rad]"),
+    SESSION_SEEDS: ("fmlog.ArrayBundle", "LineStrips3D", "the tick's batch (remainder first): tool paths [m]"),
+    SESSION_PLAN: ("fmlog.ArrayBundle", "LineStrips3D", "the command the robot executes from the tick on: q (N, 6) [rad] + tool path"),
+    SESSION_EXECUTED: ("-", "LineStrips3D", "the tool path executed so far"),
+    SESSION_EVENTS: ("foxglove.Log", "TextLog", "replan / keep / stop / hold per tick, contact, drop-in placed, goal reached"),
+    SESSION_LATENCY: ("-", "Scalars", "per tick: perception, seeding, optimization, total [s] beside the tick period"),
+    SESSION_RESULT: ("fmlog.ArrayBundle", "-", "the whole session: executed q (M, 6) [rad], times (M,) [s], resolved motions, row"),
 }
 
 # Class ids of `/camera/<i>/segmentation` images (Rerun AnnotationContext at /camera).
@@ -85,6 +106,7 @@ TIMELINE_STAGE = "stage"  # sequence, +1 per `Recorder.stage`
 TIMELINE_OPT_ITER = "opt_iter"  # run-unique optimizer iteration counter
 TIMELINE_OPT_ITER_LOCAL = "opt_iter_local"  # iteration within one optimization
 TIMELINE_PROBLEM = "problem"  # +1 per `Recorder.set_problem`
+TIMELINE_SESSION = "session_time"  # a closed-loop session's clock [s] (duration timeline)
 
 
 def camera_topic(i: int, kind: str) -> str:

@@ -41,7 +41,7 @@ from fmlog.scene.types import NUM_WAYPOINTS, TRAJECTORY_DT_S, CollisionPredicate
 
 SCENARIOS = ("human-reach", "sliding-box", "drop-in", "static")
 _ENVS = {"human-reach": (1, 2), "sliding-box": (2, 4, 6), "drop-in": (2, 6), "static": (1, 2, 3, 4, 5, 6)}
-SESSION_DURATION_S = 14.0  # how long a session of a scenario may last (the straight-line plan takes 6.35 s)
+SESSION_DURATION_S = 12.0  # how long a session of a scenario may last (the straight-line plan takes 6.35 s)
 PLAN_DURATION_S = (NUM_WAYPOINTS - 1) * TRAJECTORY_DT_S
 ARM_SEGMENTS = ("upper_arm", "forearm", "hand")
 ARM_LENGTHS_M = (0.30, 0.27, 0.18)

@@ -38,6 +38,6 @@ def test_the_scan_catches_literals_and_fstring_parts():
 
 def test_every_named_topic_is_in_the_table():
     named = {v for k, v in vars(tp).items() if k.isupper() and isinstance(v, str) and v.startswith("/")}
-    roots = {tp.SCENE, tp.CAMERA, tp.PERCEPTION, tp.SEED, tp.OPTIMIZE, tp.IK}  # entity roots, not topics
+    roots = {tp.SCENE, tp.CAMERA, tp.PERCEPTION, tp.SEED, tp.OPTIMIZE, tp.IK, tp.SESSION}  # entity roots, not topics
     assert named - roots <= set(tp.TOPICS)
     assert tp.RUN_METADATA in tp.TOPICS
