@@ -23,7 +23,7 @@ start to goal, read off the straight-line plan (joint interpolation, `NUM_WAYPOI
 - "static": no moving obstacle (the control), families 1-6 by seed.
 
 Every scenario's start is free at t = 0 and its goal at the end (the obstacles' last poses); a draw
-that fails is redrawn from the same generator.
+that fails is redrawn from the same generator (50 times, then on the scenario's next family).
 """
 
 from __future__ import annotations
@@ -76,13 +76,13 @@ def _inside_static(problem: Problem, p: np.ndarray, margin_m: float) -> bool:
 def _way_point(problem: Problem, rng: np.random.Generator, f_range) -> tuple[np.ndarray, float, np.ndarray] | None:
     """(point (3,), time [s], path tangent (3,)) at a random fraction f of the straight-line plan."""
     path = straight_tool_path(problem)
-    f = rng.uniform(*f_range)
-    i = int(round(f * (NUM_WAYPOINTS - 1)))
-    p = path[i] + rng.uniform(-0.05, 0.05, 3)
-    tangent = path[min(i + 2, NUM_WAYPOINTS - 1)] - path[max(i - 2, 0)]
-    if not _in_workspace(p) or _inside_static(problem, p, 0.06) or np.linalg.norm(tangent) < 1e-6:
-        return None
-    return p, i * TRAJECTORY_DT_S, tangent / np.linalg.norm(tangent)
+    for f in rng.permutation(np.linspace(*f_range, 9)):  # the first fraction (in a drawn order) that qualifies
+        i = int(round(f * (NUM_WAYPOINTS - 1)))
+        p = path[i] + rng.uniform(-0.05, 0.05, 3)
+        tangent = path[min(i + 2, NUM_WAYPOINTS - 1)] - path[max(i - 2, 0)]
+        if _in_workspace(p) and not _inside_static(problem, p, 0.06) and np.linalg.norm(tangent) > 1e-6:
+            return p, i * TRAJECTORY_DT_S, tangent / np.linalg.norm(tangent)
+    return None
 
 
 def _elbow(S: np.ndarray, W: np.ndarray, a: float, b: float) -> np.ndarray:
@@ -184,13 +184,16 @@ def sample_scenario(name: str, seed: int, *, in_collision: CollisionPredicate) -
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ConfigError(f"seed = {seed!r}: must be an integer >= 0", field="seed")
     envs = _ENVS[name]
-    problem = sample_problem(envs[int(seed) % len(envs)], int(seed), in_collision=in_collision)
     rng = np.random.default_rng(np.random.SeedSequence([SCENARIOS.index(name) + 1000, int(seed)]))
     build = {"human-reach": _human_reach, "sliding-box": _sliding_box, "drop-in": _drop_in,
              "static": lambda p, r: Motions("static", SESSION_DURATION_S, ())}[name]
-    for _ in range(_ATTEMPTS):
-        motions = build(problem, rng)
-        if motions is not None and _free_at_ends(problem, motions, in_collision):
-            return dataclasses.replace(problem, motions=motions)
-    raise ProblemError(f"scenario {name} seed {seed}: no draw in {_ATTEMPTS} tries kept start free at t = 0 and "
-                       f"the goal free at the end ({problem.problem_id})")
+    tried = []
+    for k in range(len(envs)):  # the seed's family first, then the scenario's others
+        problem = sample_problem(envs[(int(seed) + k) % len(envs)], int(seed), in_collision=in_collision)
+        tried.append(problem.problem_id)
+        for _ in range(_ATTEMPTS):
+            motions = build(problem, rng)
+            if motions is not None and _free_at_ends(problem, motions, in_collision):
+                return dataclasses.replace(problem, motions=motions)
+    raise ProblemError(f"scenario {name} seed {seed}: no draw in {_ATTEMPTS} tries per scene kept the start free at "
+                       f"t = 0 and the goal free at the end ({', '.join(tried)})")
