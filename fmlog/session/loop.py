@@ -71,17 +71,29 @@ def make_session_initializers(config: SessionConfig) -> tuple[object | None, obj
     return init, init
 
 
+MIN_PLAN_WAYPOINTS = 20  # a remainder that reaches the goal in fewer waypoints is the final approach: kept, not replanned
+
+
+def arrival_waypoints(R: np.ndarray, goal: np.ndarray, tol: float) -> int:
+    """Waypoints of R until it holds at the goal (0 when R does not end at the goal)."""
+    if np.max(np.abs(R[-1] - goal)) > tol:
+        return 0
+    moving = np.flatnonzero(np.max(np.abs(R - R[-1]), axis=1) > 1e-9)
+    return int(moving[-1]) + 2 if moving.size else 1
+
+
 def plan_waypoints(R: np.ndarray, goal: np.ndarray, config: SessionConfig, first: bool = False) -> int:
     """The plan's length in waypoints (module docstring, step 2); R: the remainder from the plan's start.
-    The first plan (from rest at the start) has the project's NUM_WAYPOINTS (6.35 s) when that is longer."""
+
+    A remainder that reaches the goal keeps its arrival time (stretched only to what a min-jerk move to
+    the goal at speed_fraction of the velocity limits needs); otherwise (from rest after a stop) the plan
+    lasts at least min_plan_s. The first plan (from rest at the start) has the project's NUM_WAYPOINTS
+    (6.35 s) when that is longer."""
     v = load_ur5e().velocity_limit
-    need_s = 1.875 * float(np.max(np.abs(goal - R[0]) / (config.speed_fraction * v)))
-    n_min = int(math.ceil(max(config.min_plan_s, need_s) / DT)) + 1
-    n_arrive = 0
-    if np.max(np.abs(R[-1] - goal)) <= config.goal_tol_rad:
-        moving = np.flatnonzero(np.max(np.abs(R - R[-1]), axis=1) > 1e-9)
-        n_arrive = int(moving[-1]) + 2 if moving.size else 1
-    return int(min(max(n_arrive, n_min, NUM_WAYPOINTS if first else 0), MAX_PLAN_WAYPOINTS))
+    need = int(math.ceil(1.875 * float(np.max(np.abs(goal - R[0]) / (config.speed_fraction * v))) / DT)) + 1
+    n_arrive = arrival_waypoints(R, goal, config.goal_tol_rad)
+    floor = MIN_PLAN_WAYPOINTS if n_arrive else int(math.ceil(config.min_plan_s / DT)) + 1
+    return int(min(max(n_arrive, need, floor, NUM_WAYPOINTS if first else 0), MAX_PLAN_WAYPOINTS))
 
 
 def perceived_free(perception, command_rad: np.ndarray, goal: np.ndarray, config: SessionConfig) -> bool:
@@ -230,7 +242,10 @@ def _tick(problem, motions, config, rec, st: _State, init, first_init, goal, cam
     seed_s = opt_s = 0.0
     n_new = config.num_seeds if k > 0 else max(config.num_seeds, 1)
     t_d0 = time.perf_counter()
-    if perception is not None:
+    final = 0 < arrival_waypoints(R, goal, config.goal_tol_rad) < MIN_PLAN_WAYPOINTS
+    if final:
+        reason = "final approach: the command is kept"
+    if perception is not None and not final:
         use = init if k > 0 else first_init
         batch, plan, command, feasible, ok, seed_s, opt_s, n_new = _replan(
             R, history, goal, perception, use, n_new, config.iterations if k > 0 else config.first_iterations,
@@ -247,7 +262,10 @@ def _tick(problem, motions, config, rec, st: _State, init, first_init, goal, cam
         cmd_ext = mo.remainder(st.command, max(len(st.command), start_idx + 1))
         history = np.vstack([np.asarray(st.executed[-4:]), cmd_ext[1: start_idx + 1]])
         R = cmd_ext[start_idx:]
-    if ok:
+    if final and not late:
+        event, command = _keep_or_stop(history, R, goal, perception or st.perception, config)
+        ok = event == "keep"
+    elif ok:
         event = "replan"
     else:
         event, command = _keep_or_stop(history, R, goal, perception or st.perception, config)
@@ -288,7 +306,8 @@ def _result(problem, config: SessionConfig, st: _State, motions: Motions, reache
         min_clearance_m=float(min(v.min_clearance_m for v in st.verdicts)),
         min_clearance_moving_m=float(min(v.min_clearance_moving_m for v in st.verdicts)),
         time_to_goal_s=float(arrive * DT) if reached else math.nan, duration_s=float(times[-1]), ticks=len(ticks),
-        replans=sum(t.event == "replan" for t in ticks), failed_replans=sum(not t.replan_ok and not t.late for t in ticks),
+        replans=sum(t.event == "replan" for t in ticks),
+        failed_replans=sum(t.seeds_rad is not None and not t.replan_ok and not t.late for t in ticks) + sum(not t.perception_ok for t in ticks),
         deadline_misses=sum(t.late for t in ticks), stops=sum(t.event == "stop" and (j == 0 or ticks[j - 1].event != "stop") for j, t in enumerate(ticks)),
         ticks_over_period=sum(t.latency_s > config.period_s for t in ticks),
         perception_mean_s=mean([t.perception_s for t in ticks]), seed_mean_s=mean([t.seed_s for t in ticks]),

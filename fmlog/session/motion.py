@@ -108,6 +108,8 @@ def arrive(plan_rad: np.ndarray, dt_s: float, margin: float = 0.0) -> tuple[np.n
     does, which covers the last T/2 of the path: it reaches the plan's last waypoint at rest, T/2 later
     than the plan. T is the shortest of STOP_DURATIONS_S within (1 - margin) of the limits."""
     plan = np.asarray(plan_rad, dtype=np.float64)
+    if within_limits(plan[-5:-1], plan[-2:], dt_s, margin):  # it already comes to rest within the limits
+        return plan, True
     D = (len(plan) - 1) * dt_s
     out, ok = plan, False
     for T in STOP_DURATIONS_S:
