@@ -1,5 +1,8 @@
 """`fmlog tables EVAL_DIR [--out DIR]`: the paper's tables from `fmlog eval` recordings.
 
+Given the folder of `fmlog sessions` (or `fmlog session`) recordings instead, it writes the session
+table (`fmlog.analyze.sessions`: sessions.md, sessions.csv, session_pairs.csv).
+
 Prints the Markdown tables (ours beside the paper's) and writes tables.md, success.parquet/.csv,
 times.parquet/.csv, success_vs_iterations.png and planning_time.png (default EVAL_DIR/tables).
 """
@@ -30,6 +33,13 @@ def run(args) -> int:
     if not eval_dir.is_dir():
         raise RecordingError(f"{eval_dir}: is a file; give the folder written by `fmlog eval --out`")
     out = check_out_dir(Path(args.out) if args.out else eval_dir / "tables")
+    from fmlog.analyze.sessions import load_sessions, write_session_report
+
+    if load_sessions(eval_dir).height:  # `fmlog sessions` shards: the session table
+        md, paths = write_session_report(eval_dir, out)
+        print(md)
+        print(f"wrote {', '.join(sorted(paths))} to {out}", file=sys.stderr)
+        return 0
     df = load_eval(eval_dir)
     lines = provenance_markdown(eval_provenance(eval_dir))
     report = write_report(build_report(df, source=str(eval_dir), ordering_budget=args.budget, provenance=lines), out)

@@ -1,0 +1,152 @@
+"""The session table: closed-loop sessions per scenario and initializer, with intervals and paired tests.
+
+Reads the `/metrics` rows of stage "session" (`fmlog.session.result.SessionRow`) that `fmlog sessions`
+writes to its shards (or `fmlog session` to its folder). Per scenario x initializer (x clock x rate):
+success without contact and collision rate with 95 % Wilson intervals, time to goal of the sessions
+that reached it (mean and a t interval), replans, stops, deadline misses and per-tick latency. Paired
+exact McNemar tests of FM-1 / FM-2 against each baseline (linear-batch, transformer-batch, previous)
+on the same sessions: the same scenario and seed (and clock and rate), on success without contact.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import polars as pl
+from scipy import stats
+
+from fmlog.analyze.stats import mcnemar_exact, verdict, wilson_interval
+
+FM = ("fm-1", "fm-2")
+BASELINES = ("linear-batch", "transformer-batch", "previous")
+ORDER = ("linear-batch", "transformer-batch", "fm-1", "fm-2", "previous")
+GROUP = ["scenario", "init", "clock", "rate_hz"]
+PAIR_KEY = ["scenario", "seed", "clock", "rate_hz"]
+
+
+def session_files(folder) -> list[Path]:
+    """A `fmlog sessions` folder's shards (its per-session folders repeat the rows), else every recording."""
+    from fmlog.record.files import recording_files
+
+    folder = Path(folder)
+    shards = [p for p in recording_files(folder) if p.parent == folder and p.name.startswith("sessions-")]
+    return shards or [p for p in recording_files(folder) if p.suffix == ".mcap"]
+
+
+def load_sessions(folder) -> pl.DataFrame:
+    """One row per session (the last of duplicates by scenario, seed, init, clock, rate)."""
+    from fmlog.record.read import read_metrics
+
+    df = read_metrics(session_files(folder))
+    if df.height == 0 or "scenario" not in df.columns:
+        return pl.DataFrame()
+    df = df.filter(pl.col("stage") == "session")
+    return df.sort("log_time_ns").unique(subset=["scenario", "seed", "init", "clock", "rate_hz"], keep="last")
+
+
+def _order(init: str) -> int:
+    return ORDER.index(init) if init in ORDER else len(ORDER)
+
+
+def session_table(df: pl.DataFrame) -> pl.DataFrame:
+    """Per scenario (and "all") x init x clock x rate: counts, rates [%] with Wilson intervals, times."""
+    rows = []
+    both = pl.concat([df, df.with_columns(scenario=pl.lit("all"))]) if df.height else df
+    for key, g in both.group_by(GROUP):
+        scenario, init, clock, rate = key
+        n = g.height
+        k_ok, k_col = int(g["success"].sum()), int(g["collision"].sum())
+        lo, hi = wilson_interval(k_ok, n)
+        clo, chi = wilson_interval(k_col, n)
+        t = g.filter(pl.col("reached_goal"))["time_to_goal_s"].to_numpy()
+        half = float(stats.t.ppf(0.975, len(t) - 1) * t.std(ddof=1) / np.sqrt(len(t))) if len(t) > 1 else float("nan")
+        rows.append({"scenario": scenario, "init": init, "clock": clock, "rate_hz": float(rate), "n": n,
+                     "success": k_ok, "success_rate": 100.0 * k_ok / n, "success_low": 100.0 * lo, "success_high": 100.0 * hi,
+                     "collisions": k_col, "collision_rate": 100.0 * k_col / n, "collision_low": 100.0 * clo,
+                     "collision_high": 100.0 * chi, "reached": int(g["reached_goal"].sum()),
+                     "time_to_goal_s": float(t.mean()) if len(t) else float("nan"), "time_to_goal_half_s": half,
+                     "replans_mean": float(g["replans"].mean()), "failed_replans_mean": float(g["failed_replans"].mean()),
+                     "stops_mean": float(g["stops"].mean()), "deadline_misses_mean": float(g["deadline_misses"].mean()),
+                     "min_clearance_moving_m": float(g["min_clearance_moving_m"].median()),
+                     "latency_mean_s": float(g["latency_mean_s"].mean()), "latency_p95_s": float(g["latency_p95_s"].max()),
+                     "perception_mean_s": float(g["perception_mean_s"].mean()), "seed_mean_s": float(g["seed_mean_s"].mean()),
+                     "optimize_mean_s": float(g["optimize_mean_s"].mean())})
+    if not rows:
+        return pl.DataFrame()
+    out = pl.DataFrame(rows)
+    return out.with_columns(o=pl.col("init").map_elements(_order, return_dtype=pl.Int64),
+                            s=pl.col("scenario") == "all").sort(["s", "scenario", "clock", "rate_hz", "o"]).drop("o", "s")
+
+
+def session_pairs(df: pl.DataFrame, lefts=FM, rights=BASELINES) -> pl.DataFrame:
+    """FM vs each baseline per scenario (and "all") x clock x rate on the same sessions: exact McNemar."""
+    rows = []
+    both = pl.concat([df, df.with_columns(scenario=pl.lit("all"))]) if df.height else df
+    for left in lefts:
+        for right in rights:
+            a = both.filter(pl.col("init") == left).select(PAIR_KEY + ["success"]).rename({"success": "l"})
+            b = both.filter(pl.col("init") == right).select(PAIR_KEY + ["success"]).rename({"success": "r"})
+            pairs = a.join(b, on=PAIR_KEY, how="inner")
+            for (scenario, clock, rate), g in pairs.group_by(["scenario", "clock", "rate_hz"]):
+                l, r = g["l"], g["r"]
+                lo, ro = int((l & ~r).sum()), int((~l & r).sum())
+                n = g.height
+                lr, rr = 100.0 * float(l.sum()) / n, 100.0 * float(r.sum()) / n
+                p = mcnemar_exact(lo, ro)
+                rows.append({"scenario": scenario, "clock": clock, "rate_hz": float(rate), "left": left, "right": right,
+                             "n": n, "left_rate": lr, "right_rate": rr, "left_only": lo, "right_only": ro,
+                             "p_value": p, "verdict": verdict(lr, rr, p, ">")})
+    if not rows:
+        return pl.DataFrame()
+    return pl.DataFrame(rows).with_columns(s=pl.col("scenario") == "all").sort(
+        ["s", "scenario", "clock", "rate_hz", "left", "right"]).drop("s")
+
+
+def _f(x, digits=1) -> str:
+    return "-" if x is None or (isinstance(x, float) and not np.isfinite(x)) else f"{x:.{digits}f}"
+
+
+def session_markdown(table: pl.DataFrame, pairs: pl.DataFrame, source: str = "") -> str:
+    lines = [f"## Closed-loop sessions{f' ({source})' if source else ''}", "",
+             "Success = reached the goal without any contact (python-fcl over the executed swept motion against the "
+             "true moving obstacles); [95 % Wilson interval]. Time to goal: sessions that reached it, mean ± 95 % t "
+             "half-width. Latency: perception (segment + reconstruct) + seeding + optimization + decision per tick.", "",
+             "| scenario | init | clock | Hz | n | success % | collision % | time to goal s | replans | stops | "
+             "deadline misses | latency mean / p95 s |", "|" + "---|" * 12]
+    for r in table.iter_rows(named=True):
+        lines.append(f"| {r['scenario']} | {r['init']} | {r['clock']} | {r['rate_hz']:g} | {r['n']} | "
+                     f"{_f(r['success_rate'])} [{_f(r['success_low'])}, {_f(r['success_high'])}] | "
+                     f"{_f(r['collision_rate'])} [{_f(r['collision_low'])}, {_f(r['collision_high'])}] | "
+                     f"{_f(r['time_to_goal_s'], 2)} ± {_f(r['time_to_goal_half_s'], 2)} | {_f(r['replans_mean'])} | "
+                     f"{_f(r['stops_mean'], 2)} | {_f(r['deadline_misses_mean'], 1)} | "
+                     f"{_f(r['latency_mean_s'], 3)} / {_f(r['latency_p95_s'], 3)} |")
+    if pairs.height:
+        lines += ["", "Paired exact McNemar, success, FM vs baseline on the same sessions (scenario, seed):", "",
+                  "| scenario | clock | Hz | FM | baseline | n | FM % | baseline % | FM only | baseline only | p | FM > baseline |",
+                  "|" + "---|" * 12]
+        for r in pairs.iter_rows(named=True):
+            lines.append(f"| {r['scenario']} | {r['clock']} | {r['rate_hz']:g} | {r['left']} | {r['right']} | {r['n']} | "
+                         f"{_f(r['left_rate'])} | {_f(r['right_rate'])} | {r['left_only']} | {r['right_only']} | "
+                         f"{r['p_value']:.3g} | {r['verdict']} |")
+    return "\n".join(lines) + "\n"
+
+
+def write_session_report(folder, out) -> tuple[str, dict]:
+    """sessions.md, sessions.csv, session_pairs.csv in `out`; returns (markdown, paths)."""
+    df = load_sessions(folder)
+    table, pairs = session_table(df), session_pairs(df)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    md = session_markdown(table, pairs, source=str(folder))
+    paths = {"sessions.md": out / "sessions.md", "sessions.csv": out / "sessions.csv",
+             "session_pairs.csv": out / "session_pairs.csv"}
+    paths["sessions.md"].write_text(md)
+    table.write_csv(paths["sessions.csv"])
+    if pairs.height:
+        pairs.write_csv(paths["session_pairs.csv"])
+    else:
+        paths.pop("session_pairs.csv")
+    df.write_csv(out / "session_rows.csv")
+    paths["session_rows.csv"] = out / "session_rows.csv"
+    return md, paths
