@@ -4,7 +4,7 @@ VENV := .venv
 VPY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test setup sysdeps clean
+.PHONY: demo demo-session test setup sysdeps clean
 
 sysdeps:
 	@bash scripts/ensure_sysdeps.sh
@@ -21,6 +21,13 @@ setup: $(STAMP)
 
 demo: $(STAMP)
 	$(VENV)/bin/fmlog demo
+
+# one short closed-loop session: a human arm reaches into the robot's way (docs/sessions.md)
+demo-session: $(STAMP)
+	@mkdir -p recordings
+	$(VENV)/bin/fmlog scene --scenario human-reach --seed 1 --out recordings/demo-session.json
+	$(VENV)/bin/fmlog session --problem recordings/demo-session.json --init fm-2 --rate 5 --out recordings/demo-session
+	@echo "view it: $(VENV)/bin/rerun recordings/demo-session/session.rrd"
 
 test: $(STAMP)
 	OMP_NUM_THREADS=2 $(VPY) -m pytest -q tests
