@@ -33,9 +33,9 @@ class SessionConfig:
     first_iterations / iterations: optimizer budget of the first plan / of every replan.
     duration_s: session length limit (None: the problem's motions.duration_s).
     blend_s: how long the previous command is blended into a new plan (2, 3 or 4 times that when a
-        shorter blend would break a limit). min_plan_s: shortest plan;
-        a plan lasts as long as the remainder of the current one, at least min_plan_s and at least the
-        time a min-jerk move to the goal needs at speed_fraction of the velocity limits.
+        shorter blend would break a limit). A plan lasts as long as the remainder of the current one
+        until it reaches the goal; from rest at least min_plan_s and the time a min-jerk move to the
+        goal needs at speed_fraction of the velocity limits.
     limit_margin: a command is executed only within (1 - limit_margin) of the velocity, acceleration
         and jerk limits. goal_tol_rad: the goal is reached when the robot is this close on every joint.
     """

@@ -9,8 +9,9 @@ A pipeline module (it wires the stages; none of them calls another). Per tick, a
    on its current command (realtime). The batch holds the remainder of the current command from there
    (shifted in time: waypoint 0 = the plan's start, held at its end), first, beside `num_seeds` new
    seeds of the initializer conditioned on this tick's cloud (retimed to the plan's length). A plan
-   lasts as long as the remainder does until it reaches the goal, and at least `min_plan_s` and the
-   time a min-jerk move to the goal needs at `speed_fraction` of the velocity limits;
+   lasts as long as the remainder does until it reaches the goal; from rest (the start, after a stop)
+   at least `min_plan_s` and the time a min-jerk move to the goal needs at `speed_fraction` of the
+   velocity limits;
 3. the optimizer runs on the perceived field (`first_iterations` at t = 0, `iterations` after); its
    chosen plan is blended into the current command (`fmlog.session.motion.blend`: position, velocity
    and acceleration continuous);
@@ -85,15 +86,18 @@ def arrival_waypoints(R: np.ndarray, goal: np.ndarray, tol: float) -> int:
 def plan_waypoints(R: np.ndarray, goal: np.ndarray, config: SessionConfig, first: bool = False) -> int:
     """The plan's length in waypoints (module docstring, step 2); R: the remainder from the plan's start.
 
-    A remainder that reaches the goal keeps its arrival time (stretched only to what a min-jerk move to
-    the goal at speed_fraction of the velocity limits needs); otherwise (from rest after a stop) the plan
-    lasts at least min_plan_s. The first plan (from rest at the start) has the project's NUM_WAYPOINTS
-    (6.35 s) when that is longer."""
+    A remainder that reaches the goal keeps its arrival time (a plan that cannot make it in that time
+    fails the limits, and the robot keeps or stops). A plan from a remainder that does not reach the
+    goal (from rest: at the start, after a stop) lasts at least min_plan_s and what a min-jerk move to
+    the goal at speed_fraction of the velocity limits needs; the first one at least the project's
+    NUM_WAYPOINTS (6.35 s)."""
+    n_arrive = arrival_waypoints(R, goal, config.goal_tol_rad)
+    if n_arrive:
+        return int(min(max(n_arrive, MIN_PLAN_WAYPOINTS), MAX_PLAN_WAYPOINTS))
     v = load_ur5e().velocity_limit
     need = int(math.ceil(1.875 * float(np.max(np.abs(goal - R[0]) / (config.speed_fraction * v))) / DT)) + 1
-    n_arrive = arrival_waypoints(R, goal, config.goal_tol_rad)
-    floor = MIN_PLAN_WAYPOINTS if n_arrive else int(math.ceil(config.min_plan_s / DT)) + 1
-    return int(min(max(n_arrive, need, floor, NUM_WAYPOINTS if first else 0), MAX_PLAN_WAYPOINTS))
+    floor = int(math.ceil(config.min_plan_s / DT)) + 1
+    return int(min(max(need, floor, NUM_WAYPOINTS if first else 0), MAX_PLAN_WAYPOINTS))
 
 
 def perceived_free(perception, command_rad: np.ndarray, goal: np.ndarray, config: SessionConfig) -> bool:
