@@ -47,8 +47,8 @@ def session_blueprint() -> rrb.Blueprint:
             rrb.Spatial3DView(name="session", origin="/",
                               contents=[f"{tp.SCENE}/**", f"{tp.SESSION}/**", f"{tp.PERCEPTION}/**", f"{tp.CAMERA}/**",
                                         f"- {tp.camera_topic(0, 'depth')}", f"- {tp.camera_topic(0, 'segmentation')}"],
-                              eye_controls=rrb.archetypes.EyeControls3D(position=(2.0, -1.8, 1.6),
-                                                                        look_target=(0.2, 0.0, 0.25),
+                              eye_controls=rrb.archetypes.EyeControls3D(position=(1.35, -1.25, 1.05),
+                                                                        look_target=(0.0, 0.0, 0.3),
                                                                         eye_up=(0.0, 0.0, 1.0))),
             rrb.Vertical(
                 rrb.Spatial2DView(name="camera depth", origin=f"{tp.CAMERA}/0", contents=["$origin/depth"]),
