@@ -5,8 +5,9 @@ A pipeline module (it wires the stages; none of them calls another). Per tick, a
 1. the scene as it is at t (static obstacles + `motions.obstacles_at(t)`, the robot at its current
    configuration) is rendered from the session's fixed camera, segmented and reconstructed
    (`fmlog.session.perceive`);
-2. the plan starts where the robot will be when the plan takes over: now (lockstep) or one tick ahead
-   on its current command (realtime). The batch holds the remainder of the current command from there
+2. the plan starts where the robot will be when the plan takes over: now (lockstep) or, in realtime,
+   as many ticks ahead on its current command as 1.25 x the previous tick's latency spans (at least
+   one; the replanning rate a machine sustains is then 1 / that span). The batch holds the remainder of the current command from there
    (shifted in time: waypoint 0 = the plan's start, held at its end), first, beside `num_seeds` new
    seeds of the initializer conditioned on this tick's cloud (retimed to the plan's length). A plan
    lasts as long as the remainder does until it reaches the goal; from rest (the start, after a stop)
@@ -18,11 +19,12 @@ A pipeline module (it wires the stages; none of them calls another). Per tick, a
 4. the keep-or-stop rule: the blended plan is taken when the optimizer's own estimate calls it
    feasible, it is free in this tick's perception (the optimizer's swept sphere test) and within
    (1 - limit_margin) of every limit with the executed history (and, in realtime, when it was ready
-   within one tick). Otherwise the robot keeps its current command if that is still free in this
-   perception, and else brakes along it (`stop_trajectory`); a robot at rest stays ("hold");
-5. the robot executes one tick (realtime, a late tick: as many ticks as the planning took, the world
-   moving meanwhile), and that motion is checked against the true moving obstacles with python-fcl
-   (`fmlog.check.swept`).
+   by the time it planned ahead for, else it is a deadline miss). Otherwise the robot keeps its
+   current command if that is still free in this perception, and else brakes along it
+   (`stop_trajectory`); a robot at rest stays ("hold");
+5. the robot executes up to the new command's start, at least one tick (a late realtime tick: as many
+   ticks as the planning took, the world moving meanwhile), and that motion is checked against the
+   true moving obstacles with python-fcl (`fmlog.check.swept`).
 
 A `DropOnPlan` obstacle is placed when its time falls in a tick: on the tool position the command the
 robot then executes reaches `lead_s` later. The session ends at the goal (every joint within
@@ -195,16 +197,22 @@ def _resolve_drops(motions: Motions, t0: float, t1: float, full: np.ndarray) -> 
     return motions
 
 
+def motions_duration(config: SessionConfig, motions: Motions) -> float:
+    """The session's length limit [s]: config.duration_s, else the scenario's."""
+    return float(config.duration_s or motions.duration_s)
+
+
 def run_session(problem: Problem, config: SessionConfig, rec, initializers=None) -> SessionResult:
     """One closed-loop session on `problem` (its `motions`; none = a static scene). rec: a SessionRecorder
     (or `NullSessionRecorder`); initializers: `make_session_initializers(config)` (loaded once per worker)."""
     wall0 = time.perf_counter()
     motions = problem.motions or Motions("static", 14.0, ())
-    duration = config.duration_s or motions.duration_s
+    duration = motions_duration(config, motions)
     seeds = StageSeeds.derive(config.run_seed)
     init, first_init = initializers or make_session_initializers(config)
     goal = np.asarray(problem.goal_rad, dtype=np.float64)
     camera = choose_camera(problem, problem.obstacles + motions.obstacles_at(0.0), config.render, seeds.numpy("render"))
+    _warm_up(problem, motions, config, first_init, goal, camera)
     rec.start(problem, config, camera)
     st = _State(problem.start_rad)
     steps = config.steps_per_tick
@@ -217,6 +225,26 @@ def run_session(problem: Problem, config: SessionConfig, rec, initializers=None)
     result = _result(problem, config, st, motions, reached, time.perf_counter() - wall0)
     rec.finish(result)
     return result
+
+
+_WARM: set[str] = set()
+
+
+def _warm_up(problem, motions, config: SessionConfig, init, goal, camera) -> None:
+    """Once per process and initializer: one untimed perception, seeding and optimizer call on the scene at
+    t = 0 (first-call costs, imports and allocations, would otherwise land on the first tick's latency;
+    a realtime clock would count them). Its own generators: the session's streams are untouched."""
+    key = config.init
+    if key in _WARM:
+        return
+    try:
+        perception = perceive_tick(problem.obstacles + motions.obstacles_at(0.0), problem.start_rad, goal, camera,
+                                   config.segment, config.reconstruct, np.random.default_rng(0))
+    except PerceptionError:
+        return
+    R = np.repeat(np.asarray(problem.start_rad, float)[None], NUM_WAYPOINTS, axis=0)
+    _replan(R, R[:1], goal, perception, init, 1, 1, config, 0, StageSeeds.derive(0))
+    _WARM.add(key)
 
 
 def _arrived(st: _State, goal: np.ndarray, config: SessionConfig) -> bool:
@@ -237,7 +265,8 @@ def _tick(problem, motions, config, rec, st: _State, init, first_init, goal, cam
         perception, perception_ok, reason = None, False, f"perception failed: {err}"
     render_s = perception.times_s["render"] if perception is not None else 0.0
     perception_s = time.perf_counter() - t_p0 - render_s
-    h = 0 if config.clock == "lockstep" else steps
+    ahead = 1 if not st.ticks else max(1, int(math.ceil(1.25 * st.ticks[-1].latency_s / config.period_s - 1e-9)))
+    h = 0 if config.clock == "lockstep" else ahead * steps  # realtime: where the robot is when the plan is ready
     cmd_ext = mo.remainder(st.command, max(len(st.command), h + 1))
     history = np.vstack([np.asarray(st.executed[-4:]), cmd_ext[1: h + 1]])
     R = cmd_ext[h:]
@@ -259,10 +288,10 @@ def _tick(problem, motions, config, rec, st: _State, init, first_init, goal, cam
     decide_s = time.perf_counter() - t_d0 - seed_s - opt_s
     latency = perception_s + seed_s + opt_s + decide_s
     start_idx = h
-    if config.clock == "realtime" and latency > config.period_s:
+    if config.clock == "realtime" and latency > h * DT:
         late, ok = True, False
         start_idx = int(math.ceil(latency / config.period_s - 1e-9)) * steps
-        reason = f"late: planning took {latency:.3f} s > the {config.period_s:.3f} s tick"
+        reason = f"late: planning took {latency:.3f} s > the {h * DT:.3f} s it planned ahead"
         cmd_ext = mo.remainder(st.command, max(len(st.command), start_idx + 1))
         history = np.vstack([np.asarray(st.executed[-4:]), cmd_ext[1: start_idx + 1]])
         R = cmd_ext[start_idx:]
@@ -274,7 +303,8 @@ def _tick(problem, motions, config, rec, st: _State, init, first_init, goal, cam
     else:
         event, command = _keep_or_stop(history, R, goal, perception or st.perception, config)
     full = np.vstack([cmd_ext[:start_idx], command])
-    n_exec = max(start_idx, steps)
+    left = int(round(motions_duration(config, motions) / DT)) - st.i  # waypoints until the session's end
+    n_exec = max(1, min(max(start_idx, steps), left))
     motions = _resolve_drops(motions, t, t + n_exec * DT, full)
     seg = mo.remainder(full, n_exec + 1)
     tick = Tick(k, t, t + start_idx * DT, event, q_now.copy(), batch, plan, command, ok, feasible, late, perception_ok,
