@@ -41,7 +41,11 @@ def load_sessions(folder) -> pl.DataFrame:
     df = read_metrics(session_files(folder))
     if df.height == 0 or "scenario" not in df.columns:
         return pl.DataFrame()
+    from fmlog.scene.scenarios import is_moving_obstacle
+
     df = df.filter(pl.col("stage") == "session")
+    df = df.with_columns(moving_contact=pl.col("first_contact_obstacle").map_elements(
+        lambda n: bool(n) and is_moving_obstacle(n), return_dtype=pl.Boolean))
     return df.sort("log_time_ns").unique(subset=["scenario", "seed", "init", "clock", "rate_hz"], keep="last")
 
 
@@ -57,6 +61,7 @@ def session_table(df: pl.DataFrame) -> pl.DataFrame:
         scenario, init, clock, rate = key
         n = g.height
         k_ok, k_col = int(g["success"].sum()), int(g["collision"].sum())
+        k_mov = int(g["moving_contact"].sum()) if "moving_contact" in g.columns else 0
         lo, hi = wilson_interval(k_ok, n)
         clo, chi = wilson_interval(k_col, n)
         t = g.filter(pl.col("reached_goal"))["time_to_goal_s"].to_numpy()
@@ -64,7 +69,8 @@ def session_table(df: pl.DataFrame) -> pl.DataFrame:
         rows.append({"scenario": scenario, "init": init, "clock": clock, "rate_hz": float(rate), "n": n,
                      "success": k_ok, "success_rate": 100.0 * k_ok / n, "success_low": 100.0 * lo, "success_high": 100.0 * hi,
                      "collisions": k_col, "collision_rate": 100.0 * k_col / n, "collision_low": 100.0 * clo,
-                     "collision_high": 100.0 * chi, "reached": int(g["reached_goal"].sum()),
+                     "collision_high": 100.0 * chi, "moving_contacts": k_mov, "moving_contact_rate": 100.0 * k_mov / n,
+                     "reached": int(g["reached_goal"].sum()),
                      "time_to_goal_s": float(t.mean()) if len(t) else float("nan"), "time_to_goal_half_s": half,
                      "replans_mean": float(g["replans"].mean()), "failed_replans_mean": float(g["failed_replans"].mean()),
                      "stops_mean": float(g["stops"].mean()), "deadline_misses_mean": float(g["deadline_misses"].mean()),
@@ -110,15 +116,18 @@ def _f(x, digits=1) -> str:
 def session_markdown(table: pl.DataFrame, pairs: pl.DataFrame, source: str = "") -> str:
     lines = [f"## Closed-loop sessions{f' ({source})' if source else ''}", "",
              "Success = reached the goal without any contact (python-fcl over the executed swept motion against the "
-             "true moving obstacles); [95 % Wilson interval]. Time to goal: sessions that reached it, mean ± 95 % t "
+             "true moving obstacles); [95 % Wilson interval]. First contact moving: the first contact was with a moving obstacle "
+             "(else a static one the single view missed). Time to goal: sessions that reached it, mean ± 95 % t "
              "half-width. Latency: perception (segment + reconstruct) + seeding + optimization + decision per tick.", "",
-             "| scenario | init | clock | Hz | n | success % | collision % | time to goal s | replans | stops | "
-             "deadline misses | latency mean / p95 s |", "|" + "---|" * 12]
+             "| scenario | init | clock | Hz | n | success % | collision % | first contact moving % | reached % | "
+             "time to goal s | replans | failed | stops | deadline misses | latency mean / p95 s |", "|" + "---|" * 15]
     for r in table.iter_rows(named=True):
         lines.append(f"| {r['scenario']} | {r['init']} | {r['clock']} | {r['rate_hz']:g} | {r['n']} | "
                      f"{_f(r['success_rate'])} [{_f(r['success_low'])}, {_f(r['success_high'])}] | "
                      f"{_f(r['collision_rate'])} [{_f(r['collision_low'])}, {_f(r['collision_high'])}] | "
+                     f"{_f(r['moving_contact_rate'])} | {_f(100.0 * r['reached'] / r['n'])} | "
                      f"{_f(r['time_to_goal_s'], 2)} ± {_f(r['time_to_goal_half_s'], 2)} | {_f(r['replans_mean'])} | "
+                     f"{_f(r['failed_replans_mean'])} | "
                      f"{_f(r['stops_mean'], 2)} | {_f(r['deadline_misses_mean'], 1)} | "
                      f"{_f(r['latency_mean_s'], 3)} / {_f(r['latency_p95_s'], 3)} |")
     if pairs.height:

@@ -50,6 +50,14 @@ HUMAN_SPEED_M_S = (0.2, 1.5)
 _ATTEMPTS = 50
 
 
+MOVING_NAMES = ("arm", "sliding_box", "drop_box")  # the scenarios' moving obstacles (the arm's parts: "arm/...")
+
+
+def is_moving_obstacle(name: str) -> bool:
+    """Whether an obstacle name is one of the scenarios' moving obstacles (or a part of one)."""
+    return name.split("/", 1)[0] in MOVING_NAMES
+
+
 def straight_tool_path(problem: Problem) -> np.ndarray:
     """(T, 3) [m]: tool0 along the straight-line (joint-interpolated) plan from start to goal."""
     s = np.linspace(0.0, 1.0, NUM_WAYPOINTS)[:, None]

@@ -22,6 +22,7 @@ def test_session_table_intervals_and_paired_test_against_scipy():
     fm = [True] * 8 + [False] * 2
     lin = [False] * 6 + [True, True, True, False]  # fm only: 6 sessions, linear only: 1
     df = pl.DataFrame([_row("fm-2", s, fm[s]) for s in range(10)] + [_row("linear-batch", s, lin[s]) for s in range(10)])
+    df = df.with_columns(moving_contact=pl.lit(False))
     df = df.with_columns(stage=pl.lit("session"), log_time_ns=pl.lit(0))
     table = session_table(df)
     r = table.filter((pl.col("scenario") == "human-reach") & (pl.col("init") == "fm-2")).row(0, named=True)
@@ -36,6 +37,7 @@ def test_session_table_intervals_and_paired_test_against_scipy():
     assert math.isclose(p["p_value"], stats.binomtest(1, 7, 0.5).pvalue, rel_tol=1e-12)  # = 0.125
     assert p["verdict"] == "undecided"
     assert "| human-reach | fm-2 | lockstep | 5 | 10 | 80.0 [" in session_markdown(table, pairs)
+    assert r["moving_contact_rate"] == 0.0
 
 
 def test_sessions_write_resumable_shards_that_the_table_reads(tmp_path):
