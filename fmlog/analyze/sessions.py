@@ -88,12 +88,14 @@ def session_table(df: pl.DataFrame) -> pl.DataFrame:
 def session_pairs(df: pl.DataFrame, lefts=FM, rights=BASELINES) -> pl.DataFrame:
     """FM vs each baseline per scenario (and "all") x clock x rate on the same sessions: exact McNemar."""
     rows = []
-    both = pl.concat([df, df.with_columns(scenario=pl.lit("all"))]) if df.height else df
+    if not df.height:
+        return pl.DataFrame()
     for left in lefts:
         for right in rights:
-            a = both.filter(pl.col("init") == left).select(PAIR_KEY + ["success"]).rename({"success": "l"})
-            b = both.filter(pl.col("init") == right).select(PAIR_KEY + ["success"]).rename({"success": "r"})
-            pairs = a.join(b, on=PAIR_KEY, how="inner")
+            a = df.filter(pl.col("init") == left).select(PAIR_KEY + ["success"]).rename({"success": "l"})
+            b = df.filter(pl.col("init") == right).select(PAIR_KEY + ["success"]).rename({"success": "r"})
+            pairs = a.join(b, on=PAIR_KEY, how="inner")  # the same session (scenario, seed, clock, rate)
+            pairs = pl.concat([pairs, pairs.with_columns(scenario=pl.lit("all"))])
             for (scenario, clock, rate), g in pairs.group_by(["scenario", "clock", "rate_hz"]):
                 l, r = g["l"], g["r"]
                 lo, ro = int((l & ~r).sum()), int((~l & r).sum())

@@ -36,6 +36,10 @@ def test_session_table_intervals_and_paired_test_against_scipy():
     assert (p["n"], p["left_only"], p["right_only"]) == (10, 6, 1)
     assert math.isclose(p["p_value"], stats.binomtest(1, 7, 0.5).pvalue, rel_tol=1e-12)  # = 0.125
     assert p["verdict"] == "undecided"
+    other = df.with_columns(scenario=pl.lit("sliding-box"))  # a second scenario on the same seeds
+    allp = session_pairs(pl.concat([df, other])).filter((pl.col("scenario") == "all") & (pl.col("left") == "fm-2")
+                                                        & (pl.col("right") == "linear-batch")).row(0, named=True)
+    assert (allp["n"], allp["left_only"], allp["right_only"]) == (20, 12, 2)  # pairs never cross scenarios
     assert "| human-reach | fm-2 | lockstep | 5 | 10 | 80.0 [" in session_markdown(table, pairs)
     assert r["moving_contact_rate"] == 0.0
 
