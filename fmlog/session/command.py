@@ -1,7 +1,7 @@
 """`fmlog session --problem P.json --init fm-2 --rate 5 --out DIR [--clock lockstep|realtime]`: one closed loop, recorded.
 
-Every input is checked before anything is written; the session then runs into a folder beside --out
-that replaces it when complete (problem.json, config.json, session.mcap, session.rrd). Prints the
+Every input is checked before anything is written; --out must be new (or empty); the session runs into
+a folder beside it that takes its place when complete (problem.json, config.json, session.mcap, session.rrd). Prints the
 session's row (reached, contact, clearance, time to goal, replans, latencies) as JSON.
 """
 
@@ -48,7 +48,8 @@ def run(args) -> int:
     from fmlog.check import configs_in_collision
     from fmlog.errors import ProblemError
     from fmlog.pipeline.preflight import check_initializers
-    from fmlog.pipeline.run_dir import check_run_out
+    from fmlog.errors import ConfigError
+    from fmlog.pipeline.run_dir import check_out_dir
     from fmlog.scene.io import load_problem
     from fmlog.session.config import PREVIOUS
     from fmlog.session.run_dir import session_to_dir
@@ -57,7 +58,9 @@ def run(args) -> int:
     problem = load_problem(args.problem, in_collision=configs_in_collision)
     if problem.goal_rad is None:
         raise ProblemError(f"{args.problem}: a session needs a joint goal (goal_rad); this problem has only a goal_pose")
-    out = check_run_out(args.out)
+    out = check_out_dir(args.out)
+    if out.is_dir() and any(out.iterdir()):
+        raise ConfigError(f"--out {out}: exists and is not empty; give a new folder for the session")
     if config.init != PREVIOUS:
         check_initializers([config.init], config.checkpoint_dir, config.device)
     result = session_to_dir(problem, config, out, rrd=not args.no_rrd)
