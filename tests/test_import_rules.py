@@ -15,7 +15,7 @@ LEVELS = {
     "inputs": 1.5,
     "robot": 2, "scene": 3, "field": 4,
     "render": 5, "segment": 5, "reconstruct": 5, "check": 5, "optimize": 5, "expert": 5,
-    "seed": 6, "record": 7, "plan": 8, "batch": 9, "sensor": 9, "analyze": 10, "api": 10, "cli": 11,
+    "seed": 6, "record": 7, "plan": 8, "session": 8.5, "batch": 9, "analyze": 10, "cli": 11,
     "__main__": 12,
 }
 ONLY = {"mcap": {"record"}, "mcap_protobuf": {"record"}, "rerun": {"record"}, "rerun_bindings": {"record"},

@@ -30,6 +30,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "tables": ("fmlog.cli.tables", "success-rate and planning-time tables from eval recordings"),
     "recordings": ("fmlog.cli.recordings", "inspect (info), verify or salvage recordings"),
     "demo": ("fmlog.cli.demo", "plan the built-in scene with fm-2 and linear-batch (what `make demo` runs)"),
+    "session": ("fmlog.cli.session", "one closed-loop replanning session among moving obstacles, recorded"),
+    "sessions": ("fmlog.cli.sessions", "scenarios x seeds x initializers of sessions as shards (parallel)"),
 }
 
 

@@ -45,6 +45,17 @@ METRICS = "/metrics"
 LOG = "/log"
 PROBLEM = "/problem"  # a problem's window starts (problem_id set) or ends (problem_id "")
 PROBLEMS_METADATA = "fmlog.problems"  # MCAP metadata record: every problem's time window(s), written on close
+SESSION = "/session"  # entity root of a closed-loop session (fmlog.record.session_recorder)
+SESSION_CONFIG = "/session/config"
+SESSION_OBSTACLES = "/session/obstacles"
+SESSION_ROBOT = "/session/robot"
+SESSION_TICK = "/session/tick"
+SESSION_SEEDS = "/session/seeds"
+SESSION_PLAN = "/session/plan"
+SESSION_EXECUTED = "/session/executed"
+SESSION_EVENTS = "/session/events"
+SESSION_LATENCY = "/session/latency"
+SESSION_RESULT = "/session/result"
 
 # topic -> (MCAP schema, Rerun archetype(s), description)
 TOPICS: dict[str, tuple[str, str, str]] = {
@@ -81,6 +92,16 @@ TOPICS: dict[str, tuple[str, str, str]] = {
     LOG: ("foxglove.Log", "TextLog", "human-readable log lines"),
     PROBLEM: ("fmlog.Metrics", "-", "a problem's window opens (problem_id) or closes (\"\"): every message from its "
                                     "log time on belongs to it; the summary's \"fmlog.problems\" metadata lists the windows"),
+    SESSION_CONFIG: ("fmlog.ArrayBundle", "TextDocument", "a session's config, problem (with motions) and camera; static"),
+    SESSION_OBSTACLES: ("foxglove.SceneUpdate", "Boxes3D, Cylinders3D, Ellipsoids3D", "the true moving obstacles at every executed waypoint; session_time"),
+    SESSION_ROBOT: ("foxglove.SceneUpdate", "Capsules3D", "the robot at every executed waypoint (20 Hz); session_time"),
+    SESSION_TICK: ("fmlog.ArrayBundle", "-", "one tick: event, timings, q (6,), seeds (S, T, 6), plan (T, 6), command (N, 6) [rad]"),
+    SESSION_SEEDS: ("fmlog.ArrayBundle", "LineStrips3D", "the tick's batch (remainder first): tool paths [m]"),
+    SESSION_PLAN: ("fmlog.ArrayBundle", "LineStrips3D", "the command the robot executes from the tick on: q (N, 6) [rad] + tool path"),
+    SESSION_EXECUTED: ("-", "LineStrips3D", "the tool path executed so far"),
+    SESSION_EVENTS: ("foxglove.Log", "TextLog", "replan / keep / stop / hold per tick, contact, drop-in placed, goal reached"),
+    SESSION_LATENCY: ("-", "Scalars", "per tick: perception, seeding, optimization, total [s] beside the tick period"),
+    SESSION_RESULT: ("fmlog.ArrayBundle", "-", "the whole session: executed q (M, 6) [rad], times (M,) [s], resolved motions, row"),
 }
 
 # Class ids of `/camera/<i>/segmentation` images (Rerun AnnotationContext at /camera).
@@ -101,6 +122,7 @@ TIMELINE_OPT_ITER = "opt_iter"  # run-unique optimizer iteration counter
 TIMELINE_OPT_ITER_LOCAL = "opt_iter_local"  # iteration within one optimization
 TIMELINE_PROBLEM = "problem"  # +1 per `Recorder.set_problem`
 TIMELINE_TRAJECTORY = "trajectory_time"  # duration [s] along the best plan (waypoint k at k * dt_s)
+TIMELINE_SESSION = "session_time"  # a closed-loop session's clock [s] (duration timeline)
 
 URDF_ATTACHMENT = "ur5e.urdf"  # the MCAP attachment holding the robot description
 
