@@ -99,8 +99,11 @@ class HeldRerun:
     def mesh(self, topic: str, vertices_m, triangles) -> None:
         self._call("mesh", topic, vertices_m, triangles)
 
-    def paths(self, topic: str, q_rad, ee_path_m) -> None:
-        self._call("paths", topic, q_rad, ee_path_m)
+    def paths(self, topic: str, q_rad, ee_path_m, best_seed: int | None = None) -> None:
+        self._call("paths", topic, q_rad, ee_path_m, best_seed)
+
+    def motion(self, q_rad, dt_s: float, best_seed: int | None) -> None:
+        self._call("motion", q_rad, dt_s, best_seed)
 
     def iterate(self, cost, terms: dict) -> None:
         self._call("iterate", cost, terms)

@@ -238,6 +238,9 @@ class McapStreamProxy(StreamProxy):
     def metadata(self, name: str, values: dict[str, str]) -> None:
         self._send("metadata", name, values)
 
+    def attachment(self, name: str, media_type: str, data: bytes, t_ns: int) -> None:
+        self._send("attachment", name, media_type, data, t_ns)
+
     def write(self, topic: str, schema_name: str, data: bytes, t_ns: int, problem_id: str = "") -> None:
         self._send("write", topic, schema_name, data, t_ns, problem_id)
 
@@ -273,8 +276,11 @@ class RerunStreamProxy(StreamProxy):
     def mesh(self, topic: str, vertices_m, triangles) -> None:
         self._send("mesh", topic, vertices_m, triangles)
 
-    def paths(self, topic: str, q_rad, ee_path_m) -> None:
-        self._send("paths", topic, q_rad, ee_path_m)
+    def paths(self, topic: str, q_rad, ee_path_m, best_seed: int | None = None) -> None:
+        self._send("paths", topic, q_rad, ee_path_m, best_seed)
+
+    def motion(self, q_rad, dt_s: float, best_seed: int | None) -> None:
+        self._send("motion", q_rad, dt_s, best_seed)
 
     def iterate(self, cost, terms: dict) -> None:
         self._send("iterate", cost, terms)
