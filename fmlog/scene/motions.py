@@ -32,7 +32,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from fmlog.errors import ProblemError
-from fmlog.scene.types import OBSTACLE_KINDS, Obstacle, is_unit_quaternion
+from fmlog.rotations import is_unit_quaternion
+from fmlog.scene.types import OBSTACLE_KINDS, Obstacle
 
 INTERPOLATIONS = ("linear", "min_jerk")
 MOTION_KINDS = ("rigid", "capsule_chain", "drop_on_plan")

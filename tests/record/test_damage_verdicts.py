@@ -93,8 +93,16 @@ import json, resource, sys, time
 t0 = time.process_time()
 from fmlog.record.repair import verify
 states = [verify(p)[0] for p in sys.argv[1:]]
+def peak_rss_mb():
+    # VmHWM: this process's own peak (ru_maxrss keeps the forking parent's peak across exec on Linux,
+    # so a child of a large pytest process would report the parent's size)
+    try:
+        with open("/proc/self/status") as f:
+            return next(int(l.split()[1]) for l in f if l.startswith("VmHWM:")) / 1024
+    except (OSError, StopIteration):
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 print(json.dumps({"states": [s.state for s in states], "problems": [s.problems[:1] for s in states],
-                  "cpu_s": time.process_time() - t0, "rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}))
+                  "cpu_s": time.process_time() - t0, "rss_mb": peak_rss_mb()}))
 """
 
 
