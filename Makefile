@@ -26,7 +26,7 @@ demo: $(STAMP)
 demo-session: $(STAMP)
 	@mkdir -p recordings
 	$(VENV)/bin/fmlog scene --scenario human-reach --seed 1 --out recordings/demo-session.json
-	$(VENV)/bin/fmlog session --problem recordings/demo-session.json --init fm-2 --rate 5 --out recordings/demo-session
+	$(VENV)/bin/fmlog session recordings/demo-session.json --init fm-2 --rate 5 --out recordings/demo-session
 	@echo "view it: $(VENV)/bin/rerun recordings/demo-session/session.rrd"
 
 test: $(STAMP)

@@ -1,4 +1,4 @@
-"""`fmlog session --problem P.json --init fm-2 --rate 5 --out DIR [--clock lockstep|realtime]`: one closed loop, recorded.
+"""`fmlog session P.json --init fm-2 --rate 5 --out DIR [--clock lockstep|realtime]`: one closed loop, recorded.
 
 Every input is checked before anything is written; --out must be new (or empty); the session runs into
 a folder beside it that takes its place when complete (problem.json, config.json, session.mcap, session.rrd). Prints the
@@ -11,25 +11,28 @@ import json
 import sys
 
 FLAGS = {"SessionConfig.init": "--init", "SessionConfig.rate_hz": "--rate", "SessionConfig.clock": "--clock",
-         "SessionConfig.num_seeds": "--seeds", "SessionConfig.iterations": "--iters",
+         "SessionConfig.num_seeds": "--num-seeds", "SessionConfig.iterations": "--iters",
          "SessionConfig.first_iterations": "--first-iters", "SessionConfig.run_seed": "--seed",
          "SessionConfig.duration_s": "--duration"}
 
 
 def add_arguments(p) -> None:
+    from fmlog.cli.conventions import deprecated_alias, positional_with_alias
     from fmlog.session.config import CLOCKS, SESSION_INITS
 
-    p.add_argument("--problem", required=True, help="problem JSON, e.g. from `fmlog scene --scenario NAME --seed S`")
-    p.add_argument("--init", default="fm-2", help=f"{', '.join(SESSION_INITS)} (default fm-2; "
-                                                  "previous = the remainder of the current plan only)")
-    p.add_argument("--rate", type=float, default=5.0, help="replanning rate [Hz] (default 5)")
+    positional_with_alias(p, "problem", "--problem", "PROBLEM",
+                          "problem JSON with a motions section, e.g. from `fmlog scene --scenario NAME --seed S`")
+    p.add_argument("--init", default="fm-2", help=f"{', '.join(SESSION_INITS)} "
+                                                  "(previous = the remainder of the current plan only)")
+    p.add_argument("--rate", type=float, default=5.0, help="replanning rate [Hz]")
     p.add_argument("--clock", choices=CLOCKS, default="lockstep",
-                   help="lockstep: the world waits for the planner (replayable); realtime: it does not (default lockstep)")
-    p.add_argument("--seeds", type=int, default=6, help="new seeds per replan beside the remainder (default 6)")
-    p.add_argument("--iters", type=int, default=10, help="optimizer iterations per replan (default 10)")
-    p.add_argument("--first-iters", type=int, default=25, help="optimizer iterations of the first plan (default 25)")
-    p.add_argument("--duration", type=float, default=None, help="session length limit [s] (default: the scenario's)")
-    p.add_argument("--seed", type=int, default=0, help="run seed: camera, sampling, particles (default 0)")
+                   help="lockstep: the world waits for the planner (replayable); realtime: it does not")
+    p.add_argument("--num-seeds", type=int, default=6, help="new seeds per replan beside the remainder")
+    deprecated_alias(p, "--seeds", "num_seeds", "--num-seeds", type=int)
+    p.add_argument("--iters", type=int, default=10, help="optimizer iterations per replan")
+    p.add_argument("--first-iters", type=int, default=25, help="optimizer iterations of the first plan")
+    p.add_argument("--duration", type=float, default=None, help="session length limit [s] (none: the scenario's)")
+    p.add_argument("--seed", type=int, default=0, help="run seed: camera, sampling, particles")
     p.add_argument("--checkpoints", default=None, help="folder holding fm/ and transformer/ checkpoints")
     p.add_argument("--no-rrd", action="store_true", help="write session.mcap only")
     p.add_argument("--out", required=True, help="session folder (e.g. recordings/session1/)")
@@ -39,7 +42,7 @@ def config_from_args(args):
     from fmlog.cli.preflight import check_checkpoint_dir
     from fmlog.session.config import SessionConfig
 
-    return SessionConfig(init=args.init, num_seeds=args.seeds, rate_hz=args.rate, clock=args.clock,
+    return SessionConfig(init=args.init, num_seeds=args.num_seeds, rate_hz=args.rate, clock=args.clock,
                          first_iterations=args.first_iters, iterations=args.iters, duration_s=args.duration,
                          run_seed=args.seed, checkpoint_dir=check_checkpoint_dir(args.checkpoints))
 
