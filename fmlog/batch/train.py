@@ -16,13 +16,14 @@ from typing import Callable
 
 
 def train_folder(data, model: str, config, out, command: str, ship: bool = False, ship_to=None,
-                 ship_gate: float | None = None, notify: Callable[[str], None] | None = None) -> dict:
+                 ship_gate: float | None = None, ship_guidance: float | None = None, notify: Callable[[str], None] | None = None) -> dict:
     """Train `model` ("fm" | "transformer") with TrainConfig `config` on dataset folder `data` into
     `out` (its checkpoint there resumes an interrupted run); returns the summary the command prints.
 
     ship: run the ship gate (FM), then install the best epoch (into `ship_to`, default the package's
     checkpoints); ship_gate: the least swap/noise ratio that ships (None: the default,
-    `SHIP_MIN_SWAP_NOISE_RATIO`); the gate's one-line verdict goes to `notify` (the command prints it on stderr), its
+    `SHIP_MIN_SWAP_NOISE_RATIO`); ship_guidance: the shipped FM's default classifier-free
+    guidance weight (the gate then measures `fm-2` as shipped, with it); the gate's one-line verdict goes to `notify` (the command prints it on stderr), its
     summary into the shipped provenance as "cloud_sensitivity"; CheckpointError below the gate."""
     from fmlog.batch.dataset import content_hash, dataset_info, load_dataset
     from fmlog.record import Recorder
@@ -58,16 +59,16 @@ def train_folder(data, model: str, config, out, command: str, ship: bool = False
         provenance["final"] = result.history[-1] if result.history else {}
         write_text(out / "PROVENANCE.json", json.dumps(provenance, indent=2) + "\n")
         if ship:
-            gate = _ship_gate(out, model, val_sets, notify, ship_gate)
+            gate = _ship_gate(out, model, val_sets, notify, ship_gate, ship_guidance)
             if gate is not None:
                 provenance["cloud_sensitivity"] = gate
-            ship_checkpoint(out, model, provenance, ship_to)
+            ship_checkpoint(out, model, provenance, ship_to, guidance=ship_guidance)
     return {"model": model, "epochs": len(result.history), "time_s": round(result.time_s, 1),
             "final": provenance["final"], "out": str(out)}
 
 
 def _ship_gate(out: Path, kind: str, val_sets: dict, notify: Callable[[str], None] | None,
-               minimum: float | None = None) -> dict | None:
+               minimum: float | None = None, guidance: float | None = None) -> dict | None:
     """FM: the best checkpoint's cloud-swap / noise-redraw ratio on the validation problems, its verdict
     line to `notify`; CheckpointError (nothing shipped) below the gate. None for the Transformer (no noise)."""
     from fmlog.seed import make_initializer
@@ -78,8 +79,9 @@ def _ship_gate(out: Path, kind: str, val_sets: dict, notify: Callable[[str], Non
         return None
     minimum = SHIP_MIN_SWAP_NOISE_RATIO if minimum is None else float(minimum)
     cases = [c for vs in val_sets.values() for c in cases_from_training_set(vs, per_env=6)]
-    sens = ship_gate(make_initializer("fm-2", out / BEST_DIR), cases, minimum=minimum)
+    name = "fm-2" if guidance is None or float(guidance) == 1.0 else f"fm-2-g{float(guidance):g}"  # fm-2 as shipped
+    sens = ship_gate(make_initializer(name, out / BEST_DIR), cases, minimum=minimum)
     if notify is not None:
-        notify(f"ship gate: fm-2 cloud-swap / noise-redraw ratio {sens.swap_noise_ratio:.3f} on {len(cases)} validation "
+        notify(f"ship gate: {name} cloud-swap / noise-redraw ratio {sens.swap_noise_ratio:.3f} on {len(cases)} validation "
                f"problems (>= {minimum} ships)")
     return {**sens.summary(), "ship_gate": minimum}

@@ -58,6 +58,9 @@ def add_arguments(p) -> None:
                    help="with --ship: the least FM cloud-swap / noise-redraw ratio that ships (default: "
                         "fmlog.seed.sensitivity.SHIP_MIN_SWAP_NOISE_RATIO, 0.5); 0 ships whatever it measures, "
                         "and the provenance says so")
+    p.add_argument("--ship-guidance", type=float, default=None, metavar="W",
+                   help="with --ship (FM trained with --cloud-dropout): the classifier-free guidance weight the "
+                        "shipped fm-K samples with by default (fm-K-g1 still samples without); the gate measures it")
     p.add_argument("--ship-to", default=None, metavar="ROOT",
                    help="with --ship: install into ROOT/<model>/ instead of the package's checkpoint folder")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -74,6 +77,8 @@ def run(args) -> int:
         raise ConfigError(f"--ship-to {args.ship_to}: needs --ship")
     if args.ship_gate is not None and not (args.ship and 0.0 <= args.ship_gate <= 10.0):
         raise ConfigError(f"--ship-gate {args.ship_gate}: needs --ship and a ratio in [0, 10]")
+    if args.ship_guidance is not None and not (args.ship and args.model == "fm" and 0.0 <= args.ship_guidance <= 20.0):
+        raise ConfigError(f"--ship-guidance {args.ship_guidance}: needs --ship, --model fm and a weight in [0, 20]")
     from fmlog.cli import preflight as pf
     from fmlog.cli.out_paths import check_out_dir
 
@@ -109,7 +114,7 @@ def run(args) -> int:
                f"fmlog train --data {args.data} --model {args.model} --preset {args.preset} --seed {args.seed} "
                f"--out {args.out}")
     result = train_folder(args.data, args.model, config, args.out, command=command, ship=args.ship,
-                          ship_to=args.ship_to, ship_gate=args.ship_gate, notify=lambda line: print(line, file=sys.stderr))
+                          ship_to=args.ship_to, ship_gate=args.ship_gate, ship_guidance=args.ship_guidance, notify=lambda line: print(line, file=sys.stderr))
     json.dump(result, sys.stdout, indent=2)
     print()
     return 0

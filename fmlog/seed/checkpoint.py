@@ -59,6 +59,12 @@ class Checkpoint:
 
         return TrajectoryCodec(self.model.cfg, self.target_normalizer or self.normalizer)
 
+    @property
+    def sampling_guidance(self) -> float:
+        """The classifier-free guidance weight `fm-K` samples with when its name sets none (`fm-K-gW`
+        does): the shipped checkpoint's `sampling.guidance`, 1.0 (no guidance) when it records none."""
+        return float((self.meta.get("sampling") or {}).get("guidance", 1.0))
+
 
 def _optim_to_tensors(state: dict) -> tuple[dict[str, torch.Tensor], list]:
     tensors = {f"state.{i}.{k}": v.detach().cpu().contiguous() if torch.is_tensor(v) else torch.tensor(v)
@@ -77,8 +83,11 @@ def _optim_from_tensors(tensors: dict[str, torch.Tensor], groups: list) -> dict:
 def save_checkpoint(out_dir: str | Path, model: torch.nn.Module, normalizer: JointNormalizer, *, train_config: dict,
                     epoch: int, history: list[dict], optimizer: torch.optim.Optimizer | None = None,
                     weights_dtype: str = "float32", provenance: dict | None = None,
-                    target_normalizer: JointNormalizer | None = None) -> Path:
+                    target_normalizer: JointNormalizer | None = None, sampling: dict | None = None) -> Path:
     """Write the checkpoint folder atomically-per-file (tmp + rename, metadata last). Returns out_dir.
+
+    sampling: how the shipped network samples by default, {"guidance": W} (FM with cloud dropout:
+    `fm-K` then samples with classifier-free guidance weight W; `fm-K-g1` still samples without).
 
     provenance: where the weights came from (dataset path and content hash, command, selection rule,
     shipped epoch), stored as `checkpoint.json["provenance"]` so every copy of a checkpoint carries it.
@@ -104,6 +113,8 @@ def save_checkpoint(out_dir: str | Path, model: torch.nn.Module, normalizer: Joi
     }
     if target_normalizer is not None:
         meta["target_normalizer"] = target_normalizer.to_dict()
+    if sampling:
+        meta["sampling"] = {"guidance": float(sampling.get("guidance", 1.0))}
     (out / (META_FILE + ".tmp")).write_text(json.dumps(meta, indent=1))
     os.replace(out / (META_FILE + ".tmp"), out / META_FILE)
     return out
@@ -131,11 +142,13 @@ def checkpoint_provenance(path: str | Path) -> dict:
                                   f"{type(side_prov).__name__}")
         prov.update(side_prov)
     content = hashlib.sha256((path / WEIGHTS_FILE).read_bytes() if (path / WEIGHTS_FILE).is_file() else b"")
-    content.update(json.dumps([meta.get("model_config"), meta.get("normalizer"), meta.get("target_normalizer")],
-                              sort_keys=True).encode())
+    content.update(json.dumps([meta.get("model_config"), meta.get("normalizer"), meta.get("target_normalizer")]
+                              + ([meta["sampling"]] if meta.get("sampling") else []), sort_keys=True).encode())
     out = {"path": str(path), "model_kind": meta.get("model_kind"), "epoch": meta.get("epoch"),
            "git_revision": prov.get("git_revision", meta.get("git_revision", meta.get("git_rev"))),  # git_rev: before 0.1
            "content_hash": "sha256:" + content.hexdigest()}
+    if meta.get("sampling"):
+        out["sampling_guidance"] = float(meta["sampling"].get("guidance", 1.0))
     for k in ("dataset", "dataset_hash", "shipped_epoch", "selection", "command", "representation"):
         if k in prov:
             out[k] = prov[k]
@@ -193,6 +206,15 @@ def load_checkpoint(path: str | Path, *, expect_kind: str | None = None, expect_
         if norm is not None and norm.mean_rad.shape[-1] != cfg.dof:  # (D,) or per token (K, D)
             raise CheckpointError(f"{meta_path}: field {field!r} has {norm.mean_rad.shape[-1]} entries per joint "
                                   f"vector; the model's model_config.dof is {cfg.dof}")
+    sampling = meta.get("sampling")
+    if sampling is not None:
+        w = sampling.get("guidance") if isinstance(sampling, dict) else None
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not 0.0 <= w <= 20.0:
+            raise CheckpointError(f"{meta_path}: field 'sampling' is {str(sampling)[:80]}; allowed "
+                                  f"{{\"guidance\": W}} with 0 <= W <= 20")
+        if w != 1.0 and not cfg.null_cloud:
+            raise CheckpointError(f"{meta_path}: field 'sampling.guidance' is {w}, but the network was trained "
+                                  f"without cloud dropout (model_config.null_cloud false); guidance needs it")
     model = build_network(kind, cfg)  # only now: every dimension was range-checked by ModelConfig
     try:
         weights = load_file(path / WEIGHTS_FILE)

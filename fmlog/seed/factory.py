@@ -34,4 +34,5 @@ def make_initializer(name: str, checkpoint_dir: str | Path | None = None, device
         return LinearInitializer(spec.name, replicate=spec.replicate)
     ckpt = load_checkpoint(checkpoint_folder(spec.checkpoint, checkpoint_dir), expect_kind=spec.checkpoint, device=str(dev))
     return LearnedInitializer(spec.name, ckpt.model, ckpt.normalizer, num_steps=spec.num_steps, replicate=spec.replicate,
-                              codec=ckpt.codec, guidance=spec.guidance)
+                              codec=ckpt.codec,
+                              guidance=ckpt.sampling_guidance if spec.guidance is None else spec.guidance)

@@ -23,7 +23,8 @@ class InitializerSpec:
     select: `fm-K-selN` (beyond the paper): draw N seeds, and the planner hands the S best by the
     perceived field's collision + self-collision + limit cost to the optimizer (None: all drawn).
     guidance: `fm-K-gW`: classifier-free guidance weight on the cloud (1 = none; needs a network
-    trained with cloud dropout).
+    trained with cloud dropout); None (a name without -gW): the checkpoint's own default
+    (`Checkpoint.sampling_guidance`, 1 unless it was shipped with `--ship-guidance`).
     """
 
     name: str
@@ -32,7 +33,7 @@ class InitializerSpec:
     replicate: bool
     paper_label: str
     select: int | None = None
-    guidance: float = 1.0
+    guidance: float | None = None
 
 
 INITIALIZERS: dict[str, InitializerSpec] = {s.name: s for s in (
@@ -60,10 +61,10 @@ def initializer_spec(name: str) -> InitializerSpec:
     if match and 1 <= int(match.group(1)) <= MAX_FM_STEPS:
         k = int(match.group(1))
         sel = None if match.group(2) is None else int(match.group(2))
-        w = 1.0 if match.group(3) is None else float(match.group(3))
+        w = None if match.group(3) is None else float(match.group(3))
         if sel is not None and not 1 <= sel <= MAX_SELECT:
             raise ConfigError(f"initializer {_short(name)}: sel{sel} draws {sel} seeds; allowed 1..{MAX_SELECT}")
-        if not w <= 20.0:
+        if w is not None and not w <= 20.0:
             raise ConfigError(f"initializer {_short(name)}: guidance weight {w}; allowed 0..20")
         label = f"FM {k}-step" + (f" sel{sel}" if sel else "") + (f" g{match.group(3)}" if match.group(3) else "")
         return InitializerSpec(name, "fm", k, True, label, select=sel, guidance=w)

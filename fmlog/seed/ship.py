@@ -18,9 +18,10 @@ from fmlog.seed.factory import CHECKPOINT_ROOT
 from fmlog.seed.train import BEST_DIR, SELECTION_RULE
 
 
-def ship_checkpoint(out: Path, kind: str, provenance: dict, root=None) -> Path:
+def ship_checkpoint(out: Path, kind: str, provenance: dict, root=None, guidance: float | None = None) -> Path:
     """Float16 weights + metadata (no optimizer state) of the best-validation epoch into
-    ROOT/<kind>/ (default: fmlog/seed/checkpoints/<kind>/), with PROVENANCE.json."""
+    ROOT/<kind>/ (default: fmlog/seed/checkpoints/<kind>/), with PROVENANCE.json. guidance: the
+    classifier-free guidance weight the shipped FM samples with by default (`fm-K`; None or 1: none)."""
     best = out / BEST_DIR
     if not (best / "checkpoint.json").exists():
         raise CheckpointError(f"{best}: no best-validation checkpoint to ship (the run has no seen validation "
@@ -28,10 +29,17 @@ def ship_checkpoint(out: Path, kind: str, provenance: dict, root=None) -> Path:
     ck = load_checkpoint(best, expect_kind=kind)
     provenance = {**provenance, "shipped_epoch": int(ck.meta["epoch"]), "selection": SELECTION_RULE,
                   "shipped_from": str(best)}
+    sampling = None
+    if guidance is not None and float(guidance) != 1.0:
+        if kind != "fm" or not ck.model.cfg.null_cloud:
+            raise CheckpointError(f"--ship-guidance {guidance}: needs an FM trained with cloud dropout "
+                                  f"(--cloud-dropout); {best} is a {kind} with null_cloud={ck.model.cfg.null_cloud}")
+        sampling = {"guidance": float(guidance)}
+        provenance["sampling_guidance"] = float(guidance)
     dest = ship_destination(kind, root)
     stage = dest.with_name(f".{dest.name}.ship-{os.getpid()}-{uuid.uuid4().hex[:6]}")
     try:
-        _write_shipped(stage, ck, provenance)
+        _write_shipped(stage, ck, provenance, sampling)
         old = dest.with_name(f".{dest.name}.old-{uuid.uuid4().hex[:6]}")
         if dest.exists():
             dest.rename(old)
@@ -56,10 +64,10 @@ def ship_destination(kind: str, root=None) -> Path:
     return dest
 
 
-def _write_shipped(dest: Path, ck, provenance: dict) -> None:
+def _write_shipped(dest: Path, ck, provenance: dict, sampling: dict | None = None) -> None:
     save_checkpoint(dest, ck.model, ck.normalizer, train_config=ck.meta["train_config"], epoch=int(ck.meta["epoch"]),
                     history=ck.meta["history"], optimizer=None, weights_dtype="float16",
-                    target_normalizer=ck.target_normalizer,
+                    target_normalizer=ck.target_normalizer, sampling=sampling,
                     provenance={k: provenance[k] for k in ("command", "dataset", "dataset_hash", "git_revision",
                                                            "shipped_epoch", "selection")})
     write_text(dest / PROVENANCE_FILE, json.dumps(provenance, indent=2) + "\n")

@@ -109,3 +109,41 @@ def test_training_set_and_config_are_validated(overfit_data):
         TrainConfig(preset="huge")
     with pytest.raises(ConfigError, match="model_kind='diffusion'"):
         train("diffusion", d, {}, TrainConfig(preset="tiny", progress=False), "/nonexistent")
+
+
+def test_a_shipped_guidance_is_what_fm_k_samples_with(tmp_path):
+    """`sampling.guidance` in checkpoint.json: `fm-2` then samples exactly as `fm-2-g2` does (the same
+    draws), `fm-2-g1` still samples without guidance, and a network without cloud dropout refuses it."""
+    import dataclasses
+
+    import numpy as np
+
+    from fmlog.seed import SeedCondition
+    from fmlog.seed.checkpoint import checkpoint_provenance
+
+    torch.manual_seed(0)
+    net = build_network("fm", dataclasses.replace(MODEL_PRESETS["tiny"], null_cloud=True))
+    with torch.no_grad():
+        for p in net.parameters():
+            p.add_(0.05 * torch.randn_like(p))
+    norm = JointNormalizer(torch.zeros(6), torch.ones(6))
+    save_checkpoint(tmp_path / "g2", net.eval(), norm, train_config={}, epoch=1, history=[], sampling={"guidance": 2.0})
+    save_checkpoint(tmp_path / "plain", net.eval(), norm, train_config={}, epoch=1, history=[])
+    rng = np.random.default_rng(0)
+    pts = np.concatenate([rng.uniform(-0.5, 0.5, (256, 3)), rng.integers(0, 2, (256, 1))], axis=1).astype(np.float32)
+    cond = SeedCondition(rng.uniform(-1, 1, 6), rng.uniform(-1, 1, 6), pts)
+
+    def seeds(name, folder):
+        init = make_initializer(name, checkpoint_dir=tmp_path / folder)
+        return init.sample(cond, 4, torch.Generator().manual_seed(3)).trajectories_rad
+
+    assert torch.equal(seeds("fm-2", "g2"), seeds("fm-2-g2", "plain"))  # the default is the shipped weight
+    assert torch.equal(seeds("fm-2-g1", "g2"), seeds("fm-2", "plain"))  # an explicit weight wins
+    assert not torch.equal(seeds("fm-2", "g2"), seeds("fm-2", "plain"))
+    assert checkpoint_provenance(tmp_path / "g2")["sampling_guidance"] == 2.0
+    assert checkpoint_provenance(tmp_path / "g2")["content_hash"] != checkpoint_provenance(tmp_path / "plain")["content_hash"]
+
+    save_checkpoint(tmp_path / "bad", _randomized("fm"), norm, train_config={}, epoch=1, history=[],
+                    sampling={"guidance": 2.0})
+    with pytest.raises(CheckpointError, match="sampling.guidance.*cloud dropout"):
+        load_checkpoint(tmp_path / "bad")
