@@ -100,3 +100,19 @@ def test_import_fmlog_is_light():
     code = "import sys, fmlog; dir(fmlog); print(sorted(m for m in ('torch', 'rerun', 'mcap', 'open3d') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.stdout.strip() == "[]", out.stderr
+
+
+def test_fmlog_plan_is_the_call_and_the_room_whatever_was_imported_first():
+    """`fmlog.plan` is the planning package and the one call at once: importing a submodule first (or
+    after) leaves both working, in a fresh interpreter each way."""
+    import subprocess
+    import sys
+
+    for first in ("import fmlog.plan.run_dir, fmlog", "import fmlog; fmlog.plan; import fmlog.plan.replay"):
+        code = (f"{first}\nimport fmlog.plan.plan_run, fmlog.plan.api\n"
+                "print(callable(fmlog.plan), fmlog.plan.run_dir.RUN_KIND, fmlog.plan.api.plan.__name__, "
+                "type(fmlog.plan.plan).__name__)")
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+        assert out.stdout.split() == ["True", "plan", "plan", "module"], out.stdout + out.stderr
+    with pytest.raises(fmlog.ProblemError):
+        fmlog.plan(12345)  # the call reaches fmlog.plan.api.plan, which says what a problem is
