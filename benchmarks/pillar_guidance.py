@@ -4,7 +4,7 @@ tests/seed/test_cloud_geometry.py (the right detour is only in the cloud), with 
 a tiny FM trained with cloud dropout, then the free-side share of held-out seeds at guidance
 weights 1, 2, 3 (and with a zero cloud). Prints one table; every number is measured here.
 
-    OMP_NUM_THREADS=1 python benchmarks/pillar_guidance.py --steps 600 --clutter 4 --test 96
+    OMP_NUM_THREADS=1 python benchmarks/pillar_guidance.py --steps 600 --clutter 4 --test 96 [--encoder v1] [--seed 1]
 
 Held-out problems are drawn with another seed than the training ones; the share counts seeds (10
 per problem, the same noise draws for every weight), with a Wilson 95 % interval over problems'
@@ -53,6 +53,7 @@ def main() -> None:
     ap.add_argument("--cloud-dropout", type=float, default=0.15)
     ap.add_argument("--encoder", default="v2", choices=("v1", "v2"))
     ap.add_argument("--weights", default="1,2,3", help="guidance weights to sample with")
+    ap.add_argument("--seed", type=int, default=0, help="training seed (initial weights, batches, dropout)")
     args = ap.parse_args()
     from scipy.stats import binomtest
 
@@ -62,7 +63,7 @@ def main() -> None:
     epochs = max(1, round(args.steps * 32 / args.train))
     cfg = TrainConfig(preset="pillar", epochs=epochs, batch_size=32, lr=3e-3, warmup_epochs=2, weight_decay=0.0,
                       progress=False, representation="bspline", residual=True, encoder=args.encoder,
-                      sa_norm="none" if args.encoder == "v2" else None, cloud_dropout=args.cloud_dropout)
+                      sa_norm="none" if args.encoder == "v2" else None, cloud_dropout=args.cloud_dropout, seed=args.seed)
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / "fm"
         train("fm", train_set, {}, cfg, out)
@@ -76,7 +77,7 @@ def main() -> None:
         test_set.clouds.zero_()
         zero, _ = free_side(make_initializer("fm-2", out), test_set, sides, 0)
     print(f"pillar task: {args.train} training problems, {args.clutter} clutter boxes, encoder {args.encoder}, "
-          f"cloud dropout {args.cloud_dropout}, {epochs} epochs ({epochs * args.train // 32} steps); {args.test} held-out "
+          f"cloud dropout {args.cloud_dropout}, training seed {args.seed}, {epochs} epochs ({epochs * args.train // 32} steps); {args.test} held-out "
           f"problems x 10 seeds")
     print("| sampler | seeds on the free side | problems (majority) [95 % CI] |")
     print("|---|---|---|")
