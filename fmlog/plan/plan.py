@@ -297,10 +297,10 @@ def select_seeds(groups, start_rad, goals_rad, field, config: PlanConfig, counts
     iterations). groups: [(N, T, D) torch] -> ([(S_g, T, D)], scoring wall time [s])."""
     t0 = time.perf_counter()
     score_cfg = dataclasses.replace(config.optimizer_config(), iterations=0)
-    start = torch.as_tensor(np.asarray(start_rad), dtype=torch.float32)
+    start = torch.as_tensor(np.array(start_rad), dtype=torch.float32)  # a copy: replay reads start_rad read-only
     kept = []
     for g, (q, goal) in enumerate(zip(groups, goals_rad)):
-        res = optimize(q, start, torch.as_tensor(goal, dtype=torch.float32), field, score_cfg, None)
+        res = optimize(q, start, torch.as_tensor(np.array(goal), dtype=torch.float32), field, score_cfg, None)
         score = sum(res.terms[k].detach().cpu() for k in SELECTION_TERMS)  # (N,)
         want = config.num_seeds if counts is None else counts[g]
         order = torch.argsort(score, stable=True)[:want]
@@ -312,9 +312,9 @@ def optimize_groups(groups, start_rad, goals_rad, field, opt_cfg, generator):
     """One optimizer run per goal group (seeds (S_g, T, D) towards goals_rad[g]), read as one result.
 
     The runs draw from one generator in goal order (one group: exactly the single-goal run)."""
-    start = torch.as_tensor(np.asarray(start_rad), dtype=torch.float32)
-    return concat_results([optimize(q, start, torch.as_tensor(goal, dtype=torch.float32), field, opt_cfg, generator)
-                           for q, goal in zip(groups, goals_rad)])
+    start = torch.as_tensor(np.array(start_rad), dtype=torch.float32)  # a copy: replay reads start_rad read-only
+    return concat_results([optimize(q, start, torch.as_tensor(np.array(goal), dtype=torch.float32), field, opt_cfg,
+                                    generator) for q, goal in zip(groups, goals_rad)])
 
 
 def _check_budget(problem, config, rec: RecorderProtocol, times, res, q0, q1, b, goals_rad,
