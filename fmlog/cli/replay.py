@@ -25,6 +25,8 @@ def run(args) -> int:
         result = replay(args.run_dir)
     json.dump(result.summary(), sys.stdout, indent=2)
     print()
+    if getattr(result, "warning", ""):
+        print(f"fmlog replay: warning: {result.warning}", file=sys.stderr)
     if args.view:
         _open_viewer(recording_path(args.run_dir, ".rrd"))
     return 0

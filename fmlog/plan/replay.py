@@ -29,12 +29,29 @@ class ReplayResult:
     max_abs_diff_rad: float
     time_s: float
     seeds_note: str = ""  # why the seeds were not compared, when they were not
+    recording: str = "complete"  # the state of the MCAP it replayed from (`fmlog recordings verify`)
+    warning: str = ""  # what is wrong with that recording, when it is not complete
 
     def summary(self) -> dict:
         out = {"identical": self.identical, "seeds_identical": self.seeds_identical,
                "trajectories_identical": self.trajectories_identical,
-               "max_abs_diff_rad": self.max_abs_diff_rad, "time_s": self.time_s}
-        return {**out, "seeds_note": self.seeds_note} if self.seeds_note else out
+               "max_abs_diff_rad": self.max_abs_diff_rad, "time_s": self.time_s, "recording": self.recording}
+        out = {**out, "seeds_note": self.seeds_note} if self.seeds_note else out
+        return {**out, "warning": self.warning} if self.warning else out
+
+
+def _recording_state(mcap: Path) -> tuple[str, str]:
+    """(state, warning) of the run's MCAP, decoded in full: a replay from a damaged recording says so,
+    even when the messages it needs survived."""
+    from fmlog.record.repair import scan_file
+
+    st = scan_file(mcap)
+    if st.state == "complete":
+        return st.state, ""
+    lost = "an unknown number" if st.lost is None else f"{st.lost}"
+    why = f" ({st.problems[0]})" if st.problems else ""
+    return st.state, (f"{mcap} is {st.state}: {st.readable} messages readable, {lost} lost{why}; the replay used what "
+                      f"survived. `fmlog recordings salvage {mcap.parent}` writes a repaired copy")
 
 
 def _one(path: Path, topic: str):
@@ -71,6 +88,7 @@ def replay(run_dir) -> ReplayResult:
     if not cfg_path.exists():
         raise RecordingError(f"{run_dir}: no {CONFIG_FILE}; expected the folder written by `fmlog plan --out`")
     config = _read_config(cfg_path)
+    state, warning = _recording_state(mcap)
     inputs, sdf_b, result = _one(mcap, tp.PLAN_INPUTS), _one(mcap, tp.PERCEPTION_SDF), _one(mcap, tp.OPTIMIZE_RESULT)
     a = PlanInputs.from_bundle(inputs.attrs, inputs.arrays, where=f"{mcap}")
     seeds, goals, seed_goal, counts = a.stage_seeds, a.goals_rad, a.seed_goal, a.counts(config.num_seeds)
@@ -98,4 +116,4 @@ def replay(run_dir) -> ReplayResult:
     same = bool(q.shape == recorded.shape and np.array_equal(q, recorded))
     diff = float(np.max(np.abs(q - recorded))) if q.shape == recorded.shape else float("inf")
     identical = same and seeds_identical is not False
-    return ReplayResult(identical, seeds_identical, same, diff, time.perf_counter() - t0, seeds_note)
+    return ReplayResult(identical, seeds_identical, same, diff, time.perf_counter() - t0, seeds_note, state, warning)

@@ -180,6 +180,28 @@ def test_replay_reads_a_salvaged_copy(work, tmp_path, capsys):
     assert json.loads(capsys.readouterr().out)["identical"] is True
 
 
+def test_replay_of_a_damaged_recording_says_so(work, tmp_path, capsys):
+    """Issue 24: a replay from a run.mcap with a zeroed KiB a third of the way in (a chunk of camera
+    messages; what replay reads survives) replays, and its JSON and stderr say the recording is
+    corrupt and what to do."""
+    shutil.copytree(work / "A", tmp_path / "A")
+    run = tmp_path / "A" / "run.mcap"
+    data = bytearray(run.read_bytes())
+    mid = len(data) // 3
+    data[mid:mid + 1024] = bytes(1024)
+    run.write_bytes(bytes(data))
+    capsys.readouterr()
+    assert main(["replay", str(tmp_path / "A")]) == 0  # the chunk lost holds none of what replay reads
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert out["recording"] == "corrupt" and "salvage" in out["warning"], out
+    assert "fmlog replay: warning:" in captured.err and "corrupt" in captured.err
+    capsys.readouterr()
+    assert main(["replay", str(work / "A")]) == 0  # an intact run: complete, no warning
+    clean = capsys.readouterr()
+    assert json.loads(clean.out)["recording"] == "complete" and "warning" not in clean.err
+
+
 def test_eval_refuses_a_provenance_that_is_not_an_object(smoke_dataset, tmp_path, capsys):
     """Issue 24: PROVENANCE.json = [1, 2, 3] beside a good checkpoint is one line and exit 2, before any write."""
     shipped = Path(__file__).resolve().parents[2] / "fmlog" / "seed" / "checkpoints" / "fm"
