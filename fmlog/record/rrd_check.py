@@ -80,6 +80,12 @@ def _frames(data: bytes, scan: RrdScan) -> int:
         f = _frame_at(data, pos)
         if f is None:
             kind, length = struct.unpack_from("<QQ", data, pos)
+            end = pos + FRAME_HEADER_LEN + length
+            if kind == KIND_END and end <= len(data) < end + FOOTER_LEN:  # whole end frame, footer cut short
+                scan.problems.append(f"the file is cut at byte {len(data)} inside its footer (the end frame at byte "
+                                     f"{pos} is whole)")
+                scan.lost_bytes = len(data) - pos
+                return pos
             nxt = _resync(data, pos)
             if nxt is None:
                 if kind <= KIND_ACTIVATION and pos + FRAME_HEADER_LEN + length > len(data):

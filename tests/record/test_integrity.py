@@ -112,6 +112,19 @@ def test_rrd_cut_anywhere_is_never_complete(small_run, tmp_path, cut):
         assert again.state == "complete" and again.readable == st.readable == res.kept
 
 
+@pytest.mark.parametrize("cut", [1, 8, 16, 31, 32, 33, 48])
+def test_rrd_cut_at_its_end_is_truncated_with_every_chunk_readable(small_run, tmp_path, cut):
+    """Issue 24: a .rrd cut a few bytes short (into its 32-byte footer, or into the end frame's manifest)
+    is truncated, not corrupt, and keeps every chunk."""
+    _, rrd = small_run
+    data = rrd.read_bytes()
+    path = tmp_path / "run.rrd"
+    path.write_bytes(data[:-cut])
+    full, st = scan_file(rrd), scan_file(path)
+    assert st.state == "truncated", st.problems
+    assert st.readable == full.readable and main(["recordings", "verify", str(path)]) == EXIT_TRUNCATED
+
+
 def test_rrd_zeroed_chunk_is_corrupt_and_salvage_keeps_the_rest(small_run, tmp_path):
     _, rrd = small_run
     import struct
