@@ -25,6 +25,7 @@ demo: $(STAMP)
 # one short closed-loop session: a human arm reaches into the robot's way (docs/sessions.md)
 demo-session: $(STAMP)
 	@mkdir -p recordings
+	rm -rf recordings/demo-session  # fmlog session refuses a non-empty --out; the demo replaces its own
 	$(VENV)/bin/fmlog scene --scenario human-reach --seed 1 --out recordings/demo-session.json
 	$(VENV)/bin/fmlog session recordings/demo-session.json --init fm-2 --rate 5 --out recordings/demo-session
 	@echo "view it: $(VENV)/bin/rerun recordings/demo-session/session.rrd"
