@@ -61,6 +61,24 @@ def test_deprecated_spellings_warn_and_still_work(capsys):
         assert f"warning: {old} is deprecated" in err and new in err
 
 
+
+def test_session_commands_follow_the_same_scheme(capsys):
+    from fmlog.cli.conventions import resolve_aliases
+
+    for name, argv, want in (
+            ("session", ["session", "P", "--num-seeds", "3", "--out", "o"], ("P", 3, "fm-2")),
+            ("session", ["session", "--problem", "P", "--seeds", "3", "--out", "o"], ("P", 3, "fm-2")),
+            ("sessions", ["sessions", "--seeds", "0..2", "--inits", "fm-2", "--new-seeds", "2", "--out", "o"],
+             (None, 2, "fm-2"))):
+        parser = build_parser(name)
+        args = parser.parse_args(argv)
+        resolve_aliases(parser.commands[name], args)
+        assert (getattr(args, "problem", None), args.num_seeds, args.init) == want
+    assert args.scenario_seeds == "0..2"
+    err = capsys.readouterr().err
+    for old in ("--problem", "--seeds", "--inits", "--new-seeds"):
+        assert f"warning: {old} is deprecated" in err
+
 @pytest.mark.parametrize("argv,message", [
     (["train", "--model", "fm", "--out", "o"], "required: DATA"),
     (["plan", "p.json", "--problem", "q.json", "--out", "o"], "PROBLEM given twice"),
