@@ -116,3 +116,7 @@ def test_fmlog_plan_is_the_call_and_the_room_whatever_was_imported_first():
         assert out.stdout.split() == ["True", "plan", "plan", "module"], out.stdout + out.stderr
     with pytest.raises(fmlog.ProblemError):
         fmlog.plan(12345)  # the call reaches fmlog.plan.api.plan, which says what a problem is
+    import inspect
+
+    assert inspect.signature(fmlog.plan) == inspect.signature(fmlog.plan.api.plan)  # not (*args, **kwargs)
+    assert "init" in inspect.signature(fmlog.plan).parameters

@@ -29,5 +29,14 @@ class _PlanPackage(types.ModuleType):
 
         return plan(*args, **kwargs)
 
+    @property
+    def __signature__(self):
+        """`inspect.signature(fmlog.plan)` is the call's own (loaded on first use)."""
+        import inspect
+
+        from fmlog.plan.api import plan
+
+        return inspect.signature(plan)
+
 
 sys.modules[__name__].__class__ = _PlanPackage
