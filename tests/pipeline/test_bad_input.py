@@ -142,11 +142,15 @@ def test_a_replan_replaces_the_run_only_when_it_finished(work, tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "fmlog.cli", *PLAN[:1], str(work / "p.json"),
                              "--num-seeds", "10", "--iters", "500", "--out", str(tmp_path / "A")], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline, part = time.time() + 120, None
-    while time.time() < deadline and not (part and part.stat().st_size > 100_000):
+    # until the planner has written a chunk or two (64 KiB each: the cameras come first); generous, for a
+    # loaded machine: the planner's start (torch, pybullet) alone took over a minute under a load of 6 on 2 cores
+    deadline, part = time.time() + 600, None
+    while time.time() < deadline and proc.poll() is None and not (part and part.stat().st_size > 100_000):
         part = next((s / ".run.mcap.part" for s in tmp_path.glob(".A.partial-*") if (s / ".run.mcap.part").exists()),
                     None)
         time.sleep(0.05)
+    assert proc.poll() is None, f"the planner ended (exit {proc.returncode}) before it could be killed mid-run"
+    assert part is not None and part.stat().st_size > 100_000, "the planner wrote no recording within 600 s"
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     assert part.exists() and (tmp_path / "A" / "run.mcap").read_bytes() == before
