@@ -27,7 +27,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "dataset": ("fmlog.cli.dataset", "extract a dataset folder of recordings to Parquet"),
     "train": ("fmlog.cli.train", "train the fm or transformer initializer from recordings"),
     "eval": ("fmlog.cli.eval", "plan every validation problem with every initializer, recorded"),
-    "tables": ("fmlog.cli.tables", "success-rate and planning-time tables from eval recordings"),
+    "tables": ("fmlog.cli.tables", "success-rate and planning-time tables from eval (or sessions) recordings"),
     "recordings": ("fmlog.cli.recordings", "inspect (info), verify or salvage recordings"),
     "demo": ("fmlog.cli.demo", "plan the built-in scene with fm-2 and linear-batch (what `make demo` runs)"),
     "session": ("fmlog.cli.session", "one closed-loop replanning session among moving obstacles, recorded"),

@@ -14,7 +14,7 @@ from pathlib import Path
 
 
 def add_arguments(p) -> None:
-    p.add_argument("eval_dir", metavar="EVAL_DIR", help="folder written by `fmlog eval --out EVAL_DIR`")
+    p.add_argument("eval_dir", metavar="EVAL_DIR", help="folder written by `fmlog eval --out EVAL_DIR` (or by `fmlog sessions --out`: the session table)")
     p.add_argument("--out", default=None, help="output folder (default: EVAL_DIR/tables)")
     p.add_argument("--budget", type=int, default=25, help="iterations at which to check the target ordering")
     p.add_argument("--views", default=None, metavar="EVAL_DIR_K",
