@@ -156,10 +156,10 @@ def test_a_replan_replaces_the_run_only_when_it_finished(work, tmp_path):
     assert part.exists() and (tmp_path / "A" / "run.mcap").read_bytes() == before
     assert part.parent.name.startswith(f".A.partial-{proc.pid}-")
     assert main(["recordings", "salvage", str(part.parent)]) == 0
-    for _ in range(200):  # the killed planner's writer process finishes its files, then lets go of the folder
-        if not in_use(part.parent):
-            break
+    deadline = time.time() + 300  # the killed planner's writer process finishes its files, then lets go of the
+    while in_use(part.parent) and time.time() < deadline:  # folder (over 10 s under a load of 6 on 2 cores)
         time.sleep(0.05)
+    assert not in_use(part.parent), "the killed planner's writer still holds its folder after 300 s"
     assert main(PLAN + [str(work / "p.json"), "--out", str(tmp_path / "A")]) == 0
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".A.")]
     names = sorted(p.name for p in (tmp_path / "A").iterdir())
