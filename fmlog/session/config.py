@@ -36,6 +36,9 @@ class SessionConfig:
         shorter blend would break a limit). A plan lasts as long as the remainder of the current one
         until it reaches the goal; from rest at least min_plan_s and the time a min-jerk move to the
         goal needs at speed_fraction of the velocity limits.
+    goal_clearance_m: every tick's reconstruction frees the robot's volume at the goal this far beyond its
+        spheres (at the current configuration: `reconstruct.robot_clearance_m`, which covers the robot
+        points the self-filter leaves; the camera never sees the robot at the goal).
     limit_margin: a command is executed only within (1 - limit_margin) of the velocity, acceleration
         and jerk limits. goal_tol_rad: the goal is reached when the robot is this close on every joint.
     """
@@ -50,6 +53,7 @@ class SessionConfig:
     blend_s: float = 0.4
     min_plan_s: float = 2.0
     speed_fraction: float = 0.4
+    goal_clearance_m: float = 0.01
     limit_margin: float = 0.02
     goal_tol_rad: float = 0.01
     run_seed: int = 0
@@ -84,6 +88,10 @@ class SessionConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise ConfigError(f"SessionConfig.{name} = {v!r}: must be a positive number", field=f"SessionConfig.{name}")
+        g = self.goal_clearance_m
+        if isinstance(g, bool) or not isinstance(g, (int, float)) or not 0.0 <= g <= 0.1:
+            raise ConfigError(f"SessionConfig.goal_clearance_m = {g!r}: must be in [0, 0.1] m",
+                              field="SessionConfig.goal_clearance_m")
         if not 0.0 <= self.limit_margin < 1.0:
             raise ConfigError(f"SessionConfig.limit_margin = {self.limit_margin!r}: must be in [0, 1)",
                               field="SessionConfig.limit_margin")

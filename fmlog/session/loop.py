@@ -239,7 +239,7 @@ def _warm_up(problem, motions, config: SessionConfig, init, goal, camera) -> Non
         return
     try:
         perception = perceive_tick(problem.obstacles + motions.obstacles_at(0.0), problem.start_rad, goal, camera,
-                                   config.segment, config.reconstruct, np.random.default_rng(0))
+                                   config.segment, config.reconstruct, np.random.default_rng(0), config.goal_clearance_m)
     except PerceptionError:
         return
     R = np.repeat(np.asarray(problem.start_rad, float)[None], NUM_WAYPOINTS, axis=0)
@@ -259,7 +259,7 @@ def _tick(problem, motions, config, rec, st: _State, init, first_init, goal, cam
     t_p0 = time.perf_counter()
     try:
         perception = perceive_tick(obstacles, q_now, goal, camera, config.segment, config.reconstruct,
-                                   np.random.default_rng(tick_seed(seeds.segment, k)))
+                                   np.random.default_rng(tick_seed(seeds.segment, k)), config.goal_clearance_m)
         st.perception, perception_ok = perception, True
     except PerceptionError as err:
         perception, perception_ok, reason = None, False, f"perception failed: {err}"

@@ -4,7 +4,11 @@ render -> segment -> reconstruct, as `fmlog.plan.plan.perceive` wires them for o
 the scene as it is at the tick (static obstacles + the moving ones now, the robot at its current
 configuration) and through the camera drawn once at the session's start (`choose_camera`: the
 renderer's own camera sampling, from the session's render stream), so successive views compare.
-The reconstruction frees the robot's volume at its current configuration and at the goal.
+The reconstruction frees the robot's volume at its current configuration (its spheres grown by
+`ReconstructConfig.robot_clearance_m`, which covers the robot points the self-filter leaves) and at
+the goal (grown only by `goal_clearance_m`: the camera does not see the robot there, and a goal a
+millimetre from an obstacle would otherwise free the obstacle's near face, hiding it from the final
+approach).
 """
 
 from __future__ import annotations
@@ -71,13 +75,17 @@ def capture(obstacles: tuple[Obstacle, ...], q_rad: np.ndarray, camera: Camera) 
 
 
 def perceive_tick(obstacles: tuple[Obstacle, ...], q_rad: np.ndarray, goal_rad: np.ndarray, camera: Camera,
-                  segment_config, reconstruct_config, rng: np.random.Generator) -> TickPerception:
-    """Render the scene now, segment the view, reconstruct the collision field. Raises PerceptionError
-    (from the stages) when the view holds too little."""
+                  segment_config, reconstruct_config, rng: np.random.Generator,
+                  goal_clearance_m: float | None = None) -> TickPerception:
+    """Render the scene now, segment the view, reconstruct the collision field (the robot's volume freed
+    at q_rad and goal_rad; goal_clearance_m [m]: beyond the goal's spheres, None: the reconstruction's
+    robot_clearance_m). Raises PerceptionError (from the stages) when the view holds too little."""
     depth, seg, t_render = capture(obstacles, q_rad, camera)
     s = segment(depth, seg, camera.K, camera.T_base_cam, q_rad, segment_config, rng, camera="session camera")
     rc = reconstruct([ObservedView(depth, camera.K, camera.T_base_cam, s.obstacle_xyz_m, name="session camera")],
-                     reconstruct_config, robot_q_rad=np.stack([np.asarray(q_rad, float), np.asarray(goal_rad, float)]))
+                     reconstruct_config, robot_q_rad=np.stack([np.asarray(q_rad, float), np.asarray(goal_rad, float)]),
+                     robot_clearance_m=None if goal_clearance_m is None else
+                     (reconstruct_config.robot_clearance_m, goal_clearance_m))
     return TickPerception(depth, seg, s.points.astype(np.float32), s.xyz_m, s.labels, rc.sdf,
                           np.asarray(rc.mesh_vertices_m), np.asarray(rc.mesh_triangles),
                           {"render": t_render, "segment": s.time_s, "reconstruct": rc.time_s})
