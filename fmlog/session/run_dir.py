@@ -28,10 +28,16 @@ def is_session_dir(path) -> bool:
         return False
 
 
+LEGACY_GOAL_CLEARANCE_M = 0.03  # what a session folder without goal_clearance_m was perceived with
+
+
 def load_session_dir(path) -> tuple[object, SessionConfig]:
     """(problem, config) of a session folder."""
     path = Path(path)
-    config = from_dict(SessionConfig, json.loads((path / CONFIG_FILE).read_text()), where=str(path / CONFIG_FILE))
+    data = json.loads((path / CONFIG_FILE).read_text())
+    if isinstance(data, dict):  # recorded before goal_clearance_m existed: the goal was freed like the current q
+        data.setdefault("goal_clearance_m", LEGACY_GOAL_CLEARANCE_M)
+    config = from_dict(SessionConfig, data, where=str(path / CONFIG_FILE))
     problem = problem_from_dict(json.loads((path / PROBLEM_FILE).read_text()), where=str(path / PROBLEM_FILE),
                                 in_collision=None)
     return problem, config

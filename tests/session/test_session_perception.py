@@ -65,3 +65,24 @@ def test_a_goal_freed_as_wide_as_the_current_configuration_hides_it(scene):
     problem, config = scene[0], scene[1]
     perception = _perception(scene, config.reconstruct.robot_clearance_m)
     assert perceived_free(perception, _approach(np.asarray(problem.goal_rad)), np.asarray(problem.goal_rad), config)
+
+
+def test_a_session_recorded_before_goal_clearance_replays_with_what_it_was_perceived_with(tmp_path):
+    """config.json without goal_clearance_m (recorded before it existed) loads with the 3 cm the goal was then
+    freed with, so its replay perceives as it did; a new config keeps its own value."""
+    import json
+
+    from fmlog.check import configs_in_collision
+    from fmlog.configs import to_dict
+    from fmlog.scene import save_problem
+    from fmlog.scene.scenarios import sample_scenario
+    from fmlog.session.config import SessionConfig
+    from fmlog.session.run_dir import CONFIG_FILE, LEGACY_GOAL_CLEARANCE_M, PROBLEM_FILE, load_session_dir
+
+    save_problem(sample_scenario("static", 1, in_collision=configs_in_collision), tmp_path / PROBLEM_FILE)
+    old = to_dict(SessionConfig())
+    del old["goal_clearance_m"]
+    (tmp_path / CONFIG_FILE).write_text(json.dumps(old))
+    assert load_session_dir(tmp_path)[1].goal_clearance_m == LEGACY_GOAL_CLEARANCE_M == 0.03
+    (tmp_path / CONFIG_FILE).write_text(json.dumps(to_dict(SessionConfig())))
+    assert load_session_dir(tmp_path)[1].goal_clearance_m == 0.01
