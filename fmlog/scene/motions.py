@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from fmlog.errors import ProblemError
-from fmlog.rotations import is_unit_quaternion
+from fmlog.rotations import is_unit_quaternion, quat_wxyz_from_z_to
 from fmlog.scene.types import OBSTACLE_KINDS, Obstacle
 
 INTERPOLATIONS = ("linear", "min_jerk")
@@ -70,18 +70,6 @@ def _slerp(q0: np.ndarray, q1: np.ndarray, s: float) -> np.ndarray:
         th = math.acos(d)
         q = (math.sin((1 - s) * th) * q0 + math.sin(s * th) * q1) / math.sin(th)
     return q / np.linalg.norm(q)
-
-
-def quat_wxyz_z_to(v) -> tuple[float, float, float, float]:
-    """The unit quaternion (wxyz) turning the local z axis onto the direction of v (3,)."""
-    v = np.asarray(v, float)
-    z = v / np.linalg.norm(v)
-    w = 1.0 + z[2]
-    if w < 1e-9:  # z -> -z: half turn about x
-        return (0.0, 1.0, 0.0, 0.0)
-    q = np.array([w, -z[1], z[0], 0.0])
-    q /= np.linalg.norm(q)
-    return tuple(float(x) for x in q)
 
 
 @dataclass(frozen=True)
@@ -162,7 +150,7 @@ class CapsuleChain:
             length = float(np.linalg.norm(p1 - p0))
             if length > 1e-6:
                 out.append(Obstacle("cylinder", (r, length, 0.0), tuple(float(x) for x in (p0 + p1) / 2),
-                                    quat_wxyz_z_to(p1 - p0), base))
+                                    tuple(float(x) for x in quat_wxyz_from_z_to(np.asarray(p1 - p0, float)[None])[0]), base))
             for end, c in (("a", p0), ("b", p1)):
                 out.append(Obstacle("sphere", (r, 0.0, 0.0), tuple(float(x) for x in c), (1.0, 0.0, 0.0, 0.0),
                                     f"{base}/{end}"))
