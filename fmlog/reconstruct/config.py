@@ -46,6 +46,9 @@ class ReconstructConfig:
     band_m: float = 0.1
     surface_offset_m: float = 0.015  # the band starts this far behind each seen point (half a voxel)
     robot_clearance_m: float = 0.03  # the robot's spheres are cleared this much beyond their radius (one voxel)
+    # at the goals (configurations the camera does not see the robot at, so no stray robot points to cover):
+    # None = robot_clearance_m; the planner passes it per configuration (`fmlog.plan.plan.perceive`)
+    goal_clearance_m: float | None = None
     robot_shadow_m: float = 0.0  # "carve" only: space up to this far behind the robot as a camera sees it is occupied
     sdf_method: str = "edt"
     mesh_method: str = "tsdf"
@@ -74,6 +77,9 @@ class ReconstructConfig:
             raise ConfigError(f"ReconstructConfig.robot_shadow_m={self.robot_shadow_m}: allowed [0, 1] m")
         if not 0.0 <= self.robot_clearance_m <= 0.1:
             raise ConfigError(f"ReconstructConfig.robot_clearance_m={self.robot_clearance_m}: allowed [0, 0.1] m")
+        g = self.goal_clearance_m
+        if g is not None and (isinstance(g, bool) or not isinstance(g, (int, float)) or not 0.0 <= g <= 0.1):
+            raise ConfigError(f"ReconstructConfig.goal_clearance_m={g!r}: allowed None (= robot_clearance_m) or [0, 0.1] m")
         if not 0.002 <= self.mesh_voxel_m <= 0.1 or not self.mesh_voxel_m <= self.mesh_trunc_m <= 0.5:
             raise ConfigError(f"ReconstructConfig mesh_voxel_m={self.mesh_voxel_m}, mesh_trunc_m={self.mesh_trunc_m}: "
                               "allowed 0.002 <= mesh_voxel_m <= 0.1 and mesh_voxel_m <= mesh_trunc_m <= 0.5 [m]")
