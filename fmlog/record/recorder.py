@@ -395,15 +395,21 @@ class Recorder:
             return
         self._closed = True
         errors = []
-        for s in (self._mcap, self._rerun):
-            if s is not None and hasattr(type(s), "begin_close"):  # a writer process finishes both files at once
-                s.begin_close()
-        for s in (self._mcap, self._rerun):
-            if s is not None:
-                try:
-                    s.close()
-                except RecordingError as err:  # finish the other file before saying so
-                    errors.append(err)
+        if self._rerun is not None:  # the .rrd first: its digest goes into the MCAP (verify cross-checks it)
+            try:
+                self._rerun.close()
+            except RecordingError as err:  # finish the MCAP before saying so
+                errors.append(err)
+            else:
+                if self._mcap is not None and Path(self._rerun.path).is_file():
+                    from fmlog.record.rrd_check import rrd_digest
+
+                    self._mcap.metadata(tp.RRD_DIGEST_METADATA, rrd_digest(self._rerun.path))
+        if self._mcap is not None:
+            try:
+                self._mcap.close()
+            except RecordingError as err:
+                errors.append(err)
         if errors:
             raise errors[0]
 

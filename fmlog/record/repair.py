@@ -66,6 +66,18 @@ def _scan_mcap(path: Path) -> FileState:
                      problems=list(scan.problems))
 
 
+def _frames_only(path: Path, problem: str) -> FileState:
+    """A corrupt .rrd whose digest already says so: its intact-looking chunk frames counted, none decoded."""
+    from fmlog.record import rrd_check
+
+    scan = rrd_check.RrdScan(str(path))
+    rrd_check.walk_frames(path.read_bytes(), scan)
+    chunks = sum(1 for f in scan.frames if f[1] == rrd_check.KIND_CHUNK)
+    return FileState(str(path), "rrd", "corrupt", chunks, None, scan.lost_bytes, "chunks",
+                     [problem, f"{chunks} chunk frames look whole, none decoded here: `fmlog recordings salvage` "
+                               f"keeps those Rerun's reader accepts (their bytes may still be the damaged ones)"])
+
+
 def _scan_rrd(path: Path) -> FileState:
     from fmlog.record import rrd_check
 
@@ -79,9 +91,18 @@ def scan_file(path) -> FileState:
     parts = files.split_name(path)
     if parts is None:
         raise RecordingError(f"{path}: not a recording (expected .mcap, .rrd or their .part files)")
+    digest = None
+    if parts[1] == ".rrd" and parts[2] == "final":  # cross-checked against the digest its MCAP recorded
+        from fmlog.record.rrd_check import digest_check
+
+        digest = digest_check(path, "complete")
+        if digest[0] == "corrupt" and digest[1] is not None:  # damaged after it was written: not decoded in
+            return _frames_only(path, digest[1])  # this process (Rerun's reader can abort on flipped bytes)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         st = _scan_rrd(path) if parts[1] == ".rrd" else _scan_mcap(path)
+    if digest is not None and digest[1] is not None:  # shorter than recorded: the cut, with the recorded size
+        st.problems.append(digest[1])
     if parts[2] == "salvaged":
         st.role = ("stale salvaged copy: its source was rewritten after it; readers ignore it, delete it"
                    if files.is_stale(path) else "salvaged copy: readers use it in place of its source")

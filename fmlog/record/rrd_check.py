@@ -73,6 +73,11 @@ def _resync(data: bytes, pos: int) -> int | None:
     return min(cands) if cands else None
 
 
+def walk_frames(data: bytes, scan: RrdScan) -> int:
+    """The frame walk of `scan` (no chunk decoded): fills scan.frames / problems; returns where it stopped."""
+    return _frames(data, scan)
+
+
 def _frames(data: bytes, scan: RrdScan) -> int:
     """Walk the frames, skipping a damaged one; returns the byte where the readable framing stops."""
     pos = FILE_HEADER_LEN
@@ -106,6 +111,49 @@ def _frames(data: bytes, scan: RrdScan) -> int:
         scan.problems.append(f"the file is cut at byte {len(data)} inside a frame header at byte {pos}")
         scan.lost_bytes = len(data) - pos
     return pos
+
+
+def rrd_digest(path) -> dict[str, str]:
+    """{"file", "bytes", "sha256"} of a finished .rrd: what the recorder writes into the MCAP beside it
+    (`topics.RRD_DIGEST_METADATA`), so a bit flip that Rerun's reader accepts is still caught by verify."""
+    import hashlib
+
+    path = Path(path)
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return {"file": path.name, "bytes": str(path.stat().st_size), "sha256": h.hexdigest()}
+
+
+def digest_check(path, state: str) -> tuple[str, str | None]:
+    """(state, problem or None) of the .rrd at `path` against the digest its sibling MCAP recorded at close.
+
+    No sibling, no digest or another file's: (state, None). Other bytes at the recorded size or beyond:
+    ("corrupt", why). A shorter file than recorded: (state, the recorded size), for the caller's own scan
+    to say whether it is cut cleanly (truncated) or damaged."""
+    from fmlog.record import topics as tp
+    from fmlog.record.mcap_index import metadata
+
+    path = Path(path)
+    for mcap in (path.with_suffix(".mcap"), path.with_name(path.stem + ".salvaged.mcap")):
+        if not mcap.is_file():
+            continue
+        try:
+            rec = metadata(mcap).get(tp.RRD_DIGEST_METADATA)
+        except (OSError, ValueError):
+            continue
+        if not rec or rec.get("file") != path.name:
+            continue
+        now = rrd_digest(path)
+        if now["sha256"] == rec.get("sha256"):
+            return state, None
+        size, recorded = int(now["bytes"]), int(rec.get("bytes", -1))
+        if size < recorded:  # cut short: the frame walk and Rerun's reader say how (truncated or corrupt)
+            return state, f"{mcap.name} recorded it at {recorded:,} bytes when it was closed; {recorded - size:,} are missing"
+        return "corrupt", (f"its bytes differ from the sha256 {mcap.name} recorded when it was closed "
+                           f"({recorded:,} bytes then, {size:,} now): damaged after it was written")
+    return state, None
 
 
 def count_chunks(path) -> int:

@@ -45,6 +45,7 @@ METRICS = "/metrics"
 LOG = "/log"
 PROBLEM = "/problem"  # a problem's window starts (problem_id set) or ends (problem_id "")
 PROBLEMS_METADATA = "fmlog.problems"  # MCAP metadata record: every problem's time window(s), written on close
+RRD_DIGEST_METADATA = "fmlog.rrd"  # MCAP metadata record: the finished .rrd beside it (file, bytes, sha256), on close
 SESSION = "/session"  # entity root of a closed-loop session (fmlog.record.session_recorder)
 SESSION_CONFIG = "/session/config"
 SESSION_OBSTACLES = "/session/obstacles"

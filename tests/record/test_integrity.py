@@ -251,3 +251,45 @@ def test_fuzz_verify_never_calls_damage_complete_and_readers_raise_only_recordin
                     reader()
                 except RecordingError:
                     pass
+
+
+def test_rrd_bit_flips_are_caught_by_the_digest_its_mcap_recorded(small_run, tmp_path):
+    """Issue 24: Rerun's format has no checksum and its reader accepts many flipped payload bytes; the
+    recorder writes the finished .rrd's sha256 into the MCAP beside it, so verify calls every flipped
+    copy corrupt, and the intact one complete."""
+    import random
+
+    from fmlog.record import topics as tp
+    from fmlog.record.mcap_index import metadata
+
+    mcap, rrd = small_run
+    rec = metadata(mcap)[tp.RRD_DIGEST_METADATA]
+    assert rec["file"] == rrd.name and int(rec["bytes"]) == rrd.stat().st_size
+    assert scan_file(rrd).state == "complete"
+    data = rrd.read_bytes()
+    rng = random.Random(0)
+    states = []
+    for k in range(12):
+        folder = tmp_path / f"flip{k}"
+        folder.mkdir()
+        shutil.copy(mcap, folder / mcap.name)
+        flipped = bytearray(data)
+        at = rng.randrange(12, len(data))
+        flipped[at] ^= 1 << rng.randrange(8)
+        (folder / rrd.name).write_bytes(bytes(flipped))
+        st = scan_file(folder / rrd.name)
+        states.append(st.state)
+        assert st.state == "corrupt", (at, st.problems)
+    assert main(["recordings", "verify", str(tmp_path / "flip0")]) == EXIT_CORRUPT
+    alone = tmp_path / "alone"  # without its MCAP there is nothing to compare with: Rerun's reader decides
+    alone.mkdir()
+    shutil.copy(rrd, alone / rrd.name)
+    assert scan_file(alone / rrd.name).state == "complete"
+
+
+def test_a_cut_rrd_beside_its_mcap_is_still_truncated_and_names_the_recorded_size(small_run, tmp_path):
+    mcap, rrd = small_run
+    shutil.copy(mcap, tmp_path / mcap.name)
+    (tmp_path / rrd.name).write_bytes(rrd.read_bytes()[:-16])  # into the footer: every chunk whole
+    st = scan_file(tmp_path / rrd.name)
+    assert st.state == "truncated" and any("16 are missing" in p for p in st.problems), st.problems
