@@ -193,10 +193,7 @@ def perceive(problem: Problem, config: PlanConfig, rec: RecorderProtocol, seeds:
     with rec.stage("reconstruct"):
         views = [ObservedView(rendered.views[c].depth_m, rendered.views[c].K, rendered.views[c].T_base_cam,
                               s.obstacle_xyz_m, name=f"camera {c}") for c, s in zip(used, segs)]
-        robot_q = _robot_configurations(problem, goals_rad)  # (F, 6): the start, then the goals
-        g = config.reconstruct.goal_clearance_m
-        clearance = None if g is None else np.r_[config.reconstruct.robot_clearance_m, np.full(len(robot_q) - 1, g)]
-        rc = reconstruct(views, config.reconstruct, robot_q_rad=robot_q, robot_clearance_m=clearance)
+        rc = reconstruct(views, config.reconstruct, robot_q_rad=_robot_configurations(problem, goals_rad))
         times["reconstruct"] = rc.time_s
         for text in rc.warnings:  # a view the mesh left out, or no mesh at all: the plan goes on
             rec.log(text, "WARNING")

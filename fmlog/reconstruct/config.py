@@ -47,7 +47,7 @@ class ReconstructConfig:
     surface_offset_m: float = 0.015  # the band starts this far behind each seen point (half a voxel)
     robot_clearance_m: float = 0.03  # the robot's spheres are cleared this much beyond their radius (one voxel)
     # at the goals (configurations the camera does not see the robot at, so no stray robot points to cover):
-    # None = robot_clearance_m; the planner passes it per configuration (`fmlog.plan.plan.perceive`)
+    # None = robot_clearance_m; `reconstruct` applies it to every robot configuration after the first
     goal_clearance_m: float | None = None
     robot_shadow_m: float = 0.0  # "carve" only: space up to this far behind the robot as a camera sees it is occupied
     sdf_method: str = "edt"

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from fmlog.errors import ConfigError, PerceptionError
+from fmlog.errors import PerceptionError
 from fmlog.field import FREE_DISTANCE_M, VoxelSdf
 from fmlog.reconstruct.carve import free_along_view, robot_shadow, robot_volume, voxel_centres
 from fmlog.reconstruct.config import ReconstructConfig
@@ -117,25 +117,20 @@ def _robot_spheres(robot_q_rad) -> np.ndarray | None:
 
 def _grown(spheres: np.ndarray, num_configs: int, clearance_m, default_m: float) -> np.ndarray:
     """spheres (F * K, 4) with each configuration's radii grown by its clearance (F,) [m] minus default_m."""
-    c = np.asarray(clearance_m, dtype=np.float64).reshape(-1)
-    if len(c) != num_configs or not np.all((c >= 0.0) & (c <= 0.1)):
-        raise ConfigError(f"reconstruct: robot_clearance_m={np.asarray(clearance_m).tolist()}: need one value in "
-                          f"[0, 0.1] m per configuration of robot_q_rad ({num_configs})")
     out = spheres.reshape(num_configs, -1, 4).copy()
-    out[..., 3] += (c - default_m)[:, None]
+    out[..., 3] += (np.asarray(clearance_m, dtype=np.float64) - default_m)[:, None]
     return out.reshape(-1, 4)
 
 
-def reconstruct(views: Sequence[ObservedView], config: ReconstructConfig, robot_q_rad=None,
-                robot_clearance_m=None) -> ReconstructResult:
+def reconstruct(views: Sequence[ObservedView], config: ReconstructConfig, robot_q_rad=None) -> ReconstructResult:
     """Reconstruct the obstacles seen by one or more cameras.
 
     views: the cameras' depth images, poses and obstacle points (`ObservedView`); robot_q_rad (F, 6)
     [rad]: configurations the robot is known to occupy (start and goal), whose volume is free by
-    definition (method "carve" only); robot_clearance_m (F,) [m]: how far beyond its spheres each of
-    them is freed (None: config.robot_clearance_m for every one). Whatever lies within that clearance
-    is freed too, obstacle or not: a configuration the camera does not see the robot at (a goal) needs
-    none to cover stray robot points.
+    definition (method "carve" only). The first is freed config.robot_clearance_m beyond its spheres
+    (the camera sees the robot there, and stray robot points need covering), the others (the goals)
+    config.goal_clearance_m when it is set. Whatever lies within that clearance is freed too,
+    obstacle or not.
     """
     t0 = time.perf_counter()
     views = list(views)
@@ -151,8 +146,9 @@ def reconstruct(views: Sequence[ObservedView], config: ReconstructConfig, robot_
     in_grid = int(sum(np.all((v.obstacle_xyz_m >= lo) & (v.obstacle_xyz_m < hi), axis=1).sum() for v in views))
     q = None if robot_q_rad is None else np.asarray(robot_q_rad, dtype=np.float64).reshape(-1, 6)
     spheres = _robot_spheres(q)  # (F * K, 4) the robot at the configurations it is known to occupy
-    if spheres is not None and robot_clearance_m is not None:  # grown per configuration (config's clearance added later)
-        spheres = _grown(spheres, len(q), robot_clearance_m, config.robot_clearance_m)
+    if spheres is not None and config.goal_clearance_m is not None:  # q[0] keeps robot_clearance_m (added later)
+        spheres = _grown(spheres, len(q), [config.robot_clearance_m] + [config.goal_clearance_m] * (len(q) - 1),
+                         config.robot_clearance_m)
     occ, n_band, n_carved, n_robot, t_band, t_carve = _occupancy(views, spheres, config)
     pending = None
     if config.mesh_method == "tsdf" and config.mesh_thread:  # beside the SDF: scipy's EDT releases the GIL

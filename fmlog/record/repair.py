@@ -95,13 +95,13 @@ def scan_file(path) -> FileState:
     if parts[1] == ".rrd" and parts[2] == "final":  # cross-checked against the digest its MCAP recorded
         from fmlog.record.rrd_check import digest_check
 
-        digest = digest_check(path, "complete")
-        if digest[0] == "corrupt" and digest[1] is not None:  # damaged after it was written: not decoded in
+        digest = digest_check(path)
+        if digest is not None and digest[0] == "corrupt":  # damaged after it was written: not decoded in
             return _frames_only(path, digest[1])  # this process (Rerun's reader can abort on flipped bytes)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         st = _scan_rrd(path) if parts[1] == ".rrd" else _scan_mcap(path)
-    if digest is not None and digest[1] is not None:  # shorter than recorded: the cut, with the recorded size
+    if digest is not None:  # shorter than recorded: the cut, with the recorded size
         st.problems.append(digest[1])
     if parts[2] == "salvaged":
         st.role = ("stale salvaged copy: its source was rewritten after it; readers ignore it, delete it"

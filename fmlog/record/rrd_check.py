@@ -126,12 +126,11 @@ def rrd_digest(path) -> dict[str, str]:
     return {"file": path.name, "bytes": str(path.stat().st_size), "sha256": h.hexdigest()}
 
 
-def digest_check(path, state: str) -> tuple[str, str | None]:
-    """(state, problem or None) of the .rrd at `path` against the digest its sibling MCAP recorded at close.
-
-    No sibling, no digest or another file's: (state, None). Other bytes at the recorded size or beyond:
-    ("corrupt", why). A shorter file than recorded: (state, the recorded size), for the caller's own scan
-    to say whether it is cut cleanly (truncated) or damaged."""
+def digest_check(path) -> tuple[str, str] | None:
+    """The .rrd at `path` against the digest its sibling MCAP recorded at close: None when it matches or
+    there is nothing to compare with (no sibling, no digest, another file's); ("corrupt", why) for other
+    bytes at the recorded size or beyond; ("shorter", why) for a file cut short, whose own scan says
+    whether cleanly (truncated) or not."""
     from fmlog.record import topics as tp
     from fmlog.record.mcap_index import metadata
 
@@ -147,13 +146,13 @@ def digest_check(path, state: str) -> tuple[str, str | None]:
             continue
         now = rrd_digest(path)
         if now["sha256"] == rec.get("sha256"):
-            return state, None
+            return None
         size, recorded = int(now["bytes"]), int(rec.get("bytes", -1))
-        if size < recorded:  # cut short: the frame walk and Rerun's reader say how (truncated or corrupt)
-            return state, f"{mcap.name} recorded it at {recorded:,} bytes when it was closed; {recorded - size:,} are missing"
+        if size < recorded:
+            return "shorter", f"{mcap.name} recorded it at {recorded:,} bytes when it was closed; {recorded - size:,} are missing"
         return "corrupt", (f"its bytes differ from the sha256 {mcap.name} recorded when it was closed "
                            f"({recorded:,} bytes then, {size:,} now): damaged after it was written")
-    return state, None
+    return None
 
 
 def count_chunks(path) -> int:

@@ -82,10 +82,10 @@ def perceive_tick(obstacles: tuple[Obstacle, ...], q_rad: np.ndarray, goal_rad: 
     robot_clearance_m). Raises PerceptionError (from the stages) when the view holds too little."""
     depth, seg, t_render = capture(obstacles, q_rad, camera)
     s = segment(depth, seg, camera.K, camera.T_base_cam, q_rad, segment_config, rng, camera="session camera")
+    if goal_clearance_m is not None:
+        reconstruct_config = dataclasses.replace(reconstruct_config, goal_clearance_m=goal_clearance_m)
     rc = reconstruct([ObservedView(depth, camera.K, camera.T_base_cam, s.obstacle_xyz_m, name="session camera")],
-                     reconstruct_config, robot_q_rad=np.stack([np.asarray(q_rad, float), np.asarray(goal_rad, float)]),
-                     robot_clearance_m=None if goal_clearance_m is None else
-                     (reconstruct_config.robot_clearance_m, goal_clearance_m))
+                     reconstruct_config, robot_q_rad=np.stack([np.asarray(q_rad, float), np.asarray(goal_rad, float)]))
     return TickPerception(depth, seg, s.points.astype(np.float32), s.xyz_m, s.labels, rc.sdf,
                           np.asarray(rc.mesh_vertices_m), np.asarray(rc.mesh_triangles),
                           {"render": t_render, "segment": s.time_s, "reconstruct": rc.time_s})
