@@ -1,7 +1,7 @@
 """Rotations of fmlog, the one home of its quaternion helpers. Quaternions are wxyz, unit length.
 
-Pure numpy, so the scene files, the collision fields and the recorder's drawings all use the same
-conversions (a problem file's obstacle and its drawing in the viewers can never disagree).
+numpy (scipy's Rotation for matrix -> quaternion), so the scene files, the collision fields and the
+recorder's drawings all use the same conversions (a problem file's obstacle and its drawing in the viewers can never disagree).
 """
 
 from __future__ import annotations
@@ -55,20 +55,14 @@ def quat_wxyz_from_z_to(v: np.ndarray) -> np.ndarray:
 
 
 def quat_wxyz_from_matrix(R: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) -> unit quaternion wxyz (4,), w >= 0."""
+    """Rotation matrices (..., 3, 3) -> unit quaternions wxyz (..., 4), w >= 0.
+
+    scipy's `Rotation.from_matrix` does the conversion (vectorized: a plan's 128 x 7 link frames in one
+    call, what the recorder's robot motion needs); only the order (xyzw -> wxyz) and the sign are ours."""
+    from scipy.spatial.transform import Rotation
+
     R = np.asarray(R, dtype=np.float64)
-    tr = np.trace(R)
-    if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = [0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s]
-    else:
-        i = int(np.argmax(np.diag(R)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + R[i, i] - R[j, j] - R[k, k])
-        q = [0.0] * 4
-        q[0] = (R[k, j] - R[j, k]) / s
-        q[1 + i] = 0.25 * s
-        q[1 + j] = (R[j, i] + R[i, j]) / s
-        q[1 + k] = (R[k, i] + R[i, k]) / s
-    q = np.array(q)
-    return q / np.linalg.norm(q) * (1.0 if q[0] >= 0 else -1.0)
+    xyzw = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat()
+    wxyz = np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=-1)
+    wxyz *= np.where(wxyz[:, :1] < 0, -1.0, 1.0)
+    return wxyz.reshape(R.shape[:-2] + (4,))

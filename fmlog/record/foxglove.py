@@ -100,10 +100,30 @@ def frame_transform(T_parent_child: np.ndarray, parent: str, child: str, t_ns: i
 
 def frame_transforms(T_parent_child: np.ndarray, parent: str, children, t_ns: int) -> FrameTransforms:
     """Frames (F, 4, 4) under one parent, one FrameTransform each (a TF tree's state at t_ns)."""
-    msg = FrameTransforms()
-    for T, child in zip(np.asarray(T_parent_child, dtype=np.float64), children):
-        msg.transforms.append(frame_transform(T, parent, child, t_ns))
-    return msg
+    return frame_transforms_series(np.asarray(T_parent_child)[None], parent, children, [t_ns])[0]
+
+
+def frame_transforms_series(T_parent_child: np.ndarray, parent: str, children, t_ns) -> list[FrameTransforms]:
+    """A TF tree's states over time: frames (K, F, 4, 4) under one parent at log times t_ns (K,) ->
+    K FrameTransforms. The quaternions are converted in one vectorized call (a plan's 128 x 7 frames:
+    ~6 ms, against ~40 ms one matrix at a time, `benchmarks/bench_plan.py`)."""
+    T = np.asarray(T_parent_child, dtype=np.float64)
+    wxyz = quat_wxyz_from_matrix(T[..., :3, :3])
+    translations, rotations = T[..., :3, 3].tolist(), wxyz[..., [1, 2, 3, 0]].tolist()  # xyzw, as the schema orders
+    out = []
+    for t, ps, qs in zip(t_ns, translations, rotations):
+        stamp = {"seconds": int(t) // 1_000_000_000, "nanos": int(t) % 1_000_000_000}
+        out.append(FrameTransforms(transforms=[
+            FrameTransform(timestamp=stamp, parent_frame_id=parent, child_frame_id=child,
+                           translation=dict(zip("xyz", p)), rotation=dict(zip("xyzw", r)))
+            for child, p, r in zip(children, ps, qs)]))
+    return out
+
+
+def serialized_series(build, *args) -> list[bytes]:
+    """[m.SerializeToString() for m in build(*args)]: the encoder of a message series written at once
+    (`McapSink.encode_write_series`)."""
+    return [m.SerializeToString() for m in build(*args)]
 
 
 def robot_links_update(entity_prefix: str, t_ns: int, rgba, metadata: dict) -> SceneUpdate:

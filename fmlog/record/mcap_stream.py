@@ -94,6 +94,15 @@ class McapStream:
         process does the encoding)."""
         self.write(topic, schema_name, encode(*args), t_ns, problem_id)
 
+    def encode_write_series(self, topic: str, schema_name: str, encode, args: tuple, t_ns, problem_id: str = "") -> None:
+        """`write` each of the byte strings encode(*args) returns at its log time t_ns[k]: a message series
+        (a plan's robot frames) encoded in one call, and handed to a writer process as one."""
+        data = encode(*args)
+        if len(data) != len(t_ns):
+            raise ValueError(f"{topic}: the encoder returned {len(data)} messages for {len(t_ns)} log times")
+        for d, t in zip(data, t_ns):
+            self.write(topic, schema_name, d, int(t), problem_id)
+
     def close(self, final: bool = True) -> None:
         """Finish (summary + index), fsync, rename `.part` to the final name (final=False: keep the
         `.part` name, for a run that ended without closing its recorder)."""

@@ -342,10 +342,12 @@ class Recorder:
             self._write(tp.ROBOT_LINKS, "foxglove.SceneUpdate", fx.serialized, fx.robot_links_update, "robot", t0,
                         (1.0, 0.55, 0.0, 1.0), {"best_seed": -1 if best_seed is None else int(best_seed)}, t_ns=t0)
             names, frames = urdf_frame_names(), urdf_link_frames(q)  # (T, 8, 4, 4)
-            for k, T in enumerate(frames):
-                t = t0 + k * step_ns
-                self._write(tp.ROBOT_FRAMES, "foxglove.FrameTransforms", fx.serialized, fx.frame_transforms, T[1:],
-                            fx.BASE_FRAME, names[1:], t, t_ns=t)
+            times = [t0 + k * step_ns for k in range(len(frames))]
+            if self._closed:
+                raise RecordingError(f"recorder of run {self.run} is closed; {tp.ROBOT_FRAMES} was not written")
+            self._mcap.encode_write_series(tp.ROBOT_FRAMES, "foxglove.FrameTransforms", fx.serialized_series,
+                                           (fx.frame_transforms_series, frames[:, 1:], fx.BASE_FRAME, names[1:], times),
+                                           times, self.problem_id)
             for topic, qs in candidates:
                 ee = load_ur5e().tool_positions(qs)  # (S, T, 3)
                 result = topic == tp.OPTIMIZE_LINES

@@ -21,7 +21,7 @@ import rerun.blueprint as rrb
 
 from fmlog.record import topics as tp
 from fmlog.record.geometry import robot_capsules
-from fmlog.rotations import quat_wxyz_from_z_to
+from fmlog.rotations import quat_wxyz_from_matrix, quat_wxyz_from_z_to
 from fmlog.robot import load_ur5e
 
 ROBOT_RGBA = (255, 140, 0, 255)
@@ -240,6 +240,7 @@ class RerunStream:
         indexes = [rr.TimeColumn(tp.TIMELINE_TRAJECTORY, duration=times)]
         indexes += [rr.TimeColumn(t, sequence=[v] * T) for t, v in self._times.items()]
         names, frames = urdf_frame_names(), urdf_link_frames(q)  # (T, 8, 4, 4)
+        xyzw = quat_wxyz_from_matrix(frames[..., :3, :3])[..., [1, 2, 3, 0]]  # (T, 8, 4): one vectorized call
         caps: dict[str, list] = {}
         for frame, p0, p1, r, name in link_local_capsules():
             caps.setdefault(frame, []).append((p0, p1, r, name))
@@ -247,7 +248,7 @@ class RerunStream:
         for j, frame in enumerate(names):
             entity = f"{tp.ROBOT_LINKS}/{frame}"
             self.rec.send_columns(entity, indexes=indexes,
-                                  columns=rr.Transform3D.columns(translation=frames[:, j, :3, 3], mat3x3=frames[:, j, :3, :3]))
+                                  columns=rr.Transform3D.columns(translation=frames[:, j, :3, 3], quaternion=xyzw[:, j]))
             if frame in caps:
                 p0 = np.array([c[0] for c in caps[frame]])
                 p1 = np.array([c[1] for c in caps[frame]])

@@ -247,6 +247,9 @@ class McapStreamProxy(StreamProxy):
     def encode_write(self, topic: str, schema_name: str, encode, args: tuple, t_ns: int, problem_id: str = "") -> None:
         self._send("encode_write", topic, schema_name, encode, args, t_ns, problem_id)
 
+    def encode_write_series(self, topic: str, schema_name: str, encode, args: tuple, t_ns, problem_id: str = "") -> None:
+        self._send("encode_write_series", topic, schema_name, encode, args, list(t_ns), problem_id)
+
 
 class RerunStreamProxy(StreamProxy):
     """`fmlog.record.protocol.RerunSink` in the writer process (a `RerunStream` or, with
