@@ -14,12 +14,15 @@
 #   eval-transformer  the evaluation of transformer and transformer-batch (needs train-tf);
 #   eval-fm           the evaluation of fm-1, fm-2, fm-2-g1 (the same network unguided: the paired test of
 #                     the guidance) and fm-2-sel50 (needs train-fm);
-#   tables    `fmlog tables` over the three evaluation folders (one table: the same problems, seeds and field);
+#   eval-views        linear-batch and fm-2 with 3 fused views (`--cameras 3`) on the first 200 problems of
+#                     each split, into recordings/eval/paper-3views (outside the one-view folder);
+#   tables    `fmlog tables` over the three one-view folders (one table: the same problems, seeds and field),
+#             with the 3-view column when eval-views ran;
 #   install   copy recordings/ckpt-paper/{fm,transformer} into the package's shipped checkpoints.
 # The evaluations are separate folders so that each can start as soon as what it needs exists (eval-linear
 # beside the trainings); each perceives every problem the same way (the same seeds) and plans every validation problem (all of them by default; MAX_PER_SPLIT = N takes the first N of
 # each split by sha256(problem_id)).
-#   pipelines/ship_cpu_on_paper.sh [stage: all|data|train|train-fm|train-tf|eval|eval-linear|eval-transformer|eval-fm|tables|install] [MAX_PER_SPLIT (0 = all)] [WORKERS]
+#   pipelines/ship_cpu_on_paper.sh [stage: all|data|train|train-fm|train-tf|eval|eval-linear|eval-transformer|eval-fm|eval-views|tables|install] [MAX_PER_SPLIT (0 = all)] [WORKERS]
 # Every step is resumable: run the same command again after an interruption.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -64,8 +67,14 @@ if want eval-fm; then
   "$FMLOG" eval "$DATA" --init fm-1,fm-2,fm-2-g1,fm-2-sel50 "${EVAL_FLAGS[@]}" --workers "${EVAL_WORKERS:-$WORKERS}" \
     --out "$EVAL/fm"
 fi
+VIEWS=recordings/eval/paper-3views
+if want eval-views; then
+  "$FMLOG" eval "$DATA" --init linear-batch,fm-2 --cameras 3 --splits seen,unseen --budgets 0,5,25,100 \
+    --max-per-split "${VIEWS_MAX:-200}" --checkpoints "$CKPT" --rrd none --no-progress --workers "${EVAL_WORKERS:-$WORKERS}" \
+    --out "$VIEWS"
+fi
 if want tables; then
-  "$FMLOG" tables "$EVAL"
+  if [[ -d $VIEWS ]]; then "$FMLOG" tables "$EVAL" --views "$VIEWS"; else "$FMLOG" tables "$EVAL"; fi
 fi
 if want install; then
   for kind in fm transformer; do
