@@ -12,8 +12,10 @@
 #   train-tf  the Transformer the same way (dropout 0.1, weight decay 0.05) into recordings/ckpt-paper/transformer;
 #   eval-linear       the evaluation of linear and linear-batch (needs nothing trained);
 #   eval-transformer  the evaluation of transformer and transformer-batch (needs train-tf);
-#   eval-fm           the evaluation of fm-1, fm-2, fm-2-g1 (the same network unguided: the paired test of
-#                     the guidance) and fm-2-sel50 (needs train-fm);
+#   eval-fm           the evaluation of fm-1 and fm-2 (needs train-fm);
+#   eval-fm-extra     fm-2-g1 (the same network unguided: the paired test of the shipped guidance) and
+#                     fm-2-sel50, on the first EXTRA_MAX (default 150) problems of each split by sha256(problem_id)
+#                     (a 2-core session's time did not allow them on every problem);
 #   eval-views        linear-batch and fm-2 with 3 fused views (`--cameras 3`) on the first 200 problems of
 #                     each split, into recordings/eval/paper-3views (outside the one-view folder);
 #   tables    `fmlog tables` over the three one-view folders (one table: the same problems, seeds and field),
@@ -22,7 +24,7 @@
 # The evaluations are separate folders so that each can start as soon as what it needs exists (eval-linear
 # beside the trainings); each perceives every problem the same way (the same seeds) and plans every validation problem (all of them by default; MAX_PER_SPLIT = N takes the first N of
 # each split by sha256(problem_id)).
-#   pipelines/ship_cpu_on_paper.sh [stage: all|data|train|train-fm|train-tf|eval|eval-linear|eval-transformer|eval-fm|eval-views|tables|install] [MAX_PER_SPLIT (0 = all)] [WORKERS]
+#   pipelines/ship_cpu_on_paper.sh [stage: all|data|train|train-fm|train-tf|eval|eval-linear|eval-transformer|eval-fm|eval-fm-extra|eval-views|tables|install] [MAX_PER_SPLIT (0 = all)] [WORKERS]
 # Every step is resumable: run the same command again after an interruption.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -64,8 +66,13 @@ if want eval-transformer; then
     --out "$EVAL/transformer"
 fi
 if want eval-fm; then
-  "$FMLOG" eval "$DATA" --init fm-1,fm-2,fm-2-g1,fm-2-sel50 "${EVAL_FLAGS[@]}" --workers "${EVAL_WORKERS:-$WORKERS}" \
-    --out "$EVAL/fm"
+  "$FMLOG" eval "$DATA" --init fm-1,fm-2 "${EVAL_FLAGS[@]}" --workers "${EVAL_WORKERS:-$WORKERS}" --out "$EVAL/fm"
+fi
+if want eval-fm-extra; then
+  EXTRA_FLAGS=("${EVAL_FLAGS[@]}")
+  EXTRA_FLAGS[5]=${EXTRA_MAX:-150}  # --max-per-split's value
+  "$FMLOG" eval "$DATA" --init fm-2-g1,fm-2-sel50 "${EXTRA_FLAGS[@]}" --workers "${EVAL_WORKERS:-$WORKERS}" \
+    --out "$EVAL/fm-extra"
 fi
 VIEWS=recordings/eval/paper-3views
 if want eval-views; then

@@ -55,8 +55,9 @@ def ratios(initializer, problems, seed: int = 0) -> np.ndarray:
 @pytest.mark.parametrize("name, closer", [("fm-1", 14), ("fm-2", 14), ("transformer-batch", 13)])
 def test_shipped_seeds_lie_closer_to_the_expert_than_linear(name, closer, problems):
     r = ratios(make_initializer(name), problems)
-    # measured with the shipped cpu checkpoints (median seed / linear): fm-1 0.53-0.90, mean 0.71; fm-2 mean 0.74;
-    # transformer 0.45-1.01 (env7-seed5005 at 1.006), mean 0.69
+    # measured with the shipped cpu checkpoints of issue 23 (median seed / linear, 14 of 14 closer for each):
+    # fm-1 0.44-0.87, mean 0.67; fm-2 (guidance 2) 0.48-0.90, mean 0.70 (fm-2-g1 mean 0.70);
+    # transformer-batch 0.41-0.83, mean 0.66
     assert int((r < 1.0).sum()) >= closer, dict(zip([p for p, _, _ in problems], r.round(3)))
     assert r.mean() < 0.85, r.round(3)
 
