@@ -7,7 +7,7 @@ problem's own cloud, with another noise draw, and with the cloud of a problem of
 Prints per family and overall: the seed change under the swap, under the noise redraw (FM), the
 seed's distance from linear, the ratios, and the embedding spreads (cloud vs start vs goal).
 
-    OMP_NUM_THREADS=1 python benchmarks/cloud_sensitivity.py [--per-family 20] [--checkpoints ROOT] [--json OUT]
+    OMP_NUM_THREADS=1 python benchmarks/cloud_sensitivity.py [--per-family 20] [--checkpoints ROOT] [--inits fm-2,fm-2-g1,transformer] [--json OUT]
 """
 
 from __future__ import annotations
@@ -44,6 +44,8 @@ def main(argv=None) -> int:
     ap.add_argument("--first-seed", type=int, default=90000)
     ap.add_argument("--checkpoints", default=None, help="root holding fm/ and transformer/ (default: the shipped ones)")
     ap.add_argument("--json", default=None, help="also write the figures to this JSON file")
+    ap.add_argument("--inits", default="fm-2,fm-2-g1,transformer",
+                    help="initializers to measure (fm-2 samples with the checkpoint's shipped guidance, fm-2-g1 without)")
     args = ap.parse_args(argv)
     import torch
 
@@ -53,7 +55,7 @@ def main(argv=None) -> int:
     torch.set_num_threads(1)
     cases = perceive_cases(args.per_family, args.first_seed)
     out = {}
-    for name in ("fm-2", "transformer"):
+    for name in args.inits.split(","):
         sens = measure(make_initializer(name, args.checkpoints), cases)
         out[name] = {"overall": sens.summary(), "per_family": {}}
         for env in range(1, 8):
@@ -76,8 +78,9 @@ def main(argv=None) -> int:
     for name, r in out.items():
         o = r["overall"]
         print(f"  {name}: cloud {o['spread_cloud']:.3f}, start {o['spread_start']:.3f}, goal {o['spread_goal']:.3f}")
-    ratio = out["fm-2"]["overall"]["swap_noise_ratio"]
-    print(f"\nFM swap/noise ratio {ratio:.2f} (ship gate: >= {SHIP_MIN_SWAP_NOISE_RATIO})")
+    if "fm-2" in out:
+        ratio = out["fm-2"]["overall"]["swap_noise_ratio"]
+        print(f"\nFM (fm-2, as shipped) swap/noise ratio {ratio:.2f} (ship gate: >= {SHIP_MIN_SWAP_NOISE_RATIO})")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(out, f, indent=1)
