@@ -80,6 +80,15 @@ def load_eval(paths_or_dir, quiet_salvage: bool = False) -> pl.DataFrame:
     return dedup(df)
 
 
+def common_problems(df: pl.DataFrame) -> pl.DataFrame:
+    """The rows of the problems that every initializer of `df` was evaluated on at every budget of `df`
+    (an evaluation split over folders, or stopped part-way, compares methods on one problem set)."""
+    need = df["init"].n_unique() * df["budget"].n_unique()
+    full = df.group_by("problem_id").agg(pl.struct("init", "budget").n_unique().alias("cells"))
+    keep = full.filter(pl.col("cells") == need)["problem_id"]
+    return df.filter(pl.col("problem_id").is_in(keep.implode()))
+
+
 def _where(paths) -> str:
     return str(paths) if isinstance(paths, (str, os.PathLike)) else ", ".join(map(str, paths))
 

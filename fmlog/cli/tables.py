@@ -17,6 +17,9 @@ def add_arguments(p) -> None:
     p.add_argument("eval_dir", metavar="EVAL_DIR", help="folder written by `fmlog eval --out EVAL_DIR` (or by `fmlog sessions --out`: the session table)")
     p.add_argument("--out", default=None, help="output folder (default: EVAL_DIR/tables)")
     p.add_argument("--budget", type=int, default=25, help="iterations at which to check the target ordering")
+    p.add_argument("--common", action="store_true",
+                   help="only the problems every initializer was evaluated on at every budget (an evaluation "
+                        "in several folders, or one stopped part-way; the tables say how many)")
     p.add_argument("--views", default=None, metavar="EVAL_DIR_K",
                    help="the same problems evaluated with `fmlog eval --cameras K`: adds the K-views column beside "
                         "the one view (paired, views.csv)")
@@ -45,6 +48,16 @@ def run(args) -> int:
         return 0
     df = load_eval(eval_dir)
     lines = provenance_markdown(eval_provenance(eval_dir))
+    if args.common:
+        from fmlog.analyze.load import common_problems
+
+        total = df["problem_id"].n_unique()
+        df = common_problems(df)
+        if df.height == 0:
+            raise RecordingError(f"{eval_dir}: no problem was evaluated by every initializer at every budget; "
+                                 "drop --common, or finish the evaluations (`fmlog eval` resumes)")
+        lines = lines + [f"- `--common`: the {df['problem_id'].n_unique()} of {total} problems that every "
+                         f"initializer ({', '.join(sorted(df['init'].unique().to_list()))}) was evaluated on"]
     report = write_report(build_report(df, source=str(eval_dir), ordering_budget=args.budget, provenance=lines), out)
     if not args.json:
         print(report.markdown)

@@ -12,6 +12,8 @@ from fmlog.analyze.load import EVAL_SCHEMA
 from fmlog.errors import RecordingError
 from fmlog.record import Recorder
 
+from conftest import BUDGETS, INITS, problems, row, write_rows  # this folder's conftest (imported at collection)
+
 
 @pytest.fixture(scope="module")
 def df(eval_dir):
@@ -207,3 +209,28 @@ def test_load_eval_errors(tmp_path):
         load_eval(tmp_path)
     with pytest.raises(RecordingError, match="no such recording"):
         load_eval(tmp_path / "missing")
+
+
+def test_common_keeps_the_problems_every_initializer_ran(tmp_path):
+    """An evaluation stopped part-way for one initializer (fm-2 ran 9 of the 16 problems, and one of those
+    only at budget 0): `fmlog tables --common` tables the 8 problems every initializer finished, and says so."""
+    from fmlog.analyze.load import common_problems, load_eval
+    from fmlog.cli import main
+
+    items = problems()
+    full = [i for i in INITS if i != "fm-2"]
+    with Recorder(tmp_path, name="eval-rest", rerun=False) as rec:
+        write_rows(rec, items, lambda it: [row(it, i, b) for i in full for b in BUDGETS])
+    with Recorder(tmp_path, name="eval-fm", rerun=False) as rec:
+        write_rows(rec, items[:9], lambda it: [row(it, "fm-2", b) for b in (BUDGETS if it["p"] != 8 else (0,))])
+    df = load_eval(tmp_path)
+    kept = common_problems(df)
+    want = {it["problem_id"] for it in items[:8]}
+    assert set(kept["problem_id"].to_list()) == want
+    assert kept.height == len(want) * len(INITS) * len(BUDGETS)
+    out = tmp_path / "tables"
+    assert main(["tables", str(tmp_path), "--common", "--out", str(out)]) == 0
+    md = (out / "tables.md").read_text()
+    assert "the 8 of 16 problems that every initializer" in md
+    assert main(["tables", str(tmp_path), "--out", str(tmp_path / "all")]) == 0
+    assert "problems that every initializer" not in (tmp_path / "all" / "tables.md").read_text()
