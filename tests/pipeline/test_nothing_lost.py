@@ -159,7 +159,7 @@ def _children(pid: int) -> list[tuple[int, str]]:
 
 
 def _wait_for_recording(parent: Path, name: str, size: int, proc) -> Path:
-    deadline = time.time() + 120
+    deadline = time.time() + 600  # a loaded 2-core machine takes minutes to import and perceive
     while time.time() < deadline and proc.poll() is None:
         for stage in parent.glob(f".{name}.partial-*"):
             part = stage / ".run.mcap.part"
