@@ -33,9 +33,9 @@ class SessionConfig:
     first_iterations / iterations: optimizer budget of the first plan / of every replan.
     duration_s: session length limit (None: the problem's motions.duration_s).
     blend_s: how long the previous command is blended into a new plan (2, 3 or 4 times that when a
-        shorter blend would break a limit). A plan lasts as long as the remainder of the current one
-        until it reaches the goal; from rest at least min_plan_s and the time a min-jerk move to the
-        goal needs at speed_fraction of the velocity limits.
+        shorter blend would break a limit). A plan reaches the goal when the current one does (before
+        the braking tail `motion.arrive` gave it); from rest it lasts at least min_plan_s and the time a
+        min-jerk move to the goal needs at speed_fraction of the velocity limits.
     goal_clearance_m: every tick's reconstruction frees the robot's volume at the goal this far beyond its
         spheres (at the current configuration: `reconstruct.robot_clearance_m`, which covers the robot
         points the self-filter leaves; the camera never sees the robot at the goal).

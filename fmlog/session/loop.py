@@ -10,9 +10,12 @@ A pipeline module (it wires the stages; none of them calls another). Per tick, a
    one; the replanning rate a machine sustains is then 1 / that span). The batch holds the remainder of the current command from there
    (shifted in time: waypoint 0 = the plan's start, held at its end), first, beside `num_seeds` new
    seeds of the initializer conditioned on this tick's cloud (retimed to the plan's length). A plan
-   lasts as long as the remainder does until it reaches the goal; from rest (the start, after a stop)
-   at least `min_plan_s` and the time a min-jerk move to the goal needs at `speed_fraction` of the
-   velocity limits;
+   reaches the goal when the current command's plan does (its *due* time; the braking tail that
+   `motion.arrive` appended for execution is not part of it, so replans that each end moving and get a
+   tail do not move the arrival back tick by tick); from rest (the start, after a stop) it lasts at
+   least `min_plan_s` and the time a min-jerk move to the goal needs at `speed_fraction` of the
+   velocity limits. Once fewer than MIN_PLAN_WAYPOINTS are left to the due time (the final approach,
+   or only the braking tail), the command is kept, not replanned;
 3. the optimizer runs on the perceived field (`first_iterations` at t = 0, `iterations` after); its
    chosen plan is blended into the current command (`fmlog.session.motion.blend`: position, velocity
    and acceleration continuous);
@@ -74,7 +77,7 @@ def make_session_initializers(config: SessionConfig) -> tuple[object | None, obj
     return init, init
 
 
-MIN_PLAN_WAYPOINTS = 20  # a remainder that reaches the goal in fewer waypoints is the final approach: kept, not replanned
+MIN_PLAN_WAYPOINTS = 20  # a remainder whose plan reaches the goal in fewer waypoints is the final approach: kept, not replanned
 
 
 def arrival_waypoints(R: np.ndarray, goal: np.ndarray, tol: float) -> int:
@@ -85,15 +88,32 @@ def arrival_waypoints(R: np.ndarray, goal: np.ndarray, tol: float) -> int:
     return int(moving[-1]) + 2 if moving.size else 1
 
 
-def plan_waypoints(R: np.ndarray, goal: np.ndarray, config: SessionConfig, first: bool = False) -> int:
+def due_waypoints(R: np.ndarray, goal: np.ndarray, tol: float, due: int | None) -> int:
+    """Waypoints of R until its plan reaches the goal, the braking tail `motion.arrive` appended left out.
+
+    R (N, 6): the remainder from the plan's start; due: waypoints from R[0] to the goal waypoint of the
+    plan R comes from (tail-free; None: not known, e.g. R is a stop trajectory or the start held).
+    0 when R does not end at the goal; else min(arrival_waypoints(R), due), at least 1 (only the tail is
+    left: the final approach)."""
+    n_arrive = arrival_waypoints(R, goal, tol)
+    if not n_arrive or due is None:
+        return n_arrive
+    return max(1, min(n_arrive, int(due)))
+
+
+def plan_waypoints(R: np.ndarray, goal: np.ndarray, config: SessionConfig, first: bool = False,
+                   due: int | None = None) -> int:
     """The plan's length in waypoints (module docstring, step 2); R: the remainder from the plan's start.
 
-    A remainder that reaches the goal keeps its arrival time (a plan that cannot make it in that time
-    fails the limits, and the robot keeps or stops). A plan from a remainder that does not reach the
-    goal (from rest: at the start, after a stop) lasts at least min_plan_s and what a min-jerk move to
-    the goal at speed_fraction of the velocity limits needs; the first one at least the project's
+    A remainder that reaches the goal keeps its plan's arrival time, `due_waypoints(R, goal, tol, due)`
+    (a plan that cannot make it in that time fails the limits, and the robot keeps or stops). Not the
+    time R itself comes to rest: that includes the braking tail `motion.arrive` gave a plan that ended
+    moving, and each replan that ended moving again would add another (static seed 1: 4 waypoints a
+    replan, one 5 Hz tick, so the goal never came nearer). A plan from a remainder that does not reach
+    the goal (from rest: at the start, after a stop) lasts at least min_plan_s and what a min-jerk move
+    to the goal at speed_fraction of the velocity limits needs; the first one at least the project's
     NUM_WAYPOINTS (6.35 s)."""
-    n_arrive = arrival_waypoints(R, goal, config.goal_tol_rad)
+    n_arrive = due_waypoints(R, goal, config.goal_tol_rad, due)
     if n_arrive:
         return int(min(max(n_arrive, MIN_PLAN_WAYPOINTS), MAX_PLAN_WAYPOINTS))
     v = load_ur5e().velocity_limit
@@ -113,9 +133,21 @@ def perceived_free(perception, command_rad: np.ndarray, goal: np.ndarray, config
     return bool(feas["collision_free"][0]) and bool(feas["self_collision_free"][0])
 
 
-def _seeds(R: np.ndarray, goal, perception, init, n_new: int, T: int, generator) -> tuple[np.ndarray, float, int]:
-    """The batch (S, T, 6): the remainder first, then n_new seeds of `init` retimed to T; (batch, seed s, new)."""
-    batch = [mo.remainder(R, T)[None]]
+def warm_start(R: np.ndarray, goal: np.ndarray, tol: float, T: int) -> np.ndarray:
+    """The remainder as the batch's first seed (T, 6): R's path retimed to reach the goal at waypoint T - 1
+    when R comes to rest there later (its braking tail folded into the plan's time), else R cut or held
+    at its end to T waypoints."""
+    n_arrive = arrival_waypoints(R, goal, tol)
+    if T < n_arrive:
+        return mo.retime(R[:n_arrive], T)
+    return mo.remainder(R, T)
+
+
+def _seeds(R: np.ndarray, goal, perception, init, n_new: int, T: int, generator,
+           tol: float) -> tuple[np.ndarray, float, int]:
+    """The batch (S, T, 6): the remainder first (`warm_start`), then n_new seeds of `init` retimed to T;
+    (batch, seed s, new)."""
+    batch = [warm_start(R, goal, tol, T)[None]]
     seed_s, new = 0.0, 0
     if init is not None and n_new > 0:
         sr = init.sample(SeedCondition(R[0], goal, perception.points), n_new, generator)
@@ -126,11 +158,14 @@ def _seeds(R: np.ndarray, goal, perception, init, n_new: int, T: int, generator)
     return np.concatenate(batch), seed_s, new
 
 
-def _replan(R, history, goal, perception, init, n_new, iterations, config, k, seeds):
-    """Seeds + optimize + blend for one tick -> (batch, plan, command, plan feasible, command ok, seed s, opt s)."""
-    T = plan_waypoints(R, goal, config, first=k == 0)
+def _replan(R, history, goal, perception, init, n_new, iterations, config, k, seeds, due=None):
+    """Seeds + optimize + blend for one tick -> (batch, plan, command, plan feasible, command ok, seed s, opt s).
+
+    due: R's plan's tail-free arrival in waypoints from R[0] (`plan_waypoints`). The plan has
+    batch.shape[1] waypoints up to the goal; `motion.arrive` may append a braking tail after them."""
+    T = plan_waypoints(R, goal, config, first=k == 0, due=due)
     batch, seed_s, new = _seeds(R, goal, perception, init, n_new, T,
-                                torch.Generator().manual_seed(tick_seed(seeds.seed, k)))
+                                torch.Generator().manual_seed(tick_seed(seeds.seed, k)), config.goal_tol_rad)
     opt_cfg = dataclasses.replace(config.optimize, iterations=iterations, record_stride=max(1, iterations),
                                   snapshot_iterations=(), device=config.device)
     res = optimize(torch.as_tensor(batch, dtype=torch.float32), torch.as_tensor(R[0], dtype=torch.float32),
@@ -173,11 +208,15 @@ def _keep_or_stop(history, R, goal, perception, config) -> tuple[str, np.ndarray
 
 
 class _State:
-    """The loop's mutable state: the executed waypoints (from t = 0, DT apart) and the current command."""
+    """The loop's mutable state: the executed waypoints (from t = 0, DT apart), the current command and
+    due_i, the executed-waypoint index at which the command's plan reaches the goal before the braking
+    tail `motion.arrive` appended (None: no plan of the command does; set by a replan, kept by keep and
+    hold, cleared by a stop)."""
 
     def __init__(self, start: np.ndarray):
         self.executed = [np.asarray(start, dtype=np.float64)]
         self.command = np.asarray(start, dtype=np.float64)[None]
+        self.due_i: int | None = None
         self.perception = None
         self.ticks: list[Tick] = []
         self.verdicts: list = []
@@ -275,14 +314,15 @@ def _tick(problem, motions, config, rec, st: _State, init, first_init, goal, cam
     seed_s = opt_s = 0.0
     n_new = config.num_seeds if k > 0 else max(config.num_seeds, 1)
     t_d0 = time.perf_counter()
-    final = 0 < arrival_waypoints(R, goal, config.goal_tol_rad) < MIN_PLAN_WAYPOINTS
+    due = None if st.due_i is None else st.due_i - (st.i + h) + 1  # R's plan's waypoints to the goal, tail-free
+    final = 0 < due_waypoints(R, goal, config.goal_tol_rad, due) < MIN_PLAN_WAYPOINTS
     if final:
         reason = "final approach: the command is kept"
     if perception is not None and not final:
         use = init if k > 0 else first_init
         batch, plan, command, feasible, ok, seed_s, opt_s, n_new = _replan(
             R, history, goal, perception, use, n_new, config.iterations if k > 0 else config.first_iterations,
-            config, k, seeds)
+            config, k, seeds, due)
         reason = "" if ok else ("the optimizer found no feasible plan" if not feasible else
                                 "the blended plan is not free or not within the limits")
     decide_s = time.perf_counter() - t_d0 - seed_s - opt_s
@@ -302,6 +342,10 @@ def _tick(problem, motions, config, rec, st: _State, init, first_init, goal, cam
         event = "replan"
     else:
         event, command = _keep_or_stop(history, R, goal, perception or st.perception, config)
+    if event == "replan":
+        st.due_i = st.i + start_idx + batch.shape[1] - 1
+    elif event == "stop":
+        st.due_i = None
     full = np.vstack([cmd_ext[:start_idx], command])
     left = int(round(motions_duration(config, motions) / DT)) - st.i  # waypoints until the session's end
     n_exec = max(1, min(max(start_idx, steps), left))

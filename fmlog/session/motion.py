@@ -106,7 +106,8 @@ def arrive(plan_rad: np.ndarray, dt_s: float, margin: float = 0.0) -> tuple[np.n
     can be a large fraction of the limit). The arrival follows the plan at its own pace up to path time
     D - T/2 (D: the plan's duration) and then brakes along it over T exactly as `stop_trajectory`
     does, which covers the last T/2 of the path: it reaches the plan's last waypoint at rest, T/2 later
-    than the plan. T is the shortest of STOP_DURATIONS_S within (1 - margin) of the limits."""
+    than the plan. T is the shortest of STOP_DURATIONS_S within (1 - margin) of the limits. The loop
+    plans the next replan for the plan's own arrival, not this later one (`loop.plan_waypoints`)."""
     plan = np.asarray(plan_rad, dtype=np.float64)
     if within_limits(plan[-5:-1], plan[-2:], dt_s, margin):  # it already comes to rest within the limits
         return plan, True
