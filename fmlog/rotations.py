@@ -1,7 +1,8 @@
 """Rotations of fmlog, the one home of its quaternion helpers. Quaternions are wxyz, unit length.
 
 numpy (scipy's Rotation for matrix -> quaternion), so the scene files, the collision fields and the
-recorder's drawings all use the same conversions (a problem file's obstacle and its drawing in the viewers can never disagree).
+recorder's drawings all use the same conversions (a problem file's obstacle and its drawing in the viewers
+can never disagree).
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@
 #   eval-transformer  the evaluation of transformer and transformer-batch (needs train-tf);
 #   eval-fm           the evaluation of fm-1 and fm-2 (needs train-fm);
 #   eval-fm-extra     fm-2-g1 (the same network unguided: the paired test of the shipped guidance) and
-#                     fm-2-sel50, on the first EXTRA_MAX (default 150) problems of each split by sha256(problem_id)
+#                     fm-2-sel50, on the first EXTRA_MAX (default 50, as run) problems of each split by sha256(problem_id)
 #                     (a 2-core session's time did not allow them on every problem);
 #   eval-views        linear-batch and fm-2 with 3 fused views (`--cameras 3`) on the first 200 problems of
 #                     each split, into recordings/eval/paper-3views (outside the one-view folder);
@@ -55,23 +55,20 @@ if want train-tf; then
 fi
 [[ -n ${FM:-} ]] && wait "$FM"
 [[ -n ${TF:-} ]] && wait "$TF"
-EVAL_FLAGS=(--splits seen,unseen --budgets 0,5,25,100 --max-per-split "$MAX" --checkpoints "$CKPT" --rrd failures
-            --no-progress)
+EVAL_FLAGS=(--splits seen,unseen --budgets 0,5,25,100 --checkpoints "$CKPT" --rrd failures --no-progress)
 if want eval-linear; then
-  "$FMLOG" eval "$DATA" --init linear,linear-batch "${EVAL_FLAGS[@]}" --workers "${EVAL_WORKERS:-$WORKERS}" \
+  "$FMLOG" eval "$DATA" --init linear,linear-batch "${EVAL_FLAGS[@]}" --max-per-split "$MAX" --workers "${EVAL_WORKERS:-$WORKERS}" \
     --out "$EVAL/linear"
 fi
 if want eval-transformer; then
-  "$FMLOG" eval "$DATA" --init transformer,transformer-batch "${EVAL_FLAGS[@]}" --workers "${EVAL_WORKERS:-$WORKERS}" \
+  "$FMLOG" eval "$DATA" --init transformer,transformer-batch "${EVAL_FLAGS[@]}" --max-per-split "$MAX" --workers "${EVAL_WORKERS:-$WORKERS}" \
     --out "$EVAL/transformer"
 fi
 if want eval-fm; then
-  "$FMLOG" eval "$DATA" --init fm-1,fm-2 "${EVAL_FLAGS[@]}" --workers "${EVAL_WORKERS:-$WORKERS}" --out "$EVAL/fm"
+  "$FMLOG" eval "$DATA" --init fm-1,fm-2 "${EVAL_FLAGS[@]}" --max-per-split "$MAX" --workers "${EVAL_WORKERS:-$WORKERS}" --out "$EVAL/fm"
 fi
 if want eval-fm-extra; then
-  EXTRA_FLAGS=("${EVAL_FLAGS[@]}")
-  EXTRA_FLAGS[5]=${EXTRA_MAX:-150}  # --max-per-split's value
-  "$FMLOG" eval "$DATA" --init fm-2-g1,fm-2-sel50 "${EXTRA_FLAGS[@]}" --workers "${EVAL_WORKERS:-$WORKERS}" \
+  "$FMLOG" eval "$DATA" --init fm-2-g1,fm-2-sel50 "${EVAL_FLAGS[@]}" --max-per-split "${EXTRA_MAX:-50}" --workers "${EVAL_WORKERS:-$WORKERS}" \
     --out "$EVAL/fm-extra"
 fi
 VIEWS=recordings/eval/paper-3views

@@ -127,6 +127,14 @@ class Recorder:
             self._mcap.encode_write(topic, schema_name, encode, args, self._now() if t_ns is None else t_ns,
                                     self.problem_id)
 
+    def _write_series(self, topic: str, schema_name: str, encode, args: tuple, t_ns: list[int]) -> None:
+        """MCAP messages at log times t_ns: the byte strings encode(*args) returns, built in one call where
+        the stream runs (`McapSink.encode_write_series`)."""
+        if self._closed:
+            raise RecordingError(f"recorder of run {self.run} is closed; {topic} was not written")
+        if self._mcap is not None:
+            self._mcap.encode_write_series(topic, schema_name, encode, args, t_ns, self.problem_id)
+
     def _bundle(self, topic: str, attrs: dict | None, arrays: dict) -> None:
         if self._mcap is not None:
             self._write(topic, own.ARRAY_BUNDLE, own.encode_bundle, self.run, self.problem_id, attrs, arrays)
@@ -343,11 +351,8 @@ class Recorder:
                         (1.0, 0.55, 0.0, 1.0), {"best_seed": -1 if best_seed is None else int(best_seed)}, t_ns=t0)
             names, frames = urdf_frame_names(), urdf_link_frames(q)  # (T, 8, 4, 4)
             times = [t0 + k * step_ns for k in range(len(frames))]
-            if self._closed:
-                raise RecordingError(f"recorder of run {self.run} is closed; {tp.ROBOT_FRAMES} was not written")
-            self._mcap.encode_write_series(tp.ROBOT_FRAMES, "foxglove.FrameTransforms", fx.serialized_series,
-                                           (fx.frame_transforms_series, frames[:, 1:], fx.BASE_FRAME, names[1:], times),
-                                           times, self.problem_id)
+            self._write_series(tp.ROBOT_FRAMES, "foxglove.FrameTransforms", fx.serialized_series,
+                               (fx.frame_transforms_series, frames[:, 1:], fx.BASE_FRAME, names[1:], times), times)
             for topic, qs in candidates:
                 ee = load_ur5e().tool_positions(qs)  # (S, T, 3)
                 result = topic == tp.OPTIMIZE_LINES
