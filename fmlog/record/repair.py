@@ -1,8 +1,8 @@
 """Checking and repairing recordings: `fmlog recordings verify | salvage` (both formats).
 
 `verify` reads every byte it judges: for MCAP every chunk is decompressed and CRC-checked and every
-message parsed (`fmlog.record.mcap_check`); for .rrd every chunk is decoded by Rerun's own reader
-(`fmlog.record.rrd_check`). Each file gets a state — complete, truncated (cut short: everything
+message parsed (`fmlog.record.mcap_check`); an .rrd is judged by Rerun's own verify, reader and
+filter (`fmlog.record.rrd_check`). Each file gets a state — complete, truncated (cut short: everything
 before the cut is readable), corrupt (damaged inside, or not a recording), unfinished (a `.part`
 file: a run still writing or killed) — with the exact count of readable messages (MCAP) or chunks
 (.rrd) and of lost ones where that can be known. `salvage` writes every intact message (chunk),
@@ -19,7 +19,6 @@ from pathlib import Path
 
 from fmlog.errors import RecordingError
 from fmlog.record import files
-from fmlog.record.rrd_check import rerun_cli  # noqa: F401 - re-exported for callers of the old name
 
 # Exit codes of `fmlog recordings verify` / `salvage` (2 is bad input, as for every command).
 EXIT_OK = 0  # verify: every file complete; salvage: a copy was written (or nothing needed one)
@@ -66,22 +65,10 @@ def _scan_mcap(path: Path) -> FileState:
                      problems=list(scan.problems))
 
 
-def _frames_only(path: Path, problem: str) -> FileState:
-    """A corrupt .rrd whose digest already says so: its intact-looking chunk frames counted, none decoded."""
-    from fmlog.record import rrd_check
-
-    scan = rrd_check.RrdScan(str(path))
-    rrd_check.walk_frames(path.read_bytes(), scan)
-    chunks = sum(1 for f in scan.frames if f[1] == rrd_check.KIND_CHUNK)
-    return FileState(str(path), "rrd", "corrupt", chunks, None, scan.lost_bytes, "chunks",
-                     [problem, f"{chunks} chunk frames look whole, none decoded here: `fmlog recordings salvage` "
-                               f"keeps those Rerun's reader accepts (their bytes may still be the damaged ones)"])
-
-
 def _scan_rrd(path: Path) -> FileState:
     from fmlog.record import rrd_check
 
-    st, _ = rrd_check.scan(path)
+    st = rrd_check.scan(path)
     return FileState(str(path), "rrd", st.state, st.chunks, st.lost, st.lost_bytes, "chunks", list(st.problems))
 
 
@@ -96,12 +83,13 @@ def scan_file(path) -> FileState:
         from fmlog.record.rrd_check import digest_check
 
         digest = digest_check(path)
-        if digest is not None and digest[0] == "corrupt":  # damaged after it was written: not decoded in
-            return _frames_only(path, digest[1])  # this process (Rerun's reader can abort on flipped bytes)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         st = _scan_rrd(path) if parts[1] == ".rrd" else _scan_mcap(path)
-    if digest is not None:  # shorter than recorded: the cut, with the recorded size
+    if digest is not None and digest[0] == "corrupt":  # damaged after it was written, whatever Rerun accepts
+        st.state, st.lost = ("unfinished" if st.state == "unfinished" else "corrupt"), None
+        st.problems.insert(0, digest[1])
+    elif digest is not None:  # shorter than recorded: the cut, with the recorded size
         st.problems.append(digest[1])
     if parts[2] == "salvaged":
         st.role = ("stale salvaged copy: its source was rewritten after it; readers ignore it, delete it"

@@ -1,18 +1,28 @@
-"""Checking and repairing Rerun `.rrd` files through Rerun's own reader.
+"""Checking and repairing Rerun `.rrd` files through Rerun itself; fmlog parses no byte of the format.
 
-An .rrd is a 12-byte file header (`RRF2`, version, options) followed by frames `(kind u64, length
-u64, payload)`: store infos (kind 1), Arrow chunks (kind 2), blueprint activations (kind 3), then an
-end frame (kind 0) whose payload is the manifest, and a 32-byte footer ending in `RRF2FOOT`.
-`scan` walks the frames (to know where a file was cut and how many chunks it held) and decodes
-every chunk of every store with `rerun.chunk.RrdReader`: one by one when the whole file does not
-decode, so every readable chunk is counted. `salvage` keeps every chunk that decodes and has
-`rerun rrd merge` write them as a complete file (with footer and manifest).
+Three of Rerun's own tools decide:
+- `rerun rrd verify --check-footers true` (a subprocess) decodes and interprets every message and
+  checks the footer. A decoder that crashes or aborts on damaged bytes ends that process, not fmlog's.
+- `rerun.chunk.RrdReader` (in this process, and only on bytes that Rerun's verify accepted, or that
+  Rerun's filter wrote and its verify then accepted) counts the chunks of every store. Its warning
+  "no footer/manifest" is what says that a file ends short of its footer: Rerun 0.41's verify accepts
+  a file cut anywhere inside its 32-byte footer.
+- `rerun rrd filter --continue-on-error` (a subprocess) copies every chunk Rerun decodes, before and
+  after damage, into a complete file, without changing how the data is chunked. Salvage writes that
+  copy, and the scan of a damaged file counts the chunks in it.
+
+The verdict comes from what Rerun complains of. A complete file is one verify accepts, which the
+reader then reads to its footer, and which holds at least one chunk. A file is *truncated* when every
+complaint is a cut: a missing footer or manifest, or a frame that runs past the end of the file.
+Any other complaint makes it *corrupt*: a message that does not decode, a damaged footer, no .rrd at
+all. Lost chunks are Rerun's own count of the messages it skipped when it read on to the end, and
+unknown (None) when its decoder stopped at the damage or the file was cut.
 """
 
 from __future__ import annotations
 
+import re
 import shutil
-import struct
 import subprocess
 import sys
 import tempfile
@@ -22,23 +32,22 @@ from pathlib import Path
 
 from fmlog.errors import RecordingError
 
-FILE_HEADER_LEN = 12
-FRAME_HEADER_LEN = 16
-KIND_END, KIND_STORE_INFO, KIND_CHUNK, KIND_ACTIVATION = 0, 1, 2, 3
-FOOTER_LEN = 32
-FOOTER_MAGIC = b"RRF2FOOT"
+# Rerun's words for a file that was cut short (every other complaint is damage).
+CUT_SIGNS = ("Missing RRD footer", "no RRD manifests", "exceeds file size", "no footer/manifest")
+SKIPPED_SIGN = "-- skipping"  # filter --continue-on-error: one message it could not decode, read past
+RERUN_TIMEOUT_S = 600
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+_LOG_PREFIX = re.compile(r"^\S+Z\s+ERROR\s+\S+:\s*")  # "2026-...Z ERROR re_log_encoding::...: "
 
 
 @dataclass
 class RrdScan:
     path: str
     state: str = "complete"
-    chunks: int = 0  # readable Arrow chunks, every store (recording + blueprints)
-    lost: int | None = 0  # exact lost chunks; None when the file is cut (its length is unknown)
-    lost_bytes: int = 0
-    problems: list[str] = field(default_factory=list)
-    frames: list = field(default_factory=list)  # (offset, kind, length) of each complete frame
-    ended: bool = False
+    chunks: int = 0  # readable Arrow chunks, every store (recording + blueprints), by Rerun's reader
+    lost: int | None = 0  # chunks Rerun skipped; None when that cannot be known (cut, or the decoder stopped)
+    lost_bytes: int = 0  # not known without parsing the format: always 0 here
+    problems: list[str] = field(default_factory=list)  # Rerun's complaints, first words of each
 
 
 def rerun_cli() -> str | None:
@@ -47,70 +56,129 @@ def rerun_cli() -> str | None:
     return str(cand) if cand.exists() else shutil.which("rerun")
 
 
-def _frame_at(data: bytes, pos: int) -> tuple[int, int] | None:
-    """(kind, length) of a credible frame header at `pos`: an end frame must be followed by exactly the footer."""
-    if pos + FRAME_HEADER_LEN > len(data):
-        return None
-    kind, length = struct.unpack_from("<QQ", data, pos)
-    end = pos + FRAME_HEADER_LEN + length
-    if kind > KIND_ACTIVATION or end > len(data) or (kind == KIND_END and end + FOOTER_LEN != len(data)):
-        return None
-    return kind, length
+def _run_rerun(*args: str) -> tuple[int, str]:
+    """(exit code, stdout + stderr without colour codes) of `rerun rrd ARGS`."""
+    cli = rerun_cli()
+    if cli is None:
+        raise RecordingError("no `rerun` executable in this environment to check .rrd files; install rerun-sdk "
+                             "(`make setup`)")
+    try:
+        done = subprocess.run([cli, "rrd", *args], capture_output=True, text=True, errors="replace",
+                              timeout=RERUN_TIMEOUT_S)
+    except subprocess.TimeoutExpired:
+        return -1, f"Error: `rerun rrd {args[0]}` ran past {RERUN_TIMEOUT_S} s"
+    return done.returncode, _ANSI.sub("", done.stdout + done.stderr)
 
 
-def _resync(data: bytes, pos: int) -> int | None:
-    """The next byte after `pos` where a chain of two credible frames (or one reaching the end) starts."""
-    cands = []
-    for kind in (KIND_STORE_INFO, KIND_CHUNK, KIND_ACTIVATION):
-        pattern, q = struct.pack("<Q", kind), pos
-        while (q := data.find(pattern, q + 1)) >= 0:
-            f = _frame_at(data, q)
-            if f is not None and f[1] > 0:
-                nxt = q + FRAME_HEADER_LEN + f[1]
-                if nxt == len(data) or _frame_at(data, nxt) is not None:
-                    cands.append(q)
-                    break
-    return min(cands) if cands else None
+def complaints(output: str) -> list[str]:
+    """Rerun's complaints in a command's output: its ERROR log lines, its "Error: ..." lines and
+    verify's per-file verdicts (`"x.rrd": why`); the summary "Verification failed" line left out."""
+    out = []
+    for line in output.splitlines():
+        line = line.strip()
+        if " ERROR " in line[:40]:
+            out.append(_LOG_PREFIX.sub("", line))
+        elif line.startswith('"') and '": ' in line:
+            out.append(line.split('": ', 1)[1])
+        elif line.startswith("Error:") and "Verification failed with" not in line:
+            out.append(line[len("Error:"):].strip())
+    return out
 
 
-def walk_frames(data: bytes, scan: RrdScan) -> int:
-    """The frame walk of `scan` (no chunk decoded): fills scan.frames / problems; returns where it stopped."""
-    return _frames(data, scan)
+def verify_output(path) -> tuple[bool, list[str]]:
+    """(Rerun's verify accepted the file, its complaints). "0 files verified" (Rerun found no
+    recording to check, as for an empty file) is not an acceptance."""
+    code, text = _run_rerun("verify", "--check-footers", "true", str(path))
+    found = complaints(text)
+    if code == 0 and not found and "1 file verified" not in text:
+        found.append("Rerun's verify found no recording in it")
+    if code != 0 and not found:
+        found.append(f"`rerun rrd verify` exited with {code}: {text.strip().splitlines()[-1][:160] if text.strip() else ''}")
+    return code == 0 and not found, found
 
 
-def _frames(data: bytes, scan: RrdScan) -> int:
-    """Walk the frames, skipping a damaged one; returns the byte where the readable framing stops."""
-    pos = FILE_HEADER_LEN
-    while pos + FRAME_HEADER_LEN <= len(data):
-        f = _frame_at(data, pos)
-        if f is None:
-            kind, length = struct.unpack_from("<QQ", data, pos)
-            end = pos + FRAME_HEADER_LEN + length
-            if kind == KIND_END and end <= len(data) < end + FOOTER_LEN:  # whole end frame, footer cut short
-                scan.problems.append(f"the file is cut at byte {len(data)} inside its footer (the end frame at byte "
-                                     f"{pos} is whole)")
-                scan.lost_bytes = len(data) - pos
-                return pos
-            nxt = _resync(data, pos)
-            if nxt is None:
-                if kind <= KIND_ACTIVATION and pos + FRAME_HEADER_LEN + length > len(data):
-                    scan.problems.append(f"the file is cut at byte {len(data)} inside a frame starting at byte {pos}")
-                else:
-                    scan.problems.append(f"frame header at byte {pos} is damaged; nothing readable after it")
-                scan.lost_bytes = len(data) - pos
-                return pos
-            scan.problems.append(f"frame header at byte {pos} is damaged; resumed at byte {nxt}")
-            pos = nxt
-            continue
-        scan.frames.append((pos, *f))
-        pos += FRAME_HEADER_LEN + f[1]
-        if f[0] == KIND_END:
-            scan.ended = True
-            return pos
-    if pos < len(data):
-        scan.problems.append(f"the file is cut at byte {len(data)} inside a frame header at byte {pos}")
-        scan.lost_bytes = len(data) - pos
-    return pos
+def read_chunks(path) -> tuple[int, bool]:
+    """(chunks of every store, whether the file ends in its footer) by `rerun.chunk.RrdReader`.
+    Call it only on bytes Rerun's verify accepted (its decoder may abort the process on others)."""
+    from rerun.chunk import RrdReader
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        reader = RrdReader(path)
+        n = sum(sum(1 for _ in reader.stream(store=s)) for s in reader.recordings() + reader.blueprints())
+    return n, not any("no footer/manifest" in str(w.message) for w in caught)
+
+
+def _kept_copy(path, out: Path) -> tuple[int, list[str]]:
+    """Rerun's filter writes every chunk it decodes to `out`: (chunks in `out`, the filter's complaints)."""
+    _, text = _run_rerun("filter", "--continue-on-error", "-o", str(out), str(path))
+    found = complaints(text)
+    if not out.exists() or out.stat().st_size == 0:
+        return 0, found
+    ok, why = verify_output(out)
+    if not ok:  # Rerun wrote what it could decode; if its own verify rejects that, nothing is kept
+        return 0, found + [f"Rerun's copy of the readable chunks did not verify: {why[0]}"]
+    return read_chunks(out)[0], found
+
+
+def _verdict(st: RrdScan, found: list[str], skipped: int) -> None:
+    """Fill state / lost from Rerun's complaints about the file."""
+    cut = all(any(sign in c for sign in CUT_SIGNS) for c in found)
+    st.state = "truncated" if cut else "corrupt"
+    damage = [c for c in found if not any(sign in c for sign in CUT_SIGNS)]
+    stopped = any(SKIPPED_SIGN not in c for c in damage)  # the decoder stopped at the damage
+    st.lost = skipped if (damage and not stopped and skipped) else None
+    st.problems = [f"Rerun: {c[:200]}" for c in (damage or found)]
+    if cut:
+        st.problems[0] = f"cut short (Rerun: {found[0][:160]})"
+
+
+def scan_to(path, kept: Path | None = None) -> RrdScan:
+    """The state of one .rrd by Rerun's verify, reader and filter; with `kept`, Rerun's copy of its
+    readable chunks is written there when the file is not complete (what salvage keeps)."""
+    path = Path(path)
+    st = RrdScan(str(path))
+    accepted, found = verify_output(path)
+    if accepted:
+        try:
+            st.chunks, footer = read_chunks(path)
+        except RuntimeError as err:  # e.g. the footer's CRC, which the reader checks and verify does not
+            found.append(f"Rerun's reader: {str(err).splitlines()[0]}")
+        else:
+            if footer and st.chunks > 0:
+                return _unfinished(st, path)
+            found.append("no footer/manifest: Rerun's reader reads it as cut short" if not footer
+                         else "it holds no chunk")
+    with tempfile.TemporaryDirectory(prefix="fmlog-rrd-") as tmp:
+        out = kept if kept is not None else Path(tmp) / "kept.rrd"
+        st.chunks, filtered = _kept_copy(path, out)
+    skipped = sum(SKIPPED_SIGN in c for c in filtered)
+    _verdict(st, found + [c for c in filtered if c not in found], skipped)
+    return _unfinished(st, path)
+
+
+def _unfinished(st: RrdScan, path: Path) -> RrdScan:
+    if path.name.endswith(".part"):
+        st.state = "unfinished"
+    return st
+
+
+def scan(path) -> RrdScan:
+    """The state of one .rrd (nothing written)."""
+    return scan_to(path)
+
+
+def salvage(path, out: Path) -> RrdScan:
+    """Write every chunk of `path` that Rerun decodes to `out`, as a complete .rrd (`rerun rrd filter
+    --continue-on-error`, which keeps the chunking); returns the source's scan (its `chunks` are the kept)."""
+    out = Path(out)
+    out.unlink(missing_ok=True)
+    st = scan_to(path, kept=out)
+    if st.chunks == 0:
+        out.unlink(missing_ok=True)
+    elif not out.exists():  # Rerun read it whole, to its footer (complete, or a finished .part): the copy is the file
+        shutil.copyfile(path, out)
+    return st
 
 
 def rrd_digest(path) -> dict[str, str]:
@@ -153,93 +221,3 @@ def digest_check(path) -> tuple[str, str] | None:
         return "corrupt", (f"its bytes differ from the sha256 {mcap.name} recorded when it was closed "
                            f"({recorded:,} bytes then, {size:,} now): damaged after it was written")
     return None
-
-
-def count_chunks(path) -> int:
-    """Every chunk of every store of an .rrd, decoded by Rerun; raises whatever Rerun raises."""
-    from rerun.chunk import RrdReader
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # "legacy format" for files without a footer
-        reader = RrdReader(path)
-        return sum(sum(1 for _ in reader.stream(store=s)) for s in reader.recordings() + reader.blueprints())
-
-
-def _decodable_frames(data: bytes, frames: list, tmp: Path) -> list:
-    """The chunk frames that Rerun decodes one at a time (each with every store-info frame)."""
-    infos = b"".join(data[o: o + FRAME_HEADER_LEN + n] for o, k, n in frames if k == KIND_STORE_INFO)
-    good = []
-    for o, k, n in frames:
-        if k != KIND_CHUNK:
-            continue
-        one = tmp / "one.rrd"
-        one.write_bytes(data[:FILE_HEADER_LEN] + infos + data[o: o + FRAME_HEADER_LEN + n])
-        try:
-            if count_chunks(one) == 1:
-                good.append((o, k, n))
-        except Exception:  # noqa: BLE001 - a chunk Rerun cannot decode is a lost chunk
-            pass
-    return good
-
-
-def scan(path) -> tuple[RrdScan, list]:
-    """(state of one .rrd, the frames worth keeping); every chunk decoded by Rerun's reader."""
-    path = Path(path)
-    st = RrdScan(str(path))
-    data = path.read_bytes()
-    if len(data) < FILE_HEADER_LEN or data[:4] != b"RRF2":
-        st.state, st.lost = "corrupt", None
-        st.problems.append("not an .rrd file (no RRF2 header)")
-        return st, []
-    stop = _frames(data, st)
-    chunks = [f for f in st.frames if f[1] == KIND_CHUNK]
-    keep = [f for f in st.frames if f[1] != KIND_END]
-    footer_ok = st.ended and len(data) - stop == FOOTER_LEN and data[-12:-4] == FOOTER_MAGIC
-    if st.ended and not footer_ok:
-        st.problems.append("the footer after the end frame is damaged")
-    with tempfile.TemporaryDirectory(prefix="fmlog-rrd-") as tmp:
-        source = path if footer_ok else Path(tmp) / "prefix.rrd"
-        if not footer_ok:
-            source.write_bytes(data[:FILE_HEADER_LEN] + b"".join(data[o: o + 16 + n] for o, _, n in keep))
-        try:
-            st.chunks = count_chunks(source)
-            whole = st.chunks == len(chunks)
-        except Exception as err:  # noqa: BLE001 - Rerun's error: find the chunks that still decode
-            st.problems.append(f"Rerun's reader fails: {str(err).splitlines()[0][:160]}")
-            whole = False
-        if not whole:
-            good = _decodable_frames(data, keep, Path(tmp))
-            st.chunks = len(good)
-            keep = [f for f in keep if f[1] != KIND_CHUNK or f in good]
-    damaged = (not whole) or (st.ended and not footer_ok) or any("damaged" in p for p in st.problems)
-    cut = not st.ended and not damaged
-    st.lost = None if not st.ended or any("damaged" in p for p in st.problems) else len(chunks) - st.chunks
-    if path.name.endswith(".part"):
-        st.state = "unfinished"
-    elif damaged:
-        st.state = "corrupt"
-    elif cut:
-        st.state = "truncated"
-        if not st.problems:
-            st.problems.append(f"the file ends at byte {len(data)} without its end frame and footer")
-    return st, keep
-
-
-def salvage(path, out: Path) -> RrdScan:
-    """Write every chunk of `path` that Rerun decodes to `out` as a complete .rrd (`rerun rrd merge`)."""
-    st, keep = scan(path)
-    if st.chunks == 0:
-        return st
-    cli = rerun_cli()
-    if cli is None:
-        raise RecordingError("no `rerun` executable in this environment to write the salvaged .rrd; install rerun-sdk")
-    data = Path(path).read_bytes()
-    with tempfile.TemporaryDirectory(prefix="fmlog-rrd-") as tmp:
-        clean = Path(tmp) / "clean.rrd"
-        clean.write_bytes(data[:FILE_HEADER_LEN] + b"".join(data[o: o + 16 + n] for o, _, n in keep))
-        done = subprocess.run([cli, "rrd", "merge", "--continue-on-error", "-o", str(out), str(clean)],
-                              capture_output=True, text=True, timeout=600)
-    if done.returncode != 0 or not out.exists():
-        tail = (done.stderr.strip().splitlines() or ["no output"])[-1][:200]
-        raise RecordingError(f"{path}: `rerun rrd merge` could not write {out}: {tail}")
-    return st

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from record_example import write_example
-from fmlog.record.repair import rerun_cli
+from fmlog.record.rrd_check import rerun_cli
 
 
 @pytest.fixture(scope="module")
