@@ -83,27 +83,25 @@ class Recorder:
         for existing in (self.run_dir / f"{name}.mcap", self.run_dir / f"{name}.rrd"):
             if existing.exists():
                 raise RecordingError(f"{existing} exists; pick another run name or directory")
+        from fmlog.record import streams
+
         if writer == "process":  # the streams are built, and mcap / rerun imported, in the writer process only
             from fmlog.record.writer_process import McapStreamProxy, RerunStreamProxy
 
-            def build(path, factory, *args, **kwargs):
+            def build(path: Path, factory: streams.StreamFactory, *args, **kwargs):
                 proxy = McapStreamProxy if path.suffix == ".mcap" else RerunStreamProxy
                 return proxy(path, factory, path, *args, **kwargs)
         else:
-            from fmlog.record.writer_process import resolve
-
-            def build(path, factory, *args, **kwargs):
-                return resolve(factory)(path, *args, **kwargs)
+            def build(path: Path, factory: streams.StreamFactory, *args, **kwargs):
+                return factory(path, *args, **kwargs)
         self._mcap: McapSink | None = None
         self._rerun: RerunSink | None = None
         if mcap:
-            self._mcap = build(self.run_dir / f"{name}.mcap", "fmlog.record.mcap_stream:McapStream", self.run,
-                               compression=compression)
+            self._mcap = build(self.run_dir / f"{name}.mcap", streams.mcap_stream, self.run, compression=compression)
             self._mcap.metadata("fmlog", {k: v if isinstance(v, str) else json.dumps(v, default=str)
                                           for k, v in self.metadata.items()})
         if rrd != "none":
-            factory = ("fmlog.record.rrd_filter:held_rerun_stream" if rrd == "failures"
-                       else "fmlog.record.rerun_stream:RerunStream")
+            factory = streams.held_rerun_stream if rrd == "failures" else streams.rerun_stream
             self._rerun = build(self.run_dir / f"{name}.rrd", factory, self.run, self.metadata, rerun_recording,
                                 flush_stages=writer == "process")
             self._rerun.set_time(tp.TIMELINE_STAGE, 0)

@@ -121,10 +121,3 @@ class HeldRerun:
         self.end_problem(keep=True)
         self.stream.close(final)
 
-
-def held_rerun_stream(path, run: str, metadata: dict, recording_id: str | None = None,
-                      flush_stages: bool = False) -> HeldRerun:
-    """A `RerunStream` at `path` wrapped in `HeldRerun` (a factory the writer process can call)."""
-    from fmlog.record.rerun_stream import RerunStream
-
-    return HeldRerun(RerunStream(path, run, metadata, recording_id, flush_stages))

@@ -19,7 +19,7 @@ wall clock (a writer *thread* would hold the GIL for the same Python work and sa
 - A dead writer: the recorder's next call raises a `RecordingError` naming the files and the exit code.
 
 Protocol (main -> writer), one pickled tuple per frame of an 8-byte length + payload:
-("open", sid, "module:factory", args, kwargs) | ("call", sid, name, args, kwargs) | ("close", sid).
+("open", sid, factory, args, kwargs) (a `fmlog.record.streams` factory, pickled by reference) | ("call", sid, name, args, kwargs) | ("close", sid).
 Writer -> main: ("closed", sid, None | (error type name, message)).
 """
 
@@ -35,18 +35,11 @@ import threading
 from pathlib import Path
 
 from fmlog.errors import RecordingError
+from fmlog.record.streams import StreamFactory
 
 _FRAME = struct.Struct("<Q")
 WRITER_NICE = 19  # measured against 0 and 10 in benchmarks/bench_plan.py: 19 had the lowest overhead
 PIPE_BYTES = 1 << 20  # asked of the kernel for the pipe (F_SETPIPE_SZ); its default 64 KiB stalls on images
-
-
-def resolve(factory: str):
-    """"module:name" -> that callable (streams are named, so the recorder's process need not import them)."""
-    import importlib
-
-    module, _, name = factory.partition(":")
-    return getattr(importlib.import_module(module), name)
 
 
 def prestart() -> None:
@@ -141,7 +134,7 @@ class WriterProcess:
             self._broke(f"the pipe to it failed ({err.strerror or err})")
             raise RecordingError(self._dead_message()) from None
 
-    def open(self, factory, args: tuple, kwargs: dict) -> int:
+    def open(self, factory: StreamFactory, args: tuple, kwargs: dict) -> int:
         with self._lock:
             self._next_sid += 1
             sid = self._next_sid
@@ -199,12 +192,12 @@ def _shutdown_shared() -> None:
 
 
 class StreamProxy:
-    """Stands in for a stream built by `resolve(factory)(*args, **kwargs)` in the writer process.
+    """Stands in for a stream built by `factory(*args, **kwargs)` in the writer process.
 
     `_send` forwards one call (the subclasses spell out each one of their protocol's); `path` is
     known here; `close()` waits for the writer to finish the file."""
 
-    def __init__(self, path: Path, factory: str, *args, **kwargs):
+    def __init__(self, path: Path, factory: StreamFactory, *args, **kwargs):
         self.path = Path(path)
         self._writer = writer()
         self._sid = self._writer.open(factory, args, kwargs)
@@ -331,7 +324,7 @@ def _serve(inp, out_fd: int) -> None:
         try:
             if op == "open":
                 held[sid] = _hold(message[3])
-                streams[sid] = resolve(message[2])(*message[3], **message[4])
+                streams[sid] = message[2](*message[3], **message[4])
             elif op == "call":
                 if sid in streams and sid not in failed:
                     getattr(streams[sid], message[2])(*message[3], **message[4])

@@ -154,3 +154,23 @@ def test_a_forked_child_starts_its_own_writer(tmp_path):
     with Recorder(tmp_path / "parent", name="run", writer="process") as rec:  # the parent's writer still works
         rec.metrics("check", {"success": True})
     assert writer_process.writer() is parent and (tmp_path / "parent" / "run.mcap").exists()
+
+
+def test_a_process_writer_leaves_mcap_and_rerun_to_the_writer_process(tmp_path):
+    """The streams travel as factories (`fmlog.record.streams`), not names, and still import mcap and
+    rerun only where they run: a recorder with `writer="process"` records both files, and its own
+    process never imported either library."""
+    code = textwrap.dedent(f"""
+        import sys, numpy as np
+        from fmlog.record import Recorder
+        with Recorder({str(tmp_path)!r}, name="a", writer="process") as rec:
+            with rec.set_problem("p1"):
+                rec.points("/perception/points", np.zeros((16, 3), np.float32), np.zeros(16, int))
+                rec.metrics("check", {{"success": True}})
+        print(sorted({{m.split(".")[0] for m in sys.modules}} & {{"mcap", "mcap_protobuf", "rerun", "rerun_bindings"}}))
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
+    assert out.stdout.strip().splitlines()[-1] == "[]", out.stdout
+    assert scan_file(tmp_path / "a.mcap").state == "complete" and scan_file(tmp_path / "a.rrd").state == "complete"
+    metrics = read_metrics(tmp_path)
+    assert metrics.filter(metrics["stage"] == "check")["success"].to_list() == [True]
