@@ -274,7 +274,12 @@ def _packed_points(prim, xyz: np.ndarray) -> bytes:
 
 # ---- decoders: message -> (arrays, attrs) ----------------------------------------------------
 def decode(schema_name: str, data: bytes) -> tuple[dict[str, np.ndarray], dict]:
-    msg = CLASSES[schema_name].FromString(data)
+    """One payload parsed by this checkout's class of `schema_name` -> (arrays, attrs)."""
+    return fields(schema_name, CLASSES[schema_name].FromString(data))
+
+
+def fields(schema_name: str, msg) -> tuple[dict[str, np.ndarray], dict]:
+    """A parsed foxglove message (by whichever generated class) -> (arrays, attrs)."""
     return _DECODERS[schema_name](msg)
 
 

@@ -146,9 +146,10 @@ def _count_by_reading(path: Path, info: RecordingInfo) -> RecordingInfo:
     from mcap.records import Attachment, Channel, Message, Metadata, Schema
     from mcap.stream_reader import StreamReader
 
-    from fmlog.record import schema as own
+    from fmlog.record.decoding import FileDecoders
 
     channels, schemas, counts, meta, opened = {}, {}, Counter(), [], set()
+    decoders = FileDecoders()
     with open(path, "rb") as f:
         try:
             for r in StreamReader(f, skip_magic=False).records:
@@ -157,7 +158,7 @@ def _count_by_reading(path: Path, info: RecordingInfo) -> RecordingInfo:
                     ch = channels.get(r.channel_id)
                     if ch is not None and ch.topic == tp.PROBLEM:  # one channel per topic: /problem opens a window
                         try:
-                            opened.add(own.decode_metrics(r.data)[1])
+                            opened.add(decoders.fields(schemas.get(ch.schema_id), ch, r.data)[1])
                         except Exception:  # noqa: BLE001 - a damaged message names no problem; verify says what is lost
                             pass
                     info.messages += 1

@@ -14,7 +14,8 @@ import mmap
 from pathlib import Path
 from typing import Iterator
 
-from fmlog.record.mcap_check import MAGIC, McapScan, read_footer, summary_checks_out, walk, walk_indexed
+from fmlog.record.mcap_check import walk, walk_indexed
+from fmlog.record.mcap_parse import MAGIC, McapScan, read_footer, summary_checks_out
 
 
 def _intact_summary(path: Path) -> bool:

@@ -20,6 +20,7 @@ import numpy as np
 from fmlog.errors import RecordingError
 from fmlog.record import schema as own
 from fmlog.record import topics as tp
+from fmlog.record.decoding import FileDecoders
 
 
 @dataclass
@@ -47,13 +48,13 @@ def mcap_paths(paths) -> list[Path]:
     return recording_files(paths, suffixes=(".mcap",))
 
 
-def iter_raw(path: Path, topics: Iterable[str] | None = None) -> Iterator[tuple[str, object, object]]:
-    """Yield (schema_name, channel, message) of every intact message of one file.
+def iter_raw(path: Path, topics: Iterable[str] | None = None) -> Iterator[tuple[object, object, object]]:
+    """Yield (schema, channel, message) records of every intact message of one file (mcap's triple).
 
     Damage (a torn tail, a bad chunk, a broken index) never stops the read: every intact chunk is
     read and one `warnings.warn` names the file and what was lost. A file that is not an MCAP
     recording at all raises `RecordingError`."""
-    from fmlog.record.mcap_check import McapScan
+    from fmlog.record.mcap_parse import McapScan
     from fmlog.record.mcap_index import walk_topics
 
     path = Path(path)
@@ -113,8 +114,9 @@ def problem_windows(path) -> ProblemWindows | None:
         return None
 
 
-def iter_owned(path: Path, topics: Iterable[str] | None = None) -> Iterator[tuple[str, object, object, str]]:
-    """`iter_raw` with each message's problem: (schema_name, channel, message, problem_id).
+def iter_owned(path: Path, topics: Iterable[str] | None = None,
+               decoders: FileDecoders | None = None) -> Iterator[tuple[object, object, object, str]]:
+    """`iter_raw` with each message's problem: (schema, channel, message, problem_id).
 
     One channel per topic: the problem is the window holding the message's log time, from the
     summary's windows, or (a file cut before its summary) from the `/problem` messages before it in
@@ -123,10 +125,11 @@ def iter_owned(path: Path, topics: Iterable[str] | None = None) -> Iterator[tupl
     want = None if topics is None else set(topics)
     walked = want if (want is None or windows is not None) else want | {tp.PROBLEM}
     current = ""
-    for schema_name, channel, message in iter_raw(path, walked):
+    decoders = decoders if decoders is not None else FileDecoders()
+    for schema, channel, message in iter_raw(path, walked):
         if channel.topic == tp.PROBLEM:
             try:
-                current = own.decode_metrics(message.data)[1]
+                current = decoders.fields(schema, channel, message.data)[1]
             except Exception as err:  # noqa: BLE001 - see _to_bundle
                 raise RecordingError(f"{path}: a {tp.PROBLEM} message does not parse ({type(err).__name__})") from err
             if want is not None and tp.PROBLEM not in want:
@@ -138,28 +141,27 @@ def iter_owned(path: Path, topics: Iterable[str] | None = None) -> Iterator[tupl
             pid = windows.at(message.log_time)
         else:
             pid = current
-        yield schema_name, channel, message, pid
+        yield schema, channel, message, pid
 
 
-def _to_bundle(path: Path, schema_name: str, channel, message, problem_id: str = "") -> Bundle:
+def _to_bundle(path: Path, decoders: FileDecoders, schema, channel, message, problem_id: str = "") -> Bundle:
     try:
-        return _decode(path, schema_name, channel, message, problem_id)
+        return _decode(path, decoders, schema, channel, message, problem_id)
     except RecordingError:
         raise
     except Exception as err:  # noqa: BLE001 - a message that does not parse is a damaged recording
         raise RecordingError(f"{path}: a {channel.topic} message does not parse ({type(err).__name__})") from err
 
 
-def _decode(path: Path, schema_name: str, channel, message, problem_id: str = "") -> Bundle:
+def _decode(path: Path, decoders: FileDecoders, schema, channel, message, problem_id: str = "") -> Bundle:
+    schema_name = schema.name if schema is not None else ""
     if schema_name == own.ARRAY_BUNDLE:
-        run, pid, attrs, arrays = own.decode_bundle(message.data)
+        run, pid, attrs, arrays = decoders.fields(schema, channel, message.data)
     elif schema_name == own.METRICS:
-        run, pid, stage, values = own.decode_metrics(message.data)
+        run, pid, stage, values = decoders.fields(schema, channel, message.data)
         attrs, arrays = {"stage": stage, **values}, {}
     elif schema_name.startswith("foxglove."):
-        from fmlog.record import foxglove as fx
-
-        arrays, attrs = fx.decode(schema_name, message.data)
+        arrays, attrs = decoders.fields(schema, channel, message.data)
         run, pid = channel.metadata.get("run", ""), problem_id
     else:
         raise RecordingError(f"{path}: topic {channel.topic} has schema {schema_name!r}, which fmlog cannot decode")
@@ -174,14 +176,15 @@ def _payload_names_problem(topic: str) -> bool:
 def iter_bundles(paths, topic: str, problem_id: str | None = None) -> Iterator[Bundle]:
     """Every message of `topic` (in every file) as a Bundle, optionally only one problem's."""
     for path in mcap_paths(paths):
+        decoders = FileDecoders()
         if problem_id is None and _payload_names_problem(topic):  # the window is not needed
-            for schema_name, channel, message in iter_raw(path, [topic]):
-                yield _to_bundle(path, schema_name, channel, message)
+            for schema, channel, message in iter_raw(path, [topic]):
+                yield _to_bundle(path, decoders, schema, channel, message)
             continue
-        for schema_name, channel, message, pid in iter_owned(path, [topic]):
+        for schema, channel, message, pid in iter_owned(path, [topic], decoders):
             if problem_id is not None and pid != problem_id:
                 continue
-            yield _to_bundle(path, schema_name, channel, message, pid)
+            yield _to_bundle(path, decoders, schema, channel, message, pid)
 
 
 def read_arrays(paths, topic: str, problem_id: str | None = None) -> list[Bundle]:
@@ -249,9 +252,10 @@ def read_metrics(paths):
 
     rows = []
     for path in mcap_paths(paths):
-        for _, channel, message in iter_raw(path, [tp.METRICS]):
+        decoders = FileDecoders()
+        for schema, channel, message in iter_raw(path, [tp.METRICS]):
             try:
-                run, pid, stage, values = own.decode_metrics(message.data)
+                run, pid, stage, values = decoders.fields(schema, channel, message.data)
             except Exception as err:  # noqa: BLE001 - see _to_bundle
                 raise RecordingError(f"{path}: a /metrics message does not parse ({type(err).__name__})") from err
             renames = LEGACY_KEYS.get(stage)

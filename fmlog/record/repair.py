@@ -56,7 +56,8 @@ class FileState:
 
 
 def _scan_mcap(path: Path) -> FileState:
-    from fmlog.record.mcap_check import McapScan, walk
+    from fmlog.record.mcap_check import walk
+    from fmlog.record.mcap_parse import McapScan
 
     scan = McapScan(str(path))
     for _ in walk(path, decode=True, scan=scan):
@@ -186,7 +187,8 @@ def salvage_file(path: Path, out=None) -> SalvageResult:
 def _salvage_mcap(path: Path, out: Path, st: FileState) -> int:
     from mcap.writer import Writer
 
-    from fmlog.record.mcap_check import McapScan, walk
+    from fmlog.record.mcap_check import walk
+    from fmlog.record.mcap_parse import McapScan
 
     scan = McapScan(str(path))
     schema_ids: dict[int, int] = {}

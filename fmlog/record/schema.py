@@ -82,7 +82,11 @@ def encode_bundle(run: str, problem_id: str, attrs: dict | None, arrays: dict[st
 
 def decode_bundle(data: bytes) -> tuple[str, str, dict, dict[str, np.ndarray]]:
     """-> (run, problem_id, attrs, arrays); arrays are read-only views on the message bytes."""
-    msg = message_class(ARRAY_BUNDLE).FromString(data)
+    return bundle_fields(message_class(ARRAY_BUNDLE).FromString(data))
+
+
+def bundle_fields(msg) -> tuple[str, str, dict, dict[str, np.ndarray]]:
+    """A parsed `fmlog.ArrayBundle` -> (run, problem_id, attrs, arrays), as `decode_bundle`."""
     arrays = {a.name: np.frombuffer(a.data, dtype=np.dtype(a.dtype)).reshape(tuple(a.shape)) for a in msg.arrays}
     return msg.run, msg.problem_id, json.loads(msg.attrs_json or "{}"), arrays
 
@@ -98,7 +102,11 @@ def encode_metrics(run: str, problem_id: str, stage: str, summary: dict) -> byte
 
 def decode_metrics(data: bytes) -> tuple[str, str, str, dict]:
     """-> (run, problem_id, stage, flat scalars)."""
-    msg = message_class(METRICS).FromString(data)
+    return metrics_fields(message_class(METRICS).FromString(data))
+
+
+def metrics_fields(msg) -> tuple[str, str, str, dict]:
+    """A parsed `fmlog.Metrics` -> (run, problem_id, stage, flat scalars), as `decode_metrics`."""
     return msg.run, msg.problem_id, msg.stage, json.loads(msg.values_json or "{}")
 
 

@@ -185,7 +185,8 @@ def test_lost_count_is_exact_or_unknown_never_a_guess(small_run, tmp_path):
     no_summary.write_bytes(bytes(both[: chunks[-1][1] + 1]))  # summary, data end and indexes gone
     st = scan_file(no_summary)
     assert st.readable == total - n and st.lost is None  # the torn tail could hold more
-    from fmlog.record.mcap_check import McapScan, walk
+    from fmlog.record.mcap_check import walk
+    from fmlog.record.mcap_parse import McapScan
 
     scan = McapScan(str(no_summary))
     list(walk(no_summary, scan=scan))

@@ -1,4 +1,4 @@
-"""The integrity walk's record parser (`mcap_check.parse_record`: mcap's record classes, read strictly)
+"""The integrity walk's record parser (`mcap_parse.parse_record`: mcap's record classes, read strictly)
 against the mcap library's own reading.
 
 Every record of a real recording (the summary's and every chunk's) parses to the object the
@@ -15,7 +15,7 @@ from mcap import records as R
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 
-from fmlog.record.mcap_check import chunk_records, parse_record
+from fmlog.record.mcap_parse import chunk_records, parse_record
 
 CLASSES = {Opcode.CHANNEL: R.Channel, Opcode.MESSAGE: R.Message, Opcode.CHUNK: R.Chunk,
            Opcode.MESSAGE_INDEX: R.MessageIndex, Opcode.CHUNK_INDEX: R.ChunkIndex, Opcode.STATISTICS: R.Statistics}
