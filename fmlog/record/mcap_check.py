@@ -28,8 +28,10 @@ from fmlog.record.mcap_parse import (CHUNK_OPS, KNOWN_OPS, MAGIC, McapScan, Summ
 class _Walk:
     """One pass over the data section or over the indexed chunks (state shared by the record handlers)."""
 
-    def __init__(self, data, size: int, scan: McapScan, topics, decode: bool):
+    def __init__(self, data, size: int, scan: McapScan, topics, decode: bool,
+                 time_ranges: list[tuple[int, int]] | None = None):
         self.data, self.size, self.scan, self.topics, self.decode = data, size, scan, topics, decode
+        self.time_ranges = time_ranges  # None: every log time
         self.last_chunk: dict | None = None  # channel id -> message count of the last good chunk
         self.indexed_lost: int | None = 0  # messages of the unreadable chunks, from their message indexes
         self.decoders = FileDecoders()  # verify's parse check: each payload by the schema the file carries
@@ -52,9 +54,13 @@ class _Walk:
                 counts[r.channel_id] = counts.get(r.channel_id, 0) + 1
                 scan.messages += 1
                 scan.sequences.append(r.sequence)
-                if self.topics is None or ch.topic in self.topics:
+                if (self.topics is None or ch.topic in self.topics) and self.overlaps(r.log_time, r.log_time):
                     yield sc, ch, r
         self.last_chunk = counts
+
+    def overlaps(self, first_ns: int, last_ns: int) -> bool:
+        """Does [first_ns, last_ns] meet one of the asked time ranges (always, when none were asked)?"""
+        return self.time_ranges is None or any(first_ns <= b and a <= last_ns for a, b in self.time_ranges)
 
     def _decodes(self, schema, channel, payload: bytes) -> bool:
         """Does the payload parse by its own schema (mcap-protobuf's DecoderFactory) into fmlog's view?"""
@@ -127,10 +133,13 @@ def walk(path, topics=None, decode: bool = False, scan: McapScan | None = None) 
     scan.finish()
 
 
-def walk_indexed(path, topics, scan: McapScan | None = None) -> Iterator[tuple[R.Schema | None, R.Channel, R.Message]]:
-    """The readers' walk of a file mcap's own reader could not read: with an intact summary only the
-    chunks holding `topics` (from the chunk index) are read, each checked, and the messages of an
-    unreadable one counted from its message indexes; without one, the full `walk`."""
+def walk_indexed(path, topics, scan: McapScan | None = None,
+                 time_ranges: list[tuple[int, int]] | None = None) -> Iterator[tuple[R.Schema | None, R.Channel, R.Message]]:
+    """The readers' walk: with an intact summary only the chunks holding `topics` (from the chunk
+    index) are read, each checked, and the messages of an unreadable one counted from its message
+    indexes; without one, the full `walk`. `time_ranges` [(first, last) log time ns, inclusive]: only
+    the messages inside one of them, and (by the chunk index's message start / end times) only the
+    chunks that can hold such messages: a time-range query answered by the file's own index."""
     path = Path(path)
     scan = scan if scan is not None else McapScan(str(path))
     topics = set(topics)
@@ -145,7 +154,7 @@ def walk_indexed(path, topics, scan: McapScan | None = None) -> Iterator[tuple[R
                    and all(ci.message_index_offsets for ci in summary.chunk_index))
         if bytes(data[:8]) != MAGIC:
             scan.problem("does not start with the MCAP magic")
-        w = _Walk(data, size, scan, topics, False)
+        w = _Walk(data, size, scan, topics, False, time_ranges)
         if indexed:
             yield from _indexed_chunks(w, summary)
         else:
@@ -161,7 +170,8 @@ def _indexed_chunks(w: _Walk, summary: Summary):
     wanted = {cid for cid, ch in scan.channels.items() if ch.topic in w.topics}
     scan.data_end = True
     for ci in sorted(summary.chunk_index, key=lambda c: c.chunk_start_offset):
-        if not wanted.intersection(ci.message_index_offsets):
+        if not wanted.intersection(ci.message_index_offsets) or not w.overlaps(ci.message_start_time,
+                                                                               ci.message_end_time):
             continue
         rec = w.record_at(Opcode.CHUNK, ci.chunk_start_offset) if ci.chunk_length <= w.size else None
         bad = scan.bad_chunks

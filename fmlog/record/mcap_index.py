@@ -30,9 +30,10 @@ def _intact_summary(path: Path) -> bool:
         return footer is not None and footer.summary_start != 0 and summary_checks_out(data, size, footer)
 
 
-def walk_topics(path, topics, scan: McapScan | None = None) -> Iterator[tuple[str, object, object]]:
-    """Every intact message of `topics` (None: all, by the full walk) as (schema_name, channel, message),
-    in file order: only the chunks the summary's index names for `topics`, each decompressed with a
+def walk_topics(path, topics, scan: McapScan | None = None,
+                time_ranges: list[tuple[int, int]] | None = None) -> Iterator[tuple[object, object, object]]:
+    """Every intact message of `topics` (None: all, by the full walk) as (schema, channel, message),
+    in file order (within `time_ranges`, when given): only the chunks the summary's index names for `topics`, each decompressed with a
     cap, CRC-checked and split by mcap's `breakup_chunk` (`mcap_check.walk_indexed`). `scan` says what
     was found (no problems for an intact file).
 
@@ -45,7 +46,7 @@ def walk_topics(path, topics, scan: McapScan | None = None) -> Iterator[tuple[st
     if topics is None:
         yield from walk(path, None, scan=scan)
     else:
-        yield from walk_indexed(path, topics, scan)
+        yield from walk_indexed(path, topics, scan, time_ranges)
 
 
 def metadata(path) -> dict:

@@ -48,8 +48,10 @@ def mcap_paths(paths) -> list[Path]:
     return recording_files(paths, suffixes=(".mcap",))
 
 
-def iter_raw(path: Path, topics: Iterable[str] | None = None) -> Iterator[tuple[object, object, object]]:
-    """Yield (schema, channel, message) records of every intact message of one file (mcap's triple).
+def iter_raw(path: Path, topics: Iterable[str] | None = None,
+             time_ranges: list[tuple[int, int]] | None = None) -> Iterator[tuple[object, object, object]]:
+    """Yield (schema, channel, message) records of every intact message of one file (mcap's triple),
+    only those logged inside `time_ranges` [(first, last) ns] when given (by the file's chunk index).
 
     Damage (a torn tail, a bad chunk, a broken index) never stops the read: every intact chunk is
     read and one `warnings.warn` names the file and what was lost. A file that is not an MCAP
@@ -60,7 +62,7 @@ def iter_raw(path: Path, topics: Iterable[str] | None = None) -> Iterator[tuple[
     path = Path(path)
     scan = McapScan(str(path))
     try:
-        yield from walk_topics(path, topics, scan=scan)
+        yield from walk_topics(path, topics, scan=scan, time_ranges=time_ranges)
     except OSError as err:
         raise RecordingError(f"{path}: cannot read the recording ({err.strerror or err})") from err
     if not scan.problems:
@@ -114,9 +116,11 @@ def problem_windows(path) -> ProblemWindows | None:
         return None
 
 
-def iter_owned(path: Path, topics: Iterable[str] | None = None,
-               decoders: FileDecoders | None = None) -> Iterator[tuple[object, object, object, str]]:
-    """`iter_raw` with each message's problem: (schema, channel, message, problem_id).
+def iter_owned(path: Path, topics: Iterable[str] | None = None, decoders: FileDecoders | None = None,
+               problem_id: str | None = None) -> Iterator[tuple[object, object, object, str]]:
+    """`iter_raw` with each message's problem: (schema, channel, message, problem_id); with
+    `problem_id`, that problem's messages only, read as a time-range query on the file's chunk index
+    when the summary lists its windows (only the chunks that overlap them are decompressed).
 
     One channel per topic: the problem is the window holding the message's log time, from the
     summary's windows, or (a file cut before its summary) from the `/problem` messages before it in
@@ -124,9 +128,12 @@ def iter_owned(path: Path, topics: Iterable[str] | None = None,
     windows = problem_windows(path)
     want = None if topics is None else set(topics)
     walked = want if (want is None or windows is not None) else want | {tp.PROBLEM}
+    ranges = windows.of(problem_id) if (windows is not None and problem_id is not None) else None
+    if ranges == []:
+        return  # the summary lists every window of the file: this problem has none in it
     current = ""
     decoders = decoders if decoders is not None else FileDecoders()
-    for schema, channel, message in iter_raw(path, walked):
+    for schema, channel, message in iter_raw(path, walked, ranges):
         if channel.topic == tp.PROBLEM:
             try:
                 current = decoders.fields(schema, channel, message.data)[1]
@@ -181,7 +188,7 @@ def iter_bundles(paths, topic: str, problem_id: str | None = None) -> Iterator[B
             for schema, channel, message in iter_raw(path, [topic]):
                 yield _to_bundle(path, decoders, schema, channel, message)
             continue
-        for schema, channel, message, pid in iter_owned(path, [topic], decoders):
+        for schema, channel, message, pid in iter_owned(path, [topic], decoders, problem_id):
             if problem_id is not None and pid != problem_id:
                 continue
             yield _to_bundle(path, decoders, schema, channel, message, pid)
