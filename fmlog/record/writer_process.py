@@ -1,7 +1,8 @@
-"""A writer process for recordings: a `Recorder(writer="process")` hands its streams to a second process.
+"""Writer processes for recordings: a `Recorder(writer="process")` hands its streams to other processes.
 
-The MCAP and Rerun streams (`McapStream`, `RerunStream`) of such a recorder live in one writer
-process per Python process, started on first use and shared by every recorder after it. The
+The MCAP and Rerun streams (`McapStream`, `RerunStream`) of such a recorder live in two writer
+processes per Python process, one per stream kind (`LANES`), each started on first use and shared by
+every recorder after it (so at close the two files are finished at once, not one after the other). The
 planner's process only pickles each call (name and arguments, arrays copied as they are at the
 call); the writer replays the calls in order, so protobuf and Arrow encoding, chunk compression and
 file writes run on the other core. On two cores that is what takes recording off the planning run's
@@ -43,8 +44,9 @@ PIPE_BYTES = 1 << 20  # asked of the kernel for the pipe (F_SETPIPE_SZ); its def
 
 
 def prestart() -> None:
-    """Start this process's writer now, so its imports run beside the caller's own (`fmlog plan` calls it first)."""
-    writer()
+    """Start this process's writers now, so their imports run beside the caller's own (`fmlog plan` calls it first)."""
+    for lane in LANES:
+        writer(lane)
 
 
 def _send_frame(fd: int, payload: bytes) -> None:
@@ -171,24 +173,30 @@ class WriterProcess:
         self.proc.stdout.close()
 
 
-_SHARED: WriterProcess | None = None
+# One writer process per stream kind: the .rrd's and the MCAP's work run on two cores at once, so the
+# wait at close is the longer of the two queues, not their sum (benchmarks/bench_plan.py measures it).
+LANES = ("mcap", "rerun")
+_SHARED: dict[str, WriterProcess] = {}
 _SHARED_LOCK = threading.Lock()
 
 
-def writer() -> WriterProcess:
-    """This process's writer, started on first use (and again if the last one died)."""
-    global _SHARED
+def writer(lane: str = "mcap") -> WriterProcess:
+    """This process's writer for one stream kind (`LANES`), started on first use (and again if it died)."""
+    if lane not in LANES:
+        raise RecordingError(f"writer lane {lane!r}: allowed {', '.join(LANES)}")
     with _SHARED_LOCK:
-        if _SHARED is None or not _SHARED.ours or not _SHARED.alive:
-            if _SHARED is None:  # once: a forked child inherits the registration
+        current = _SHARED.get(lane)
+        if current is None or not current.ours or not current.alive:
+            if not _SHARED:  # once: a forked child inherits the registration
                 atexit.register(_shutdown_shared)
-            _SHARED = WriterProcess()
-        return _SHARED
+            current = _SHARED[lane] = WriterProcess()
+        return current
 
 
 def _shutdown_shared() -> None:
-    if _SHARED is not None and _SHARED.ours:
-        _SHARED.shutdown()
+    for w in list(_SHARED.values()):
+        if w.ours:
+            w.shutdown()
 
 
 class StreamProxy:
@@ -197,9 +205,11 @@ class StreamProxy:
     `_send` forwards one call (the subclasses spell out each one of their protocol's); `path` is
     known here; `close()` waits for the writer to finish the file."""
 
+    LANE = "mcap"  # which writer process (`LANES`) runs the stream
+
     def __init__(self, path: Path, factory: StreamFactory, *args, **kwargs):
         self.path = Path(path)
-        self._writer = writer()
+        self._writer = writer(self.LANE)
         self._sid = self._writer.open(factory, args, kwargs)
         self._closed = False
 
@@ -247,6 +257,8 @@ class McapStreamProxy(StreamProxy):
 class RerunStreamProxy(StreamProxy):
     """`fmlog.record.protocol.RerunSink` in the writer process (a `RerunStream` or, with
     `end_problem`, a `HeldRerun` there)."""
+
+    LANE = "rerun"
 
     def set_time(self, timeline: str, value: int) -> None:
         self._send("set_time", timeline, value)

@@ -76,8 +76,8 @@ _KILLED = textwrap.dedent("""
             for it in range(40):
                 rec.iterate(it, np.full(3, float(it)), {"goal": np.zeros(3)})
         rec.metrics("check", {"success": True})
-    from fmlog.record.writer_process import writer
-    print(writer().proc.pid, flush=True)
+    from fmlog.record.writer_process import LANES, writer
+    print(*(writer(lane).proc.pid for lane in LANES), flush=True)
     os.kill(os.getpid(), signal.SIGKILL)  # the planner dies without closing its recorder
 """)
 
@@ -87,15 +87,17 @@ def test_a_killed_planner_loses_nothing_the_writer_received(tmp_path):
     run = subprocess.run([sys.executable, "-c", _KILLED, str(tmp_path)], env=env, capture_output=True, text=True,
                          timeout=120)
     assert run.returncode == -signal.SIGKILL, run.stderr
-    pid = int(run.stdout.split()[0])
-    for _ in range(600):  # the writer reads end-of-file, finishes both files and exits
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            break
-        time.sleep(0.05)
-    else:
-        pytest.fail(f"writer process {pid} did not exit after its planner was killed")
+    pids = [int(p) for p in run.stdout.split()]
+    assert len(pids) == 2, run.stdout  # one writer per stream kind
+    for pid in pids:
+        for _ in range(600):  # each writer reads end-of-file, finishes its file and exits
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.05)
+        else:
+            pytest.fail(f"writer process {pid} did not exit after its planner was killed")
     mcap, rrd = tmp_path / ".run.mcap.part", tmp_path / ".run.rrd.part"
     assert not (tmp_path / "run.mcap").exists(), "a killed run must not look finished"
     assert scan_file(mcap).state == "unfinished" and scan_file(rrd).state == "unfinished"
