@@ -79,11 +79,12 @@ def _grow_pipe(fd: int) -> None:
 class WriterProcess:
     """The main side: the child process, its pipe and the feeder thread. Use `writer()` to get the shared one."""
 
-    def __init__(self):
+    def __init__(self, lane: str):
+        self.lane = lane  # its stream kind (`LANES`), also on its command line for `ps`
         env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
         root = str(Path(__file__).resolve().parents[2])
         env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
-        self.proc = subprocess.Popen([sys.executable, "-m", "fmlog.record.writer_process"], stdin=subprocess.PIPE,
+        self.proc = subprocess.Popen([sys.executable, "-m", "fmlog.record.writer_process", lane], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, env=env, bufsize=0)
         _grow_pipe(self.proc.stdin.fileno())
         self.owner_pid = os.getpid()
@@ -189,7 +190,7 @@ def writer(lane: str = "mcap") -> WriterProcess:
         if current is None or not current.ours or not current.alive:
             if not _SHARED:  # once: a forked child inherits the registration
                 atexit.register(_shutdown_shared)
-            current = _SHARED[lane] = WriterProcess()
+            current = _SHARED[lane] = WriterProcess(lane)
         return current
 
 
@@ -369,9 +370,14 @@ def main() -> None:
     os.nice(WRITER_NICE)  # the planner's threads first: the writer takes the cycles they leave, and catches up at close
     out_fd = os.dup(sys.stdout.fileno())
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # stray prints must not corrupt the reply pipe
-    import fmlog.record.mcap_stream  # noqa: F401  the streams' imports (rerun, mcap, protobuf), before the
-    import fmlog.record.rerun_stream  # noqa: F401  first recorder needs them: `prestart` overlaps them with the
-    import fmlog.record.rrd_filter  # noqa: F401  caller's own imports
+    lane = sys.argv[1] if len(sys.argv) > 1 else ""
+    # the lane's stream imports (mcap + protobuf, or rerun), before the first recorder needs them:
+    # `prestart` overlaps them with the caller's own imports
+    if lane in ("", "mcap"):
+        import fmlog.record.mcap_stream  # noqa: F401
+    if lane in ("", "rerun"):
+        import fmlog.record.rerun_stream  # noqa: F401
+        import fmlog.record.rrd_filter  # noqa: F401
     _serve(sys.stdin.buffer, out_fd)
 
 

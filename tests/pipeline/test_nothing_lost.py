@@ -183,8 +183,8 @@ def test_a_second_writer_is_refused_and_a_killed_writer_keeps_its_files(work, tm
         capsys.readouterr()
         assert main(PLAN + [str(work / "p.json"), "--out", str(tmp_path / "A")]) == 2
         assert f"is being written by pid {first.pid}" in one_line(capsys)
-        writers = [pid for pid, cmd in _children(first.pid) if "fmlog.record.writer_process" in cmd]
-        assert len(writers) == 1
+        writers = [pid for pid, cmd in _children(first.pid) if "fmlog.record.writer_process mcap" in cmd]
+        assert len(writers) == 1  # the MCAP's writer (the .rrd has its own, `writer_process.LANES`)
         os.kill(writers[0], signal.SIGKILL)
         err = first.communicate(timeout=120)[1].strip().splitlines()
     finally:
