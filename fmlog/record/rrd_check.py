@@ -122,7 +122,9 @@ def _kept_copy(path, out: Path) -> tuple[int, list[str]]:
 
 
 def _verdict(st: RrdScan, found: list[str], skipped: int) -> None:
-    """Fill state / lost from Rerun's complaints about the file."""
+    """Fill state / lost from Rerun's complaints about the file (at least one: only a file Rerun read
+    whole, to its footer, has none, and that one is complete before this is asked)."""
+    found = found or ["Rerun read it, but not as a whole recording"]
     cut = all(any(sign in c for sign in CUT_SIGNS) for c in found)
     st.state = "truncated" if cut else "corrupt"
     damage = [c for c in found if not any(sign in c for sign in CUT_SIGNS)]
