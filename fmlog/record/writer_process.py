@@ -77,7 +77,7 @@ def _grow_pipe(fd: int) -> None:
 
 
 class WriterProcess:
-    """The main side: the child process, its pipe and the feeder thread. Use `writer()` to get the shared one."""
+    """The main side: one child process, its pipe and the feeder thread. Use `writer(lane)` to get the shared one."""
 
     def __init__(self, lane: str):
         self.lane = lane  # its stream kind (`LANES`), also on its command line for `ps`
