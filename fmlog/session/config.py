@@ -36,9 +36,18 @@ class SessionConfig:
         shorter blend would break a limit). A plan reaches the goal when the current one does (before
         the braking tail `motion.arrive` gave it); from rest it lasts at least min_plan_s and the time a
         min-jerk move to the goal needs at speed_fraction of the velocity limits.
+    carry_attempt: a replan that is not taken while the robot holds still (no feasible plan, or one
+        that breaks a limit where it leaves rest) hands its best optimized trajectory to the next tick's batch (beside the remainder and the new seeds), so the
+        optimizer's iterations add up over the ticks of a hold instead of starting again each tick.
     goal_clearance_m: every tick's reconstruction frees the robot's volume at the goal this far beyond its
         spheres (at the current configuration: `reconstruct.robot_clearance_m`, which covers the robot
         points the self-filter leaves; the camera never sees the robot at the goal).
+    goal_clearance_max_m: when the first tick's perception puts the goal itself in collision (the
+        optimizer's own test of the robot held at the goal; a goal millimetres from a wall is inside the
+        reconstruction's surface error), the goal's clearance grows by 1 cm at a time up to this, and the
+        session keeps the first that frees it (a goal that only a larger one frees is planned for anyway:
+        no plan could ever be feasible with the goal in collision). Decided at t = 0 only, so a hand that
+        later reaches to the goal is never erased by it.
     limit_margin: a command is executed only within (1 - limit_margin) of the velocity, acceleration
         and jerk limits. goal_tol_rad: the goal is reached when the robot is this close on every joint.
     """
@@ -54,6 +63,8 @@ class SessionConfig:
     min_plan_s: float = 2.0
     speed_fraction: float = 0.4
     goal_clearance_m: float = 0.01
+    goal_clearance_max_m: float = 0.03
+    carry_attempt: bool = True
     limit_margin: float = 0.02
     goal_tol_rad: float = 0.01
     run_seed: int = 0
@@ -92,6 +103,10 @@ class SessionConfig:
         if isinstance(g, bool) or not isinstance(g, (int, float)) or not 0.0 <= g <= 0.1:
             raise ConfigError(f"SessionConfig.goal_clearance_m = {g!r}: must be in [0, 0.1] m",
                               field="SessionConfig.goal_clearance_m")
+        gm = self.goal_clearance_max_m
+        if isinstance(gm, bool) or not isinstance(gm, (int, float)) or not g <= gm <= 0.1:
+            raise ConfigError(f"SessionConfig.goal_clearance_max_m = {gm!r}: must be in [goal_clearance_m = {g}, "
+                              f"0.1] m", field="SessionConfig.goal_clearance_max_m")
         if not 0.0 <= self.limit_margin < 1.0:
             raise ConfigError(f"SessionConfig.limit_margin = {self.limit_margin!r}: must be in [0, 1)",
                               field="SessionConfig.limit_margin")

@@ -122,6 +122,16 @@ def plan_waypoints(R: np.ndarray, goal: np.ndarray, config: SessionConfig, first
     return int(min(max(need, floor, NUM_WAYPOINTS if first else 0), MAX_PLAN_WAYPOINTS))
 
 
+def goal_sphere_clearance_m(perception, goal: np.ndarray, config: SessionConfig) -> float:
+    """The smallest clearance [m] of the optimizer's obstacle spheres (the ones its cost sums) at the goal
+    configuration in the perceived field: negative when the spheres overshoot a perceived surface there."""
+    cost = TrajectoryCost(load_ur5e(), perception.sdf, torch.as_tensor(goal, dtype=torch.float32),
+                          torch.as_tensor(goal, dtype=torch.float32), config.optimize, 4, torch.device("cpu"),
+                          torch.float32)
+    spheres = load_ur5e().spheres(torch.as_tensor(goal, dtype=torch.float32))[cost.obstacle_sphere]  # (K, 4)
+    return float((perception.sdf.query(spheres[:, :3]) - spheres[:, 3]).min())
+
+
 def perceived_free(perception, command_rad: np.ndarray, goal: np.ndarray, config: SessionConfig) -> bool:
     """Whether the command's swept motion is free of the perceived field and of self contact (the
     optimizer's own sphere test with its tolerance)."""
@@ -144,10 +154,13 @@ def warm_start(R: np.ndarray, goal: np.ndarray, tol: float, T: int) -> np.ndarra
 
 
 def _seeds(R: np.ndarray, goal, perception, init, n_new: int, T: int, generator,
-           tol: float) -> tuple[np.ndarray, float, int]:
-    """The batch (S, T, 6): the remainder first (`warm_start`), then n_new seeds of `init` retimed to T;
+           tol: float, attempt: np.ndarray | None = None) -> tuple[np.ndarray, float, int]:
+    """The batch (S, T, 6): the remainder first (`warm_start`), then the last tick's best attempt when one
+    is carried (`SessionConfig.carry_attempt`; retimed to T), then n_new seeds of `init` retimed to T;
     (batch, seed s, new)."""
     batch = [warm_start(R, goal, tol, T)[None]]
+    if attempt is not None:
+        batch.append(mo.retime(attempt[None], T))
     seed_s, new = 0.0, 0
     if init is not None and n_new > 0:
         sr = init.sample(SeedCondition(R[0], goal, perception.points), n_new, generator)
@@ -158,14 +171,16 @@ def _seeds(R: np.ndarray, goal, perception, init, n_new: int, T: int, generator,
     return np.concatenate(batch), seed_s, new
 
 
-def _replan(R, history, goal, perception, init, n_new, iterations, config, k, seeds, due=None):
+def _replan(R, history, goal, perception, init, n_new, iterations, config, k, seeds, due=None, attempt=None):
     """Seeds + optimize + blend for one tick -> (batch, plan, command, plan feasible, command ok, seed s, opt s).
 
     due: R's plan's tail-free arrival in waypoints from R[0] (`plan_waypoints`). The plan has
-    batch.shape[1] waypoints up to the goal; `motion.arrive` may append a braking tail after them."""
+    batch.shape[1] waypoints up to the goal; `motion.arrive` may append a braking tail after them.
+    attempt: the last tick's best optimized trajectory (T', 6) from R[0], or None (`_seeds`)."""
     T = plan_waypoints(R, goal, config, first=k == 0, due=due)
     batch, seed_s, new = _seeds(R, goal, perception, init, n_new, T,
-                                torch.Generator().manual_seed(tick_seed(seeds.seed, k)), config.goal_tol_rad)
+                                torch.Generator().manual_seed(tick_seed(seeds.seed, k)), config.goal_tol_rad,
+                                attempt)
     opt_cfg = dataclasses.replace(config.optimize, iterations=iterations, record_stride=max(1, iterations),
                                   snapshot_iterations=(), device=config.device)
     res = optimize(torch.as_tensor(batch, dtype=torch.float32), torch.as_tensor(R[0], dtype=torch.float32),
@@ -213,10 +228,12 @@ class _State:
     tail `motion.arrive` appended (None: no plan of the command does; set by a replan, kept by keep and
     hold, cleared by a stop)."""
 
-    def __init__(self, start: np.ndarray):
+    def __init__(self, start: np.ndarray, goal_clearance_m: float):
+        self.goal_clearance_m = goal_clearance_m  # the goal's clearance this session perceives with
         self.executed = [np.asarray(start, dtype=np.float64)]
         self.command = np.asarray(start, dtype=np.float64)[None]
         self.due_i: int | None = None
+        self.attempt: np.ndarray | None = None  # the last failed replan's best optimized plan, while holding
         self.perception = None
         self.ticks: list[Tick] = []
         self.verdicts: list = []
@@ -253,7 +270,7 @@ def run_session(problem: Problem, config: SessionConfig, rec, initializers=None)
     camera = choose_camera(problem, problem.obstacles + motions.obstacles_at(0.0), config.render, seeds.numpy("render"))
     _warm_up(problem, motions, config, first_init, goal, camera)
     rec.start(problem, config, camera)
-    st = _State(problem.start_rad)
+    st = _State(problem.start_rad, config.goal_clearance_m)
     steps = config.steps_per_tick
     reached = False
     while st.i * DT < duration - 1e-9:
@@ -291,14 +308,33 @@ def _arrived(st: _State, goal: np.ndarray, config: SessionConfig) -> bool:
     return bool(np.max(np.abs(st.executed[-1] - goal)) <= tol and np.max(np.abs(st.command - goal)) <= tol)
 
 
+GOAL_CLEARANCE_STEP_M = 0.01
+
+
+def _perceive(obstacles, q_now, goal, camera, config: SessionConfig, st: "_State", rng_seed: int, first: bool):
+    """This tick's perception with the goal freed by the session's goal clearance; on the first tick,
+    that clearance grows by GOAL_CLEARANCE_STEP_M up to goal_clearance_max_m while the optimizer's
+    spheres at the goal are in the perceived field (`goal_sphere_clearance_m` < 0: the cost can then
+    never be met near the goal; `SessionConfig.goal_clearance_max_m`), and the session keeps it."""
+    def once():
+        return perceive_tick(obstacles, q_now, goal, camera, config.segment, config.reconstruct,
+                             np.random.default_rng(rng_seed), st.goal_clearance_m)
+
+    perception = once()
+    while (first and st.goal_clearance_m < config.goal_clearance_max_m - 1e-12
+           and goal_sphere_clearance_m(perception, goal, config) < 0.0):
+        st.goal_clearance_m = min(config.goal_clearance_max_m, st.goal_clearance_m + GOAL_CLEARANCE_STEP_M)
+        perception = once()
+    return perception
+
+
 def _tick(problem, motions, config, rec, st: _State, init, first_init, goal, camera, seeds, steps) -> Motions:
     k, t = len(st.ticks), st.i * DT
     q_now = st.executed[-1]
     obstacles = problem.obstacles + motions.obstacles_at(t)
     t_p0 = time.perf_counter()
     try:
-        perception = perceive_tick(obstacles, q_now, goal, camera, config.segment, config.reconstruct,
-                                   np.random.default_rng(tick_seed(seeds.segment, k)), config.goal_clearance_m)
+        perception = _perceive(obstacles, q_now, goal, camera, config, st, tick_seed(seeds.segment, k), k == 0)
         st.perception, perception_ok = perception, True
     except PerceptionError as err:
         perception, perception_ok, reason = None, False, f"perception failed: {err}"
@@ -320,9 +356,10 @@ def _tick(problem, motions, config, rec, st: _State, init, first_init, goal, cam
         reason = "final approach: the command is kept"
     if perception is not None and not final:
         use = init if k > 0 else first_init
+        attempt = st.attempt if (st.attempt is not None and np.array_equal(st.attempt[0], R[0])) else None
         batch, plan, command, feasible, ok, seed_s, opt_s, n_new = _replan(
             R, history, goal, perception, use, n_new, config.iterations if k > 0 else config.first_iterations,
-            config, k, seeds, due)
+            config, k, seeds, due, attempt)
         reason = "" if ok else ("the optimizer found no feasible plan" if not feasible else
                                 "the blended plan is not free or not within the limits")
     decide_s = time.perf_counter() - t_d0 - seed_s - opt_s
@@ -346,6 +383,8 @@ def _tick(problem, motions, config, rec, st: _State, init, first_init, goal, cam
         st.due_i = st.i + start_idx + batch.shape[1] - 1
     elif event == "stop":
         st.due_i = None
+    # a hold after a replan that was not taken: its best try seeds the next tick from the same start
+    st.attempt = plan[: batch.shape[1]].copy() if (config.carry_attempt and event == "hold" and plan is not None) else None
     full = np.vstack([cmd_ext[:start_idx], command])
     left = int(round(motions_duration(config, motions) / DT)) - st.i  # waypoints until the session's end
     n_exec = max(1, min(max(start_idx, steps), left))

@@ -37,6 +37,8 @@ def load_session_dir(path) -> tuple[object, SessionConfig]:
     data = json.loads((path / CONFIG_FILE).read_text())
     if isinstance(data, dict):  # recorded before goal_clearance_m existed: the goal was freed like the current q
         data.setdefault("goal_clearance_m", LEGACY_GOAL_CLEARANCE_M)
+        data.setdefault("carry_attempt", False)  # recorded before it existed: every hold tick started again
+        data.setdefault("goal_clearance_max_m", data["goal_clearance_m"])  # and the goal's clearance never grew
     config = from_dict(SessionConfig, data, where=str(path / CONFIG_FILE))
     problem = problem_from_dict(json.loads((path / PROBLEM_FILE).read_text()), where=str(path / PROBLEM_FILE),
                                 in_collision=None)
