@@ -37,14 +37,15 @@ class SessionConfig:
         the braking tail `motion.arrive` gave it); from rest it lasts at least min_plan_s and the time a
         min-jerk move to the goal needs at speed_fraction of the velocity limits.
     carry_attempt: a replan that is not taken while the robot holds still (no feasible plan, or one
-        that breaks a limit where it leaves rest) hands its best optimized trajectory to the next tick's batch (beside the remainder and the new seeds), so the
-        optimizer's iterations add up over the ticks of a hold instead of starting again each tick.
+        that breaks a limit where it leaves rest) hands its best optimized trajectory to the next tick's
+        batch (beside the remainder and the new seeds), so the optimizer's iterations add up over the
+        ticks of a hold instead of starting again each tick.
     goal_clearance_m: every tick's reconstruction frees the robot's volume at the goal this far beyond its
         spheres (at the current configuration: `reconstruct.robot_clearance_m`, which covers the robot
         points the self-filter leaves; the camera never sees the robot at the goal).
-    goal_clearance_max_m: when the first tick's perception puts the goal itself in collision (the
-        optimizer's own test of the robot held at the goal; a goal millimetres from a wall is inside the
-        reconstruction's surface error), the goal's clearance grows by 1 cm at a time up to this, and the
+    goal_clearance_max_m: when the first tick's perception puts the optimizer's spheres at the goal
+        inside the perceived surface (`loop.goal_sphere_clearance_m` < 0; a goal millimetres from a wall
+        is inside the reconstruction's surface error), the goal's clearance grows by 1 cm at a time up to this, and the
         session keeps the first that frees it (a goal that only a larger one frees is planned for anyway:
         no plan could ever be feasible with the goal in collision). Decided at t = 0 only, so a hand that
         later reaches to the goal is never erased by it.

@@ -125,10 +125,9 @@ def plan_waypoints(R: np.ndarray, goal: np.ndarray, config: SessionConfig, first
 def goal_sphere_clearance_m(perception, goal: np.ndarray, config: SessionConfig) -> float:
     """The smallest clearance [m] of the optimizer's obstacle spheres (the ones its cost sums) at the goal
     configuration in the perceived field: negative when the spheres overshoot a perceived surface there."""
-    cost = TrajectoryCost(load_ur5e(), perception.sdf, torch.as_tensor(goal, dtype=torch.float32),
-                          torch.as_tensor(goal, dtype=torch.float32), config.optimize, 4, torch.device("cpu"),
-                          torch.float32)
-    spheres = load_ur5e().spheres(torch.as_tensor(goal, dtype=torch.float32))[cost.obstacle_sphere]  # (K, 4)
+    robot, q = load_ur5e(), torch.as_tensor(goal, dtype=torch.float32)
+    cost = TrajectoryCost(robot, perception.sdf, q, q, config.optimize, 4, torch.device("cpu"), torch.float32)
+    spheres = robot.spheres(q)[cost.obstacle_sphere]  # (K, 4)
     return float((perception.sdf.query(spheres[:, :3]) - spheres[:, 3]).min())
 
 
@@ -233,7 +232,7 @@ class _State:
         self.executed = [np.asarray(start, dtype=np.float64)]
         self.command = np.asarray(start, dtype=np.float64)[None]
         self.due_i: int | None = None
-        self.attempt: np.ndarray | None = None  # the last failed replan's best optimized plan, while holding
+        self.attempt: np.ndarray | None = None  # the last untaken replan's best optimized plan, while holding
         self.perception = None
         self.ticks: list[Tick] = []
         self.verdicts: list = []
