@@ -10,7 +10,11 @@
 2. optimize() wall time at 5 / 25 / 100 iterations, median of --repeats runs, with no bookkeeping and with the planner's (history every iteration, snapshots at 5 and 25), runs
    alternated, and the bookkeeping's share (target <= +10 % at 25 iterations);
 3. batched L-BFGS (per-seed adaptive line search) vs torch.optim.LBFGS (one strong-Wolfe search for
-   all), from 10 differently bent seeds, no particle phase.
+   all), from 10 differently bent seeds, no particle phase;
+4. (`--only kernels`) the hand-written kernels against the plain torch forms they replace, same inputs,
+   alternated: `along_time(M, q)` vs `M @ q` (the cost's difference matrix), `LinkPoints.in_base` vs a
+   (3, 3) x (3,) product per point (the feasibility estimate's sphere centres at 1,280 configurations),
+   and the FK chain as batched matmuls vs the broadcast form `torch.compile` gets.
 """
 
 from __future__ import annotations
@@ -147,12 +151,55 @@ def bench_torch_lbfgs(iterations=25):
           f"mean cost {c_torch.mean():.4f} worst {c_torch.max():.4f} feasible {int(feas_torch.sum())}/10")
 
 
+def _timed(fn, repeats: int) -> float:
+    for _ in range(5):
+        fn()
+    t0 = time.perf_counter()
+    for _ in range(repeats):
+        fn()
+    return (time.perf_counter() - t0) / repeats
+
+
+def bench_kernels(rounds: int = 5, repeats: int = 200) -> None:
+    from fmlog.optimize.basis import along_time
+    from fmlog.optimize.cost import difference_matrix
+    from fmlog.optimize.feasibility import capsule_geometry
+    from fmlog.robot.kinematics import _chain_3x4, _chain_3x4_fused, dh_link_transforms_3x4, frames_3x4
+
+    gen = torch.Generator().manual_seed(0)
+    D = torch.as_tensor(difference_matrix(128, 0.05), dtype=torch.float32)  # (378, 128)
+    q = torch.randn(10, 128, 6, generator=gen)
+    geo = capsule_geometry(load_ur5e(), torch.device("cpu"), torch.float32)
+    F = frames_3x4(torch.randn(1280, 6, generator=gen))
+    link, x = geo.sphere_link, geo.sphere_centre
+
+    def per_point():
+        Fl = F[:, link]
+        return (Fl[..., :3] @ x.unsqueeze(-1)).squeeze(-1) + Fl[..., 3]
+
+    A = dh_link_transforms_3x4(torch.randn(10, 33, 6, generator=gen))
+    eye = torch.eye(3, 4).expand(10, 33, 3, 4)
+    pairs = {
+        "along_time(diff, q) vs diff @ q": (lambda: along_time(D, q), lambda: D @ q),
+        "LinkPoints.in_base vs per-point (3,3)x(3,)": (lambda: geo.sphere_points.in_base(F), per_point),
+        "FK chain: broadcast (compiled form) vs bmm": (lambda: _chain_3x4_fused(A), lambda: _chain_3x4(A, eye, torch.stack)),
+    }
+    print(f"kernels, eager, {torch.get_num_threads()} threads: median of {rounds} rounds x {repeats} calls [us]")
+    for name, (ours, plain) in pairs.items():
+        a, b = [], []
+        for _ in range(rounds):
+            a.append(_timed(ours, repeats))
+            b.append(_timed(plain, repeats))
+        ma, mb = statistics.median(a), statistics.median(b)
+        print(f"  {name:45s} {ma * 1e6:8.1f} vs {mb * 1e6:8.1f}  ratio {ma / mb:.2f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--only", choices=("cost", "iterations", "lbfgs"), default=None)
+    ap.add_argument("--only", choices=("cost", "iterations", "lbfgs", "kernels"), default=None)
     ap.add_argument("--budgets", default="5,25,100", help="iteration budgets of the bare/bookkept comparison")
     ap.add_argument("--labels", default="default,dense", help="collision sampling settings compared")
     args = ap.parse_args()
@@ -165,6 +212,8 @@ def main() -> None:
                          tuple(args.labels.split(",")))
     if args.device == "cpu" and args.only in (None, "lbfgs"):
         bench_torch_lbfgs()
+    if args.device == "cpu" and args.only in (None, "kernels"):
+        bench_kernels()
 
 
 if __name__ == "__main__":

@@ -21,6 +21,13 @@ With `--baseline-tree DIR` (a checkout of the code to compare with, e.g. `git ar
 the same measurement runs side by side in a second process that imports DIR's fmlog; per problem the
 two processes take turns (order alternated), so both see the same load, and the ratio of the medians
 (this tree / baseline) is printed per column.
+
+    OMP_NUM_THREADS=2 .venv/bin/python benchmarks/bench_planning_time.py --compile [--baseline-tree DIR] ...
+
+With `--compile` this tree's optimizer runs its cost through torch.compile (`OptimizeConfig.compile`;
+the baseline process stays as its tree has it). The warm-up (compiling every variant: one untimed plan
+per initializer on the first problem, then one of 7 seeds, which makes the seed axis dynamic) is timed
+and printed apart; the medians are of the compiled code only.
 """
 
 from __future__ import annotations
@@ -95,13 +102,17 @@ def main(argv=None) -> int:
     ap.add_argument("--data", type=Path, default=None, help="dataset folder: its problems and recorded clouds")
     ap.add_argument("--problems", type=int, default=140, help="with --data: at most this many problems")
     ap.add_argument("--baseline-tree", default=None, help="a tree whose fmlog is timed side by side (child process)")
+    ap.add_argument("--compile", action="store_true", help="this tree's optimizer through torch.compile "
+                    "(warm-up printed apart; not passed to the baseline)")
     ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     inits = args.inits.split(",")
     plan = PlanConfig(iterations=args.iters)
-    cfg = {"planner": plan.optimizer_config(()),
-           "bare": dataclasses.replace(plan.optimizer_config(()), record_stride=10**6)}
+    base = plan.optimizer_config(())
+    if args.compile and not args.worker:
+        base = dataclasses.replace(base, compile=True)
+    cfg = {"planner": base, "bare": dataclasses.replace(base, record_stride=10**6)}
     made = {name: make_initializer(name, checkpoint_dir=args.checkpoints) for name in inits}
     if args.worker:
         return worker_loop(args, inits, made, plan, cfg)
@@ -112,6 +123,14 @@ def main(argv=None) -> int:
                 else sampled_problems(args.per_family, args.first_seed, args.cache))
     base_times = {k: [] for k in times}
     worker = _Baseline(args, argv) if args.baseline_tree else None
+    if args.compile:
+        problems = iter(problems)
+        first = next(problems)
+        t0 = time.perf_counter()
+        warm_up(first, inits, made, plan, cfg)
+        print(f"compile warm-up: {time.perf_counter() - t0:.1f} s (untimed; inductor's on-disk cache makes a later "
+              f"process faster)", flush=True)
+        problems = (p for seq in ((first,), problems) for p in seq)
 
     def measure_here(problem, points, field, n):
         out = measure(problem, points, field, n, inits, made, plan, cfg)
@@ -157,6 +176,19 @@ def main(argv=None) -> int:
     return 0
 
 
+def warm_up(item, inits, made, plan, cfg) -> None:
+    """Compile every variant the timed plans use: a plan per initializer and kind, then with 7 seeds."""
+    problem, points, field = item
+    start = torch.as_tensor(np.asarray(problem.start_rad), dtype=torch.float32)
+    goal = torch.as_tensor(np.asarray(problem.goal_rad), dtype=torch.float32)
+    cond = SeedCondition(start.numpy(), goal.numpy(), points)
+    for num_seeds in (plan.num_seeds, 7):
+        for name in inits:
+            seeds = made[name].sample(cond, num_seeds, torch.Generator().manual_seed(0)).trajectories_rad.float()
+            for kind in ("planner", "bare"):
+                optimize(seeds, start, goal, field, cfg[kind], torch.Generator().manual_seed(0))
+
+
 def measure(problem, points, field, n, inits, made, plan, cfg) -> dict:
     """{(init, part): (wall s, process CPU s)} of one problem: seed, then the planner's and the bare optimize."""
     start = torch.as_tensor(np.asarray(problem.start_rad), dtype=torch.float32)
@@ -186,6 +218,7 @@ class _Baseline:
         cmd = [sys.executable, str(Path(__file__).resolve()), *[a for a in (argv or sys.argv[1:])], "--worker"]
         i = cmd.index("--baseline-tree")
         del cmd[i:i + 2]
+        cmd = [a for a in cmd if a != "--compile"]
         self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, env=env)
 
     def measure(self, n: int) -> dict:

@@ -26,3 +26,8 @@ class AnalyticField:
     def query(self, points_m: torch.Tensor) -> torch.Tensor:
         """points_m: (..., 3) [m] -> signed distance (...) [m], differentiable in points_m."""
         return FieldDistance.apply(points_m.movedim(-1, 0), self)
+
+    def prepare(self, device, dtype) -> None:
+        """Build the field's tensors on device/dtype now, outside any torch.compile'd region (which
+        must trace no numpy: `fmlog.optimize.compiled`)."""
+        self._tensors(torch.device(device), dtype)

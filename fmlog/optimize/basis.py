@@ -7,6 +7,7 @@ q_{T-1} = c_{C-1} (held at the goal by the optimizer). C = T gives the identity 
 from __future__ import annotations
 
 import numpy as np
+import torch
 from scipy.interpolate import BSpline
 
 
@@ -27,3 +28,13 @@ def bspline_basis(num_waypoints: int, num_control_points: int) -> np.ndarray:
 def fit_free_points(B: np.ndarray) -> np.ndarray:
     """(C-2, T) least-squares map from (q - B[:, 0] start - B[:, -1] goal) to the free points c_1..c_{C-2}."""
     return np.linalg.pinv(B[:, 1:-1])
+
+
+def along_time(M: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
+    """A linear map of the time axis applied to every seed: M (R, T), q (S, T, D) -> (S, R, D), contiguous.
+
+    The same as `M @ q`, as one (R, T) x (T, S*D) product: torch broadcasts a 2-D left operand by
+    copying it once per seed and running S small products, ~5x slower for the cost's (378, 128)
+    difference matrix and 10 seeds (`benchmarks/bench_optimize.py --kernels`)."""
+    S, T, D = q.shape
+    return (M @ q.transpose(0, 1).reshape(T, S * D)).view(M.shape[0], S, D).transpose(0, 1).contiguous()

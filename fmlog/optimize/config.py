@@ -74,6 +74,9 @@ class OptimizeConfig:
     # Iterates kept for the best-iterate choice (those below the budget; the last state always counts):
     # each seed returns the last one its own estimate calls feasible (`fmlog.optimize.best`).
     best_check_iterations: tuple[int, ...] = (0, 5, 10, 25, 50, 75)
+    # torch.compile the cost (inductor; `fmlog.optimize.compiled`): ~2x per evaluation on CPU after a warm-up of
+    # 20-50 s per variant (cached on disk: a few seconds in a later process), eager where no compiler runs.
+    compile: bool = False
     device: str = "cpu"  # "cpu", "cuda", "cuda:N" or "auto"
     dtype: str = "float32"
 
@@ -101,6 +104,8 @@ class OptimizeConfig:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and 0.0 <= v <= self.collision_weight):
                 raise ConfigError(f"OptimizeConfig.{name} must be in [0, collision_weight = {self.collision_weight}] "
                                   f"(never-seen space costs less than an obstacle), got {v!r}")
+        if not isinstance(self.compile, bool):
+            raise ConfigError(f"OptimizeConfig.compile must be true or false, got {self.compile!r}")
         if not 0.0 < self.line_search_shrink < 1.0:
             raise ConfigError(f"OptimizeConfig.line_search_shrink must be in (0, 1), got {self.line_search_shrink}")
         if not (math.isfinite(self.feasibility_tolerance_m) and self.feasibility_tolerance_m >= 0):

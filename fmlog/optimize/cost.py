@@ -24,8 +24,10 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from fmlog.optimize import compiled
+from fmlog.optimize.basis import along_time
 from fmlog.optimize.config import OptimizeConfig
-from fmlog.optimize.feasibility import CapsuleGeometry, motion_clearance
+from fmlog.optimize.feasibility import CapsuleGeometry, capsule_geometry, motion_clearance
 from fmlog.optimize.sphere_fk import SphereKinematics
 from fmlog.robot.geometry import SPHERE_MAX_OVERSHOOT_M
 
@@ -118,12 +120,18 @@ class TrajectoryCost:
         self.unknown_fields = [] if space is None else [(f, w) for f, w in (
             (space.unknown, config.unknown_weight), (space.hidden, config.hidden_weight)) if w > 0]  # [(VoxelSdf, weight)]
         self._index_cache: dict[tuple[int, int], torch.Tensor] = {}
+        if config.compile:  # everything a compiled evaluation reads is built here: torch.compile traces no numpy
+            for stride in {1, config.collision_time_stride, config.particle_time_stride}:
+                self._time_index(T, stride)
+            for f in [field] + [f for f, _ in self.unknown_fields]:
+                if hasattr(f, "prepare"):
+                    f.prepare(device, dtype)
         self._capsules: CapsuleGeometry | None = None  # built on the first feasibility estimate
 
     # -- pieces ---------------------------------------------------------------------------------
     def derivatives(self, q: torch.Tensor) -> torch.Tensor:
         """q: (S, T, D) -> velocity, acceleration, jerk rows divided by their limits, (S, 3T-6, D)."""
-        return (self.diff @ q) * self.inv_limit
+        return along_time(self.diff, q) * self.inv_limit
 
     def _time_index(self, T: int, stride: int) -> torch.Tensor:
         key = (T, stride)
@@ -205,10 +213,18 @@ class TrajectoryCost:
         """q: (S, T, D) [rad] -> total (S,), terms (S,) each, and (with_grad) d total / d q (S, T, D).
 
         Collision on every time_stride-th waypoint (default `config.collision_time_stride`), swept between them.
+        With `config.compile` the same formulas run through torch.compile (`fmlog.optimize.compiled`).
         """
+        time_stride = self.config.collision_time_stride if time_stride is None else time_stride
+        if self.config.compile:
+            total, terms, grad = compiled.evaluate(self, TrajectoryCost._evaluate, q.detach(), time_stride, with_grad)
+        else:
+            total, terms, grad = self._evaluate(q.detach(), time_stride, with_grad)
+        return CostEval(total, terms, grad)
+
+    def _evaluate(self, q: torch.Tensor, time_stride: int, with_grad: bool):
+        """`evaluate` as (total, terms, gradient or None): the function torch.compile traces."""
         cfg = self.config
-        time_stride = cfg.collision_time_stride if time_stride is None else time_stride
-        q = q.detach()
         der = self.derivatives(q)  # (S, 3T-6, D)
         hinge_der = (der.abs() - (1.0 - cfg.limit_margin)).clamp_min(0.0)
         hinge_q = (q - self.q_hi).clamp_min(0.0) - (self.q_lo - q).clamp_min(0.0)  # signed excess
@@ -230,9 +246,9 @@ class TrajectoryCost:
             terms["unknown"] = sum(w / n_obs * act.sum((-1, -2)) for (act, _), _, w in unknown)
         total = sum(terms.values())
         if not with_grad:
-            return CostEval(total, terms)
+            return total, terms, None
         g_der = 2.0 * (der * self.row_weight.unsqueeze(-1) + cfg.limit_weight * hinge_der * der.sign())
-        g_q = self.diff_t @ (g_der * self.inv_limit)  # (S, T, D)
+        g_q = along_time(self.diff_t, g_der * self.inv_limit)  # (S, T, D)
         g_q += (2.0 * cfg.limit_weight) * hinge_q
         g_q[:, -1] += (2.0 * cfg.goal_weight) * goal_err
         g_obs = (cfg.collision_weight / n_obs) * slope_obs
@@ -242,7 +258,7 @@ class TrajectoryCost:
             g_q += g_qs
         else:
             g_q.index_add_(1, self._time_index(q.shape[1], time_stride), g_qs)
-        return CostEval(total, terms, g_q)
+        return total, terms, g_q
 
     def terms(self, q: torch.Tensor, time_stride: int | None = None) -> dict[str, torch.Tensor]:
         """q: (S, T, D) [rad] -> dict of per-seed cost terms (S,) (no gradient)."""
@@ -265,7 +281,7 @@ class TrajectoryCost:
         is the slack it is given.
         """
         if self._capsules is None:
-            self._capsules = CapsuleGeometry(self.robot, self.device, self.dtype)
+            self._capsules = capsule_geometry(self.robot, self.device, self.dtype)
         der = self.derivatives(q)
         lo, hi = self.q_lo - self.config.position_margin_rad, self.q_hi + self.config.position_margin_rad
         out = {

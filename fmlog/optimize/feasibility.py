@@ -97,11 +97,13 @@ class CapsuleGeometry:
         self.sphere_t = torch.as_tensor(self.sphere, device=device)
         self.sphere_link = torch.as_tensor(link[self.sphere], device=device)  # (K1,)
         self.sphere_centre = t(centres[self.sphere])  # (K1, 3) in the link frame
+        self.sphere_points = LinkPoints(self.sphere_link, self.sphere_centre)
         self.sphere_radius = t(radius[self.sphere])  # (K1,)
         self.piece_mid, self.piece_half, self.piece_axis, self.piece_radius = t(mid_l), t(half_l), t(axis_l), t(rad)
         # Self pairs: capsule axes in their link frames, the pairs whose links are checked.
         self.cap_link = torch.as_tensor([c.link for c in caps], device=device)
         self.cap_p0, self.cap_p1 = t([c.p0_m for c in caps]), t([c.p1_m for c in caps])  # (C, 3)
+        self.cap_points = LinkPoints(torch.cat([self.cap_link, self.cap_link]), torch.cat([self.cap_p0, self.cap_p1]))
         checked = set(robot.self_collision_pairs) | {(b, a) for a, b in robot.self_collision_pairs}
         pairs = [(a, b) for a in range(len(caps)) for b in range(a + 1, len(caps)) if (caps[a].link, caps[b].link) in checked]
         self.pair_a = torch.as_tensor([a for a, _ in pairs], device=device)
@@ -124,6 +126,18 @@ class CapsuleGeometry:
         self.pair_reach = t(coef)  # (P, 6): relative speed bound of the pair per joint [m/rad]
 
 
+_GEOMETRY: dict[tuple, tuple] = {}
+
+
+def capsule_geometry(robot, device, dtype) -> CapsuleGeometry:
+    """The robot's `CapsuleGeometry` on a device/dtype, built once per process (it costs ~20 ms, an
+    eighth of a 25-iteration plan, and depends on nothing else)."""
+    key = (id(robot), str(device), dtype)
+    if key not in _GEOMETRY or _GEOMETRY[key][0] is not robot:
+        _GEOMETRY[key] = (robot, CapsuleGeometry(robot, device, dtype))
+    return _GEOMETRY[key][1]
+
+
 def _capsule_of(caps, link: int, centre: np.ndarray) -> int:
     """The capsule of `link` whose axis passes closest to a sphere centre (the sphere model's owner)."""
     best, dist = -1, np.inf
@@ -139,17 +153,31 @@ def _capsule_of(caps, link: int, centre: np.ndarray) -> int:
     return best
 
 
-def _in_base(F: torch.Tensor, link: torch.Tensor, x_link: torch.Tensor) -> torch.Tensor:
-    """Points given in their link frames -> base frame. F (M, 7, 3, 4); link (...); x_link (..., 3) -> (M, ..., 3)."""
-    Fl = F[:, link]  # (M, ..., 3, 4)
-    return (Fl[..., :3] @ x_link.unsqueeze(-1)).squeeze(-1) + Fl[..., 3]
+class LinkPoints:
+    """Fixed points given in their links' frames, mapped to the base frame by one matmul: every point
+    in every frame ((M, 21, 4) x (4, N)), then the point's own link's rows taken. 2.5-4.5x faster on CPU
+    than a (3, 3) x (3,) product per point and configuration (`benchmarks/bench_optimize.py --only kernels`)."""
+
+    def __init__(self, link: torch.Tensor, x_link: torch.Tensor):
+        N = link.shape[0]
+        ones = torch.ones(N, 1, dtype=x_link.dtype, device=x_link.device)
+        self.homog = torch.cat([x_link, ones], 1).t().contiguous()  # (4, N)
+        rows = link[:, None] * 3 + torch.arange(3, device=link.device)  # (N, 3): rows of frame link_n
+        self.take = (rows * N + torch.arange(N, device=link.device)[:, None]).reshape(-1)  # (N*3,) flat (row, n)
+        self.link, self.x_link = link, x_link
+
+    def in_base(self, F: torch.Tensor) -> torch.Tensor:
+        """Frames F (M, 7, 3, 4) -> the points in the base frame (M, N, 3) [m]."""
+        M = F.shape[0]
+        prod = F.reshape(M, 21, 4) @ self.homog  # (M, 21, N)
+        return prod.reshape(M, -1).index_select(-1, self.take).view(M, -1, 3)
 
 
 def obstacle_clearance(geo: CapsuleGeometry, field_value_and_gradient, F: torch.Tensor) -> torch.Tensor:
     """(M,) conservative clearance [m] of the capsules from the field at configurations with frames F (M, 7, 3, 4).
 
     Stage 1 (every sphere): sdf(centre) - radius; where that is negative, stage 2 (that sphere's pieces)."""
-    c = _in_base(F, geo.sphere_link, geo.sphere_centre)  # (M, K1, 3)
+    c = geo.sphere_points.in_base(F)  # (M, K1, 3)
     d1, _ = field_value_and_gradient(c.movedim(-1, 0))
     d1 = d1 - geo.sphere_radius  # (M, K1)
     m, k = torch.nonzero(d1 < 0, as_tuple=True)
@@ -166,8 +194,7 @@ def obstacle_clearance(geo: CapsuleGeometry, field_value_and_gradient, F: torch.
 
 def self_clearance(geo: CapsuleGeometry, F: torch.Tensor, per_pair: bool = False) -> torch.Tensor:
     """(M,) exact smallest distance [m] between the checked capsule pairs at frames F (M, 7, 3, 4); (M, P) per pair."""
-    p0 = _in_base(F, geo.cap_link, geo.cap_p0)  # (M, C, 3)
-    p1 = _in_base(F, geo.cap_link, geo.cap_p1)
+    p0, p1 = geo.cap_points.in_base(F).chunk(2, dim=1)  # (M, C, 3) each
     d = segment_distance(p0[:, geo.pair_a], p1[:, geo.pair_a], p0[:, geo.pair_b], p1[:, geo.pair_b])
     d = d - geo.pair_radius
     return d if per_pair else d.amin(-1)
@@ -198,7 +225,7 @@ def motion_clearance(geo: CapsuleGeometry, field_value_and_gradient, q: torch.Te
     S, T, D = q.shape
     Fw = frames_3x4(q)  # (S, T, 7, 3, 4)
     dq = (q[:, 1:] - q[:, :-1]).abs()  # (S, T-1, D)
-    c = _in_base(Fw.reshape(-1, 7, 3, 4), geo.sphere_link, geo.sphere_centre).reshape(S, T, -1, 3)  # (S, T, K1, 3)
+    c = geo.sphere_points.in_base(Fw.reshape(-1, 7, 3, 4)).reshape(S, T, -1, 3)  # (S, T, K1, 3)
     chord = c[:, 1:] - c[:, :-1]
     sag = geo.sphere_reach * (dq.sum(-1, keepdim=True) ** 2 / 8.0)  # (S, T-1, K1)
     # One field query for the waypoints and the segment midpoints.

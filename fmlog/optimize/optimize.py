@@ -15,7 +15,7 @@ import torch
 from fmlog.errors import PlanningError
 from fmlog.optimize import lbfgs
 from fmlog.optimize.best import Candidate, Choice, choose
-from fmlog.optimize.basis import bspline_basis, fit_free_points
+from fmlog.optimize.basis import along_time, bspline_basis, fit_free_points
 from fmlog.optimize.config import OptimizeConfig
 from fmlog.optimize.cost import TrajectoryCost
 from fmlog.optimize.particle import noise_map, particle_step
@@ -56,15 +56,15 @@ class _Problem:
 
     def to_q(self, x: torch.Tensor) -> torch.Tensor:
         """(s, C-2, D) -> (s, T, D) [rad]."""
-        return self.fixed + self.B_free @ x
+        return self.fixed + along_time(self.B_free, x)
 
     def from_q(self, q: torch.Tensor) -> torch.Tensor:
-        return self.fit @ (q - self.fixed)
+        return along_time(self.fit, q - self.fixed)
 
     def value_and_grad(self, x_flat: torch.Tensor, _idx: torch.Tensor):
         """Free points (s, (C-2)*D) -> cost (s,), its gradient (s, (C-2)*D) and the terms (hand-derived, no autograd)."""
         ev = self.cost.evaluate(self.to_q(x_flat.reshape(-1, *self.shape)), with_grad=True)
-        return ev.total, (self.B_free_t @ ev.grad_q).reshape(x_flat.shape), ev.terms
+        return ev.total, along_time(self.B_free_t, ev.grad_q).reshape(x_flat.shape), ev.terms
 
     def particle_cost(self, x: torch.Tensor) -> torch.Tensor:
         return self.cost.evaluate(self.to_q(x), self.cfg.particle_time_stride).total

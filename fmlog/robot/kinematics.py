@@ -14,6 +14,10 @@ import numpy as np
 
 from fmlog.robot.geometry import DH_A_M, DH_ALPHA_RAD, DH_D_M
 
+# The DH table as Python floats for the torch path: a tensor made from them is a constant that
+# torch.compile can trace (a numpy module constant breaks dynamo's guards).
+_DH_TABLE = tuple(tuple(float(v) for v in col) for col in (DH_A_M, DH_D_M, np.cos(DH_ALPHA_RAD), np.sin(DH_ALPHA_RAD)))
+
 
 def _dh_entries(ct, st, ca, sa, a, d, zero) -> tuple:
     """The 12 entries of the 3x4 [R | t] of T_{i-1,i}, row-major, from cos/sin of q and alpha."""
@@ -37,10 +41,8 @@ def dh_link_transforms_3x4(q: torch.Tensor) -> torch.Tensor:
     """Per-joint DH transforms without the constant last row. q: (..., 6) [rad] -> (..., 6, 3, 4)."""
     import torch
 
-    c = lambda v: torch.as_tensor(v, dtype=q.dtype, device=q.device)  # noqa: E731
-    alpha = c(DH_ALPHA_RAD)
-    entries = _dh_entries(torch.cos(q), torch.sin(q), torch.cos(alpha), torch.sin(alpha), c(DH_A_M), c(DH_D_M),
-                          torch.zeros_like(q))
+    a, d, ca, sa = torch.tensor(_DH_TABLE, dtype=q.dtype, device=q.device).unbind(0)  # (6,) each
+    entries = _dh_entries(torch.cos(q), torch.sin(q), ca, sa, a, d, torch.zeros_like(q))
     return torch.stack(entries, dim=-1).view(*q.shape, 3, 4)
 
 
@@ -52,10 +54,26 @@ def _homogeneous(T_3x4: torch.Tensor) -> torch.Tensor:
     return torch.cat([T_3x4, bottom.expand(*T_3x4.shape[:-2], 1, 4)], dim=-2)
 
 
+def _chain_3x4_fused(A: torch.Tensor) -> torch.Tensor:
+    """`_chain_3x4` with each 3x3 by 3x4 product written as broadcast multiply and sum, for torch.compile:
+    inductor fuses these into its loops, where it leaves a batched matmul of tiny matrices as ~100 us
+    library calls (eager, the batched matmul is the faster form)."""
+    import torch
+
+    frames = [torch.eye(3, 4, dtype=A.dtype, device=A.device).expand(*A.shape[:-3], 3, 4), A[..., 0, :, :]]
+    for i in range(1, 6):
+        prev = frames[-1]
+        nxt = (prev[..., :3].unsqueeze(-1) * A[..., i, :, :].unsqueeze(-3)).sum(-2)  # (..., 3, 4)
+        frames.append(torch.cat([nxt[..., :3], (nxt[..., 3] + prev[..., 3]).unsqueeze(-1)], -1))
+    return torch.stack(frames, -3)
+
+
 def frames_3x4(q: torch.Tensor) -> torch.Tensor:
     """T_base_link without the constant last row. q: (..., 6) [rad] -> (..., 7, 3, 4), index 0 = base_link."""
     import torch
 
+    if torch.compiler.is_compiling():
+        return _chain_3x4_fused(dh_link_transforms_3x4(q))
     eye = torch.eye(3, 4, dtype=q.dtype, device=q.device).expand(*q.shape[:-1], 3, 4)
     return _chain_3x4(dh_link_transforms_3x4(q), eye, torch.stack)
 

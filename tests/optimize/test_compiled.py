@@ -1,0 +1,81 @@
+"""The compiled cost (`OptimizeConfig.compile`) against the eager one, and its eager fallback."""
+
+import time
+import warnings
+
+import pytest
+import torch
+
+from fmlog.field import PrimitiveSdf, from_primitives_grid
+from fmlog.optimize import OptimizeConfig, TrajectoryCost, compiled, optimize
+from fmlog.optimize.basis import along_time
+from fmlog.optimize.feasibility import LinkPoints, capsule_geometry
+from fmlog.robot import load_ur5e
+from fmlog.robot.kinematics import frames_3x4
+from fmlog.scene.types import Obstacle
+
+START = torch.tensor([0.0, -1.2, 1.4, -1.77, -1.57, 0.0])
+GOAL = torch.tensor([2.0, -1.2, 1.4, -1.77, -1.57, 0.0])
+FIELD = PrimitiveSdf([Obstacle("box", (2.0, 2.0, 0.1), (0.0, 0.0, -0.05), name="table"),
+                      Obstacle("box", (0.2, 0.2, 0.4), (-0.25, -0.62, 0.2), name="block")])
+
+
+def _seeds(S, T, seed=0):
+    gen = torch.Generator().manual_seed(seed)
+    q = START + (GOAL - START) * torch.linspace(0, 1, T)[:, None] + 0.05 * torch.randn(S, T, 6, generator=gen)
+    q[:, 0] = START
+    return q
+
+
+def test_along_time_is_the_broadcast_product():
+    gen = torch.Generator().manual_seed(1)
+    M, q = torch.randn(7, 11, generator=gen, dtype=torch.float64), torch.randn(3, 11, 6, generator=gen, dtype=torch.float64)
+    out = along_time(M, q)
+    assert out.shape == (3, 7, 6) and out.is_contiguous()
+    torch.testing.assert_close(out, M @ q, rtol=0, atol=1e-12)
+
+
+def test_link_points_equal_each_frame_times_its_point():
+    """The one-matmul mapping against frame @ point, point by point (float64)."""
+    geo = capsule_geometry(load_ur5e(), torch.device("cpu"), torch.float64)
+    q = _seeds(2, 5).double().reshape(-1, 6)
+    F = frames_3x4(q)  # (M, 7, 3, 4)
+    pts = LinkPoints(geo.sphere_link, geo.sphere_centre).in_base(F)
+    Fl = F[:, geo.sphere_link]
+    ref = (Fl[..., :3] @ geo.sphere_centre.unsqueeze(-1)).squeeze(-1) + Fl[..., 3]
+    torch.testing.assert_close(pts, ref, rtol=0, atol=1e-12)
+
+
+def test_compiled_cost_agrees_with_eager():
+    """Values, terms and gradients of the compiled cost equal the eager ones within float32 tolerance, on a
+    voxel field (the planner's) with the seed count changing between calls (the dynamic seed axis)."""
+    if compiled.compiler_problem():
+        pytest.skip(compiled.compiler_problem())
+    field = from_primitives_grid(FIELD.obstacles, (-1.0, -1.0, -0.1), 0.05, (40, 40, 24))
+    T = 32
+    eager = TrajectoryCost(load_ur5e(), field, START, GOAL, OptimizeConfig(), T, torch.device("cpu"), torch.float32)
+    comp = TrajectoryCost(load_ur5e(), field, START, GOAL, OptimizeConfig(compile=True), T, torch.device("cpu"),
+                          torch.float32)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # a fallback to eager would make this test vacuous
+        for S in (4, 3):
+            q = _seeds(S, T, seed=S)
+            a, b = eager.evaluate(q, with_grad=True), comp.evaluate(q, with_grad=True)
+            scale = a.total.abs().max()
+            torch.testing.assert_close(b.total, a.total, rtol=1e-4, atol=1e-5 * float(scale))
+            for k in a.terms:
+                torch.testing.assert_close(b.terms[k], a.terms[k], rtol=1e-4, atol=1e-5 * float(scale))
+            torch.testing.assert_close(b.grad_q, a.grad_q, rtol=1e-3, atol=1e-4 * float(a.grad_q.abs().max()))
+    print(f"compile warm-up and 2 calls: {time.perf_counter() - t0:.1f} s")
+
+
+def test_without_a_compiler_the_cost_runs_eager_and_says_why(monkeypatch):
+    monkeypatch.setattr(compiled, "_STATE", {"fn": None, "failed": None})
+    monkeypatch.setattr(compiled, "compiler_problem", lambda: "no C++ compiler found (test)")
+    q = _seeds(3, 16)
+    cfg = OptimizeConfig(iterations=3)
+    eager = optimize(q, START, GOAL, FIELD, cfg, torch.Generator().manual_seed(0))
+    with pytest.warns(RuntimeWarning, match="runs eager .no C.. compiler found"):
+        res = optimize(q, START, GOAL, FIELD, OptimizeConfig(iterations=3, compile=True), torch.Generator().manual_seed(0))
+    assert torch.equal(res.trajectories_rad, eager.trajectories_rad)
