@@ -23,6 +23,7 @@ import numpy as np
 
 from fmlog.errors import ConfigError, ProblemError
 from fmlog.batch.expert_problem import problem_seed
+from fmlog.optimize import OptimizeConfig
 from fmlog.plan.plan import PlanConfig, perceive, seed_and_optimize
 from fmlog.plan.rng import StageSeeds
 from fmlog.plan.pose_goal import plan_goals, reached_sampler_pick
@@ -49,6 +50,7 @@ class EvalConfig:
     record_stride: int = 25
     cameras: int = 1  # views fused by the reconstruction (1 = the paper's setting)
     device: str = "cpu"
+    compile: bool = False  # the optimizer through torch.compile (`OptimizeConfig.compile`)
 
     def __post_init__(self):
         bad = [s for s in self.splits if s not in SPLIT_OF]
@@ -77,7 +79,7 @@ class EvalConfig:
         return PlanConfig(init=init, num_seeds=self.num_seeds, iterations=max(self.budgets), camera=0,
                           perception_cameras=self.cameras, checkpoint_dir=self.checkpoint_dir, device=self.device,
                           record_stride=self.record_stride,
-                          render=self.render)
+                          render=self.render, optimize=OptimizeConfig(compile=self.compile))
 
 
 SUBSET_RULE = "first N of each split by sha256(problem_id), ascending"

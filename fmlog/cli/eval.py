@@ -36,6 +36,9 @@ def add_arguments(p) -> None:
     p.add_argument("--cameras", type=int, default=1,
                    help="views fused by the reconstruction, 1..6 (1 is the paper's setting)")
     p.add_argument("--workers", type=int, default=1, help="worker processes (or Ray actors)")
+    p.add_argument("--compile", action="store_true",
+                   help="torch.compile the optimizer (~1.8x per plan on CPU after a warm-up of about a minute per "
+                        "worker, cached on disk; results equal within float tolerance, not bit for bit)")
     from fmlog.cli.batch_flags import add_backend_arguments, add_rrd_argument
 
     add_backend_arguments(p)
@@ -70,7 +73,8 @@ def run(args) -> int:
     config = EvalConfig(inits=tuple(x.strip() for x in args.init.split(",") if x.strip()),
                         budgets=_ints(args.budgets, "--budgets"), splits=tuple(x.strip() for x in args.splits.split(",")),
                         num_seeds=args.num_seeds, limit_per_env=args.limit, max_per_split=args.max_per_split,
-                        checkpoint_dir=args.checkpoints, render=dataset_render(args.data), cameras=args.cameras)
+                        checkpoint_dir=args.checkpoints, render=dataset_render(args.data), cameras=args.cameras,
+                        compile=args.compile)
     report = evaluate_folder(args.data, config, args.out, workers=args.workers, progress=not args.no_progress,
                              backend=args.backend, address=args.address, rrd=args.rrd,
                              notify=lambda line: print(line, file=sys.stderr))

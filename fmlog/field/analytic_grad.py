@@ -27,6 +27,10 @@ class AnalyticField:
         """points_m: (..., 3) [m] -> signed distance (...) [m], differentiable in points_m."""
         return FieldDistance.apply(points_m.movedim(-1, 0), self)
 
+    def value(self, points_3_m: torch.Tensor) -> torch.Tensor:
+        """Coordinate-major points (3, ...) [m] -> distance (...) [m] (no gradient; a field may do it cheaper)."""
+        return self.value_and_gradient(points_3_m)[0]
+
     def prepare(self, device, dtype) -> None:
         """Build the field's tensors on device/dtype now, outside any torch.compile'd region (which
         must trace no numpy: `fmlog.optimize.compiled`)."""

@@ -71,10 +71,9 @@ class VoxelSdf(AnalyticField):
                                 col([Y * Z, Z, 1], torch.long))
         return self._cache[key]
 
-    def value_and_gradient(self, points_3_m: torch.Tensor):
-        """Coordinate-major points (3, ...) [m] -> distance (...) [m] and its gradient (3, ...) [m/m], no autograd."""
+    def _corners(self, points_3_m: torch.Tensor):
+        """(3, N) points -> the 8 corner samples (4, 2, N), fractions fx, fy, fz (N,), outside (N,), interior (3, N)."""
         flat, offsets, origin, upper, last, below_last, stride = self._tensors(points_3_m.device, points_3_m.dtype)
-        shape = points_3_m.shape[1:]
         p = points_3_m.detach().reshape(3, -1)  # (3, N)
         u = (p - origin) * (1.0 / self.voxel_m) - 0.5  # continuous centre index
         outside = ((u < -0.5) | (u > upper)).any(0)  # (N,)
@@ -84,6 +83,21 @@ class VoxelSdf(AnalyticField):
         fx, fy, fz = (uc - i0).unbind(0)
         base = (i0.long() * stride).sum(0)  # (N,)
         v = torch.take(flat, base + offsets.view(8, 1)).view(4, 2, -1)  # (8, N) corners, x slowest
+        return v, fx, fy, fz, outside, interior
+
+    def value(self, points_3_m: torch.Tensor) -> torch.Tensor:
+        """Coordinate-major points (3, ...) [m] -> distance (...) [m]: `value_and_gradient`'s value without
+        the gradient's arithmetic (the feasibility estimate's many queries need no gradient)."""
+        v, fx, fy, fz, outside, _ = self._corners(points_3_m)
+        cz = (v[:, 0] + fz * (v[:, 1] - v[:, 0])).view(2, 2, -1)  # (2, 2, N)
+        cy = cz[:, 0] + fy * (cz[:, 1] - cz[:, 0])  # (2, N)
+        value = cy[0] + fx * (cy[1] - cy[0])
+        return torch.where(outside, self.free_distance_m, value).view(points_3_m.shape[1:])
+
+    def value_and_gradient(self, points_3_m: torch.Tensor):
+        """Coordinate-major points (3, ...) [m] -> distance (...) [m] and its gradient (3, ...) [m/m], no autograd."""
+        shape = points_3_m.shape[1:]
+        v, fx, fy, fz, outside, interior = self._corners(points_3_m)
         dz = v[:, 1] - v[:, 0]  # (4, N)
         cz = v[:, 0] + fz * dz
         cz, dz = cz.view(2, 2, -1), dz.view(2, 2, -1)

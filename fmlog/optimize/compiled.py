@@ -1,10 +1,12 @@
-"""`OptimizeConfig.compile`: the trajectory cost through `torch.compile` (inductor), eager where it cannot run.
+"""`OptimizeConfig.compile`: the optimizer's fixed-shape tensor work through `torch.compile` (inductor),
+eager where it cannot run.
 
-The cost (`TrajectoryCost.evaluate`, with and without its hand-derived gradient) is ~250 small ops
-per call; on CPU their dispatch, not their arithmetic, takes most of the time, and inductor fuses
-them into a few C++ loops (about 2x per call for 10 seeds at 128 waypoints). What compiles is the
-eager method itself, so both paths run the same formulas; results agree within float tolerance,
-not bit for bit (fused loops sum in another order).
+Two functions compile: the cost (`TrajectoryCost._evaluate`, with and without its hand-derived
+gradient, ~250 small ops per call) and the whole-segment bounds of the feasibility estimate
+(`fmlog.optimize.feasibility.segment_bounds`). On CPU the dispatch of small ops, not their arithmetic,
+takes most of the time, and inductor fuses them into a few C++ loops (about 2x per cost call for 10
+seeds at 128 waypoints). What compiles is the eager code itself, so both paths run the same formulas;
+results agree within float tolerance, not bit for bit (fused loops sum in another order).
 
 Warm-up: the first call of each variant (with / without gradient, each collision stride; the seed
 axis is dynamic, so the seed count does not add variants) compiles, ~20-50 s
@@ -23,7 +25,7 @@ import warnings
 
 import torch
 
-_STATE: dict = {"fn": None, "failed": None}
+_STATE: dict = {"fns": {}, "failed": None}  # compiled function per eager one; why compiling fails (False: it works)
 
 
 def compiler_problem() -> str | None:
@@ -37,38 +39,39 @@ def compiler_problem() -> str | None:
 
 
 def _compiled(eager):
-    if _STATE["fn"] is None:
+    if eager not in _STATE["fns"]:
         import torch._dynamo
 
-        # The variants (gradient or not, two strides, static then dynamic seed count, two field kinds)
-        # outnumber dynamo's default of 8 compiled versions per function.
+        # The variants (gradient or not, two strides, two field kinds, the seed count of 1) outnumber
+        # dynamo's default of 8 compiled versions per function.
         torch._dynamo.config.cache_size_limit = max(torch._dynamo.config.cache_size_limit, 64)
-        _STATE["fn"] = torch.compile(eager, dynamic=None, fullgraph=True)
-    return _STATE["fn"]
+        _STATE["fns"][eager] = torch.compile(eager, dynamic=None, fullgraph=True)
+    return _STATE["fns"][eager]
 
 
-def evaluate(cost, eager, q: torch.Tensor, time_stride: int, with_grad: bool):
-    """`eager(cost, q, time_stride, with_grad)` through torch.compile, or eager after a warned failure."""
+def call(eager, *args, batch: torch.Tensor):
+    """`eager(*args)` through torch.compile, `batch` (an argument) dynamic in its first axis (the seed count,
+    so it adds no variants); eager, with one warning that says why, where compiling cannot work."""
     if _STATE["failed"] is None:  # not known yet whether this machine compiles
         problem = compiler_problem()
         if problem is not None:
             _fail(problem)
     if _STATE["failed"]:
-        return eager(cost, q, time_stride, with_grad)
+        return eager(*args)
     try:
         fn = _compiled(eager)
-        if q.shape[0] > 1:  # one kernel for every seed count (dynamo specializes a count of 1 anyway)
-            torch._dynamo.mark_dynamic(q, 0)
-        out = fn(cost, q, time_stride, with_grad)
+        if batch.shape[0] > 1:  # dynamo specializes a count of 1 anyway
+            torch._dynamo.mark_dynamic(batch, 0)
+        out = fn(*args)
     except Exception as e:  # noqa: BLE001 - a compiler failure falls back to the same eager formulas
-        if _STATE["failed"] is False:  # it compiled before: an error of the cost itself, not of the compiler
+        if _STATE["failed"] is False:  # it compiled before: an error of the function itself, not of the compiler
             raise
         _fail(f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}")
-        return eager(cost, q, time_stride, with_grad)
+        return eager(*args)
     _STATE["failed"] = False
     return out
 
 
 def _fail(why: str) -> None:
     _STATE["failed"] = why
-    warnings.warn(f"OptimizeConfig.compile: the cost runs eager ({why})", RuntimeWarning, stacklevel=3)
+    warnings.warn(f"OptimizeConfig.compile: the optimizer runs eager ({why})", RuntimeWarning, stacklevel=3)

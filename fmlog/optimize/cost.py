@@ -27,7 +27,7 @@ import torch
 from fmlog.optimize import compiled
 from fmlog.optimize.basis import along_time
 from fmlog.optimize.config import OptimizeConfig
-from fmlog.optimize.feasibility import CapsuleGeometry, capsule_geometry, motion_clearance
+from fmlog.optimize.feasibility import CapsuleGeometry, capsule_geometry, motion_clearance, segment_bounds
 from fmlog.optimize.sphere_fk import SphereKinematics
 from fmlog.robot.geometry import SPHERE_MAX_OVERSHOOT_M
 
@@ -217,7 +217,8 @@ class TrajectoryCost:
         """
         time_stride = self.config.collision_time_stride if time_stride is None else time_stride
         if self.config.compile:
-            total, terms, grad = compiled.evaluate(self, TrajectoryCost._evaluate, q.detach(), time_stride, with_grad)
+            q = q.detach()
+            total, terms, grad = compiled.call(TrajectoryCost._evaluate, self, q, time_stride, with_grad, batch=q)
         else:
             total, terms, grad = self._evaluate(q.detach(), time_stride, with_grad)
         return CostEval(total, terms, grad)
@@ -289,8 +290,13 @@ class TrajectoryCost:
             "goal_reached": (q[:, -1] - self.goal).abs().amax(-1) <= self.config.goal_tolerance_rad,
         }
         skip = ~(out["within_limits"] & out["goal_reached"])  # infeasible anyway: the motion is not interpolated
+        has_value = hasattr(self.field, "value")
+        field_value = self.field.value if has_value else lambda p: _field_value_and_gradient(self.field, p, False)[0]
+        bounds = segment_bounds
+        if self.config.compile and has_value:
+            bounds = lambda geo, fv, q_: compiled.call(segment_bounds, geo, fv, q_, batch=q_)  # noqa: E731
         obs, slf = motion_clearance(self._capsules, lambda p: _field_value_and_gradient(self.field, p, True), q,
-                                    skip=skip)
+                                    skip=skip, field_value=field_value, bounds=bounds)
         out["collision_free"] = obs >= -self.config.feasibility_tolerance_m
         out["self_collision_free"] = slf >= 0.0
         out["feasible"] = out["collision_free"] & out["self_collision_free"] & out["within_limits"] & out["goal_reached"]

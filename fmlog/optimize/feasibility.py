@@ -173,12 +173,13 @@ class LinkPoints:
         return prod.reshape(M, -1).index_select(-1, self.take).view(M, -1, 3)
 
 
-def obstacle_clearance(geo: CapsuleGeometry, field_value_and_gradient, F: torch.Tensor) -> torch.Tensor:
+def obstacle_clearance(geo: CapsuleGeometry, field_value_and_gradient, F: torch.Tensor, field_value=None) -> torch.Tensor:
     """(M,) conservative clearance [m] of the capsules from the field at configurations with frames F (M, 7, 3, 4).
 
-    Stage 1 (every sphere): sdf(centre) - radius; where that is negative, stage 2 (that sphere's pieces)."""
+    Stage 1 (every sphere): sdf(centre) - radius; where that is negative, stage 2 (that sphere's pieces).
+    `field_value` (no gradient) serves stage 1 when given."""
     c = geo.sphere_points.in_base(F)  # (M, K1, 3)
-    d1, _ = field_value_and_gradient(c.movedim(-1, 0))
+    d1 = (field_value(c.movedim(-1, 0)) if field_value is not None else field_value_and_gradient(c.movedim(-1, 0))[0])
     d1 = d1 - geo.sphere_radius  # (M, K1)
     m, k = torch.nonzero(d1 < 0, as_tuple=True)
     if m.numel():
@@ -215,13 +216,11 @@ def segment_distance(p0, p1, q0, q1) -> torch.Tensor:
     return (p0 + s.unsqueeze(-1) * d1 - q0 - t.unsqueeze(-1) * d2).norm(dim=-1)
 
 
-def motion_clearance(geo: CapsuleGeometry, field_value_and_gradient, q: torch.Tensor, max_step_rad: float = CHECK_STEP_RAD,
-                     skip: torch.Tensor | None = None):
-    """q (S, T, D) -> smallest obstacle and self clearance bounds [m] per seed (S,) along the whole motion.
-
-    Segments the whole-segment bounds prove clear are not interpolated; the others are judged at the
-    checker's configurations (both ends included). Seeds known infeasible (`skip` (S,) bool, or in
-    collision at a waypoint for sure) are not interpolated either: their bounds are only upper ones."""
+def segment_bounds(geo: CapsuleGeometry, field_value, q: torch.Tensor):
+    """The whole-segment bounds of q (S, T, D), fixed-shape tensor work only (what `OptimizeConfig.compile`
+    compiles): obstacle bound per segment (S, T-1), self bound per segment (S, T-1) [m], and, per seed,
+    an upper bound of the true obstacle clearance at the waypoints (the inscribed ball: the capsule's own
+    radius at each sphere centre) and the smallest exact self distance at a waypoint (S,) [m]."""
     S, T, D = q.shape
     Fw = frames_3x4(q)  # (S, T, 7, 3, 4)
     dq = (q[:, 1:] - q[:, :-1]).abs()  # (S, T-1, D)
@@ -229,15 +228,32 @@ def motion_clearance(geo: CapsuleGeometry, field_value_and_gradient, q: torch.Te
     chord = c[:, 1:] - c[:, :-1]
     sag = geo.sphere_reach * (dq.sum(-1, keepdim=True) ** 2 / 8.0)  # (S, T-1, K1)
     # One field query for the waypoints and the segment midpoints.
-    d_both, _ = field_value_and_gradient(torch.cat([c, c[:, :-1] + 0.5 * chord], 1).movedim(-1, 0))
+    d_both = field_value(torch.cat([c, c[:, :-1] + 0.5 * chord], 1).movedim(-1, 0))
     d_way_obs, d_mid = d_both[:, :T], d_both[:, T:]
     seg_obs = (d_mid - geo.sphere_radius - 0.5 * chord.norm(dim=-1) - sag).amin(-1)  # (S, T-1)
     d_way = self_clearance(geo, Fw.reshape(-1, 7, 3, 4), per_pair=True).reshape(S, T, -1)  # (S, T, P) exact
     seg_self = (torch.minimum(d_way[:, 1:], d_way[:, :-1]) - 0.5 * dq @ geo.pair_reach.t()).amin(-1)  # (S, T-1)
-    # A seed with a waypoint whose inscribed ball (the capsule's own radius at a sphere centre) is inside an
-    # obstacle, or whose capsules intersect, is in collision for sure: its motion is not interpolated.
     inside = (d_way_obs - geo.piece_radius[:, 0]).amin(-1).amin(-1)  # (S,) >= the true clearance
-    certain = (inside < 0) | (d_way.amin(-1).amin(-1) < 0)
+    return seg_obs, seg_self, inside, d_way.amin(-1).amin(-1)
+
+
+def motion_clearance(geo: CapsuleGeometry, field_value_and_gradient, q: torch.Tensor, max_step_rad: float = CHECK_STEP_RAD,
+                     skip: torch.Tensor | None = None, field_value=None, bounds=segment_bounds):
+    """q (S, T, D) -> smallest obstacle and self clearance bounds [m] per seed (S,) along the whole motion.
+
+    Segments the whole-segment bounds prove clear are not interpolated; the others are judged at the
+    checker's configurations (both ends included). Seeds known infeasible (`skip` (S,) bool, or in
+    collision at a waypoint for sure) are not interpolated either: their bounds are only upper ones.
+    `field_value(points (3, ...))` (default: the value of `field_value_and_gradient`) serves the queries
+    that need no gradient; `bounds` is `segment_bounds` or its compiled form."""
+    S, T, D = q.shape
+    if field_value is None:
+        field_value = lambda p: field_value_and_gradient(p)[0]  # noqa: E731
+    seg_obs, seg_self, inside, self_way = bounds(geo, field_value, q)
+    dq = (q[:, 1:] - q[:, :-1]).abs()  # (S, T-1, D)
+    # A seed with a waypoint whose inscribed ball is inside an obstacle, or whose capsules intersect, is
+    # in collision for sure: its motion is not interpolated.
+    certain = (inside < 0) | (self_way < 0)
     if skip is not None:
         certain = certain | skip
     suspect = ((seg_obs < 0) | (seg_self < 0)) & ~certain.unsqueeze(-1)
@@ -254,7 +270,7 @@ def motion_clearance(geo: CapsuleGeometry, field_value_and_gradient, q: torch.Te
         F = frames_3x4(dense)
         seed = s_idx[seg]
         inf = torch.full((S,), math.inf, dtype=q.dtype, device=q.device)
-        clear_obs = inf.scatter_reduce(0, seed, obstacle_clearance(geo, field_value_and_gradient, F), "amin")
+        clear_obs = inf.scatter_reduce(0, seed, obstacle_clearance(geo, field_value_and_gradient, F, field_value), "amin")
         clear_self = inf.clone().scatter_reduce(0, seed, self_clearance(geo, F), "amin")
         keep = torch.full_like(seg_obs, math.inf)
         obs = torch.where(certain, obs, torch.minimum(torch.where(suspect, keep, seg_obs).amin(-1), clear_obs))

@@ -136,8 +136,9 @@ def perceived_free(perception, command_rad: np.ndarray, goal: np.ndarray, config
     optimizer's own sphere test with its tolerance)."""
     q = mo.remainder(command_rad, max(len(command_rad), 4))
     cost = TrajectoryCost(load_ur5e(), perception.sdf, torch.as_tensor(q[0], dtype=torch.float32),
-                          torch.as_tensor(goal, dtype=torch.float32), config.optimize, len(q), torch.device("cpu"),
-                          torch.float32)
+                          torch.as_tensor(goal, dtype=torch.float32),
+                          dataclasses.replace(config.optimize, compile=False),  # one seed of any length: eager is faster
+                          len(q), torch.device("cpu"), torch.float32)
     feas = cost.feasibility(torch.as_tensor(q, dtype=torch.float32)[None])
     return bool(feas["collision_free"][0]) and bool(feas["self_collision_free"][0])
 

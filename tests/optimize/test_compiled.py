@@ -47,8 +47,9 @@ def test_link_points_equal_each_frame_times_its_point():
 
 
 def test_compiled_cost_agrees_with_eager():
-    """Values, terms and gradients of the compiled cost equal the eager ones within float32 tolerance, on a
-    voxel field (the planner's) with the seed count changing between calls (the dynamic seed axis)."""
+    """Values, terms and gradients of the compiled cost, and the feasibility estimate's clearances, equal the
+    eager ones within float32 tolerance, on a voxel field (the planner's) with the seed count changing
+    between calls (the dynamic seed axis)."""
     if compiled.compiler_problem():
         pytest.skip(compiled.compiler_problem())
     field = from_primitives_grid(FIELD.obstacles, (-1.0, -1.0, -0.1), 0.05, (40, 40, 24))
@@ -67,15 +68,18 @@ def test_compiled_cost_agrees_with_eager():
             for k in a.terms:
                 torch.testing.assert_close(b.terms[k], a.terms[k], rtol=1e-4, atol=1e-5 * float(scale))
             torch.testing.assert_close(b.grad_q, a.grad_q, rtol=1e-3, atol=1e-4 * float(a.grad_q.abs().max()))
+            fa, fb = eager.feasibility(q), comp.feasibility(q)  # the estimate's compiled whole-segment bounds
+            for k in ("min_distance_m", "min_self_distance_m"):
+                torch.testing.assert_close(fb[k], fa[k], rtol=0, atol=1e-5)
     print(f"compile warm-up and 2 calls: {time.perf_counter() - t0:.1f} s")
 
 
 def test_without_a_compiler_the_cost_runs_eager_and_says_why(monkeypatch):
-    monkeypatch.setattr(compiled, "_STATE", {"fn": None, "failed": None})
+    monkeypatch.setattr(compiled, "_STATE", {"fns": {}, "failed": None})
     monkeypatch.setattr(compiled, "compiler_problem", lambda: "no C++ compiler found (test)")
     q = _seeds(3, 16)
     cfg = OptimizeConfig(iterations=3)
     eager = optimize(q, START, GOAL, FIELD, cfg, torch.Generator().manual_seed(0))
-    with pytest.warns(RuntimeWarning, match="runs eager .no C.. compiler found"):
+    with pytest.warns(RuntimeWarning, match="optimizer runs eager .no C.. compiler found"):
         res = optimize(q, START, GOAL, FIELD, OptimizeConfig(iterations=3, compile=True), torch.Generator().manual_seed(0))
     assert torch.equal(res.trajectories_rad, eager.trajectories_rad)
