@@ -9,13 +9,14 @@ seeds at 128 waypoints). What compiles is the eager code itself, so both paths r
 results agree within float tolerance, not bit for bit (fused loops sum in another order).
 
 Warm-up: the first call of each variant (with / without gradient, each collision stride; the seed
-axis is dynamic, so the seed count does not add variants) compiles, ~20-50 s
-on 2 cores, cached on disk by inductor (`TORCHINDUCTOR_CACHE_DIR`, default under the temp dir), so
-a later process takes a few seconds. Worth it for many plans in one process (`eval`, `generate`,
-sessions, benchmarks), not for one `fmlog plan`; hence off by default.
+axis is dynamic, so the seed count does not add variants) compiles: 45-60 s for a plan's variants
+in a fresh process on 2 cores, 10-15 s once inductor's on-disk cache (`TORCHINDUCTOR_CACHE_DIR`,
+default under the temp dir) holds them. Worth it for many plans in one process (`eval`, sessions,
+benchmarks), not for one `fmlog plan`; hence off by default. Compiled results are bit-identical
+from process to process at the same thread count, as eager ones are, so replays stay exact.
 
-Without a C++ compiler (inductor's `cpp.cxx`, default g++) or when compiling fails, the cost runs
-eager, with one warning that says why.
+Without a C++ compiler (inductor's `cpp.cxx`, default g++), or for a function that fails to compile,
+the optimizer runs eager, with one warning that says why.
 """
 
 from __future__ import annotations
@@ -25,7 +26,8 @@ import warnings
 
 import torch
 
-_STATE: dict = {"fns": {}, "failed": None}  # compiled function per eager one; why compiling fails (False: it works)
+_STATE: dict = {"fns": {}, "broken": {}, "machine": ()}  # compiled per eager function; why one cannot compile; the
+# machine's reason (() = not looked at yet, None = it can compile)
 
 
 def compiler_problem() -> str | None:
@@ -52,26 +54,24 @@ def _compiled(eager):
 def call(eager, *args, batch: torch.Tensor):
     """`eager(*args)` through torch.compile, `batch` (an argument) dynamic in its first axis (the seed count,
     so it adds no variants); eager, with one warning that says why, where compiling cannot work."""
-    if _STATE["failed"] is None:  # not known yet whether this machine compiles
-        problem = compiler_problem()
-        if problem is not None:
-            _fail(problem)
-    if _STATE["failed"]:
+    if _STATE["machine"] == ():
+        _STATE["machine"] = compiler_problem()
+        if _STATE["machine"] is not None:
+            _warn(_STATE["machine"])
+    if _STATE["machine"] is not None or eager in _STATE["broken"]:
         return eager(*args)
     try:
         fn = _compiled(eager)
         if batch.shape[0] > 1:  # dynamo specializes a count of 1 anyway
             torch._dynamo.mark_dynamic(batch, 0)
-        out = fn(*args)
-    except Exception as e:  # noqa: BLE001 - a compiler failure falls back to the same eager formulas
-        if _STATE["failed"] is False:  # it compiled before: an error of the function itself, not of the compiler
-            raise
-        _fail(f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}")
-        return eager(*args)
-    _STATE["failed"] = False
-    return out
+        return fn(*args)
+    except Exception as e:  # noqa: BLE001 - compiling failed, or the function itself raised: eager tells which
+        out = eager(*args)  # an error of the function itself raises here, as it does without compile
+        why = f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"
+        _STATE["broken"][eager] = why
+        _warn(f"{eager.__qualname__}: {why}")
+        return out
 
 
-def _fail(why: str) -> None:
-    _STATE["failed"] = why
+def _warn(why: str) -> None:
     warnings.warn(f"OptimizeConfig.compile: the optimizer runs eager ({why})", RuntimeWarning, stacklevel=3)

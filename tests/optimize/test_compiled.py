@@ -75,7 +75,7 @@ def test_compiled_cost_agrees_with_eager():
 
 
 def test_without_a_compiler_the_cost_runs_eager_and_says_why(monkeypatch):
-    monkeypatch.setattr(compiled, "_STATE", {"fns": {}, "failed": None})
+    monkeypatch.setattr(compiled, "_STATE", {"fns": {}, "broken": {}, "machine": ()})
     monkeypatch.setattr(compiled, "compiler_problem", lambda: "no C++ compiler found (test)")
     q = _seeds(3, 16)
     cfg = OptimizeConfig(iterations=3)
@@ -83,3 +83,21 @@ def test_without_a_compiler_the_cost_runs_eager_and_says_why(monkeypatch):
     with pytest.warns(RuntimeWarning, match="optimizer runs eager .no C.. compiler found"):
         res = optimize(q, START, GOAL, FIELD, OptimizeConfig(iterations=3, compile=True), torch.Generator().manual_seed(0))
     assert torch.equal(res.trajectories_rad, eager.trajectories_rad)
+
+
+def test_a_function_that_cannot_compile_runs_eager_and_an_error_of_its_own_still_raises(monkeypatch):
+    monkeypatch.setattr(compiled, "_STATE", {"fns": {}, "broken": {}, "machine": None})
+
+    def refuses(*a, **k):
+        raise RuntimeError("inductor: no kernel for this (test)")
+
+    monkeypatch.setattr(compiled, "_compiled", lambda eager: refuses)
+    x = torch.ones(3, 2)
+    with pytest.warns(RuntimeWarning, match="no kernel for this"):
+        assert torch.equal(compiled.call(lambda t: 2 * t, x, batch=x), 2 * x)
+
+    def own_error(t):
+        raise ValueError("bad input (test)")
+
+    with pytest.raises(ValueError, match="bad input"):
+        compiled.call(own_error, x, batch=x)
