@@ -8,11 +8,7 @@ this one process (torch on one thread, as the session workers do); the load of t
 load average, printed) inflates wall figures, CPU seconds per tick do not depend on it.
 
     python benchmarks/bench_session_rate.py --scenarios human-reach,sliding-box --seeds 0,1 \
-        --inits linear-batch,fm-2 --rates 5,10 --duration 6 [--compile]
-
-With `--compile` every (init, rate) runs twice, eager and with the optimizer through torch.compile
-(`OptimizeConfig.compile`), one after the other on the same problems; the compile warm-up (one
-untimed lockstep session on the first problem) is printed apart.
+        --inits linear-batch,fm-2 --rates 5,10 --duration 6
 """
 
 from __future__ import annotations
@@ -32,14 +28,11 @@ def main() -> None:
     ap.add_argument("--rates", default="5,10")
     ap.add_argument("--duration", type=float, default=6.0)
     ap.add_argument("--clock", default="realtime")
-    ap.add_argument("--compile", action="store_true", help="also run each cell with the compiled optimizer")
     args = ap.parse_args()
 
     import torch
 
-
     from fmlog.check import configs_in_collision
-    from fmlog.optimize import OptimizeConfig
     from fmlog.record.session_recorder import NullSessionRecorder
     from fmlog.scene.scenarios import sample_scenario
     from fmlog.session.config import SessionConfig
@@ -51,31 +44,24 @@ def main() -> None:
     print(f"{len(problems)} problems, clock {args.clock}, duration {args.duration} s, os load average {os.getloadavg()}")
     print("init | Hz | sessions | ticks | deadline misses | perception / seed / optimize mean s | "
           "latency mean / p95 / max s | CPU s per tick | sustained Hz (1 / p95)")
-    variants = (False, True) if args.compile else (False,)
-    if args.compile:
-        t0 = time.perf_counter()
-        for init in args.inits.split(","):
-            warm = SessionConfig(init=init, clock="lockstep", duration_s=args.duration, optimize=OptimizeConfig(compile=True))
-            run_session(problems[0], warm, NullSessionRecorder(), make_session_initializers(warm))
-        print(f"compile warm-up: {time.perf_counter() - t0:.1f} s (untimed)", flush=True)
-    for init, rate, comp in ((i, float(r), c) for i in args.inits.split(",") for r in args.rates.split(",") for c in variants):
-        cfg = SessionConfig(init=init, rate_hz=rate, clock=args.clock, duration_s=args.duration,
-                            optimize=OptimizeConfig(compile=comp))
-        inits = make_session_initializers(cfg)
-        ticks, misses, cpu0 = [], 0, time.process_time()
-        for p in problems:
-            r = run_session(p, cfg, NullSessionRecorder(), inits)
-            ticks += r.ticks
-            misses += r.row.deadline_misses
-        cpu = time.process_time() - cpu0
-        lat = np.array([t.latency_s for t in ticks])
-        per = np.mean([t.perception_s for t in ticks])
-        seed = np.mean([t.seed_s for t in ticks])
-        opt = np.mean([t.optimize_s for t in ticks])
-        p95 = float(np.percentile(lat, 95))
-        print(f"{init}{' compiled' if comp else ''} | {rate:g} | {len(problems)} | {len(ticks)} | {misses} ({100 * misses / len(ticks):.0f} %) | "
-              f"{per:.3f} / {seed:.3f} / {opt:.3f} | {lat.mean():.3f} / {p95:.3f} / {lat.max():.3f} | "
-              f"{cpu / len(ticks):.3f} | {1 / p95:.2f}", flush=True)
+    for init in args.inits.split(","):
+        for rate in (float(r) for r in args.rates.split(",")):
+            cfg = SessionConfig(init=init, rate_hz=rate, clock=args.clock, duration_s=args.duration)
+            inits = make_session_initializers(cfg)
+            ticks, misses, cpu0 = [], 0, time.process_time()
+            for p in problems:
+                r = run_session(p, cfg, NullSessionRecorder(), inits)
+                ticks += r.ticks
+                misses += r.row.deadline_misses
+            cpu = time.process_time() - cpu0
+            lat = np.array([t.latency_s for t in ticks])
+            per = np.mean([t.perception_s for t in ticks])
+            seed = np.mean([t.seed_s for t in ticks])
+            opt = np.mean([t.optimize_s for t in ticks])
+            p95 = float(np.percentile(lat, 95))
+            print(f"{init} | {rate:g} | {len(problems)} | {len(ticks)} | {misses} ({100 * misses / len(ticks):.0f} %) | "
+                  f"{per:.3f} / {seed:.3f} / {opt:.3f} | {lat.mean():.3f} / {p95:.3f} / {lat.max():.3f} | "
+                  f"{cpu / len(ticks):.3f} | {1 / p95:.2f}", flush=True)
 
 
 if __name__ == "__main__":

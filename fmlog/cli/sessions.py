@@ -60,9 +60,6 @@ def add_arguments(p) -> None:
                    help="per-session folders under DIR/sessions/: none (rows only), mcap, all (+ .rrd)")
     p.add_argument("--out", required=True, help="output folder (shards)")
     p.add_argument("--workers", type=int, default=1, help="worker processes (or Ray actors)")
-    p.add_argument("--compile", action="store_true",
-                   help="torch.compile the optimizer (faster replans after a warm-up of about a minute per worker, "
-                        "cached on disk; results equal within float tolerance, not bit for bit)")
     add_backend_arguments(p)
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -71,13 +68,11 @@ def run(args) -> int:
     from fmlog.cli.preflight import check_checkpoint_dir, check_initializers, check_int
     from fmlog.cli.out_paths import check_out_dir
     from fmlog.batch.sessions import SessionsConfig, run_sessions
-    from fmlog.optimize import OptimizeConfig
     from fmlog.session.config import PREVIOUS, SessionConfig
 
     check_int(args.workers, "--workers", 1, 256)
     base = SessionConfig(num_seeds=args.num_seeds, rate_hz=args.rate, clock=args.clock, iterations=args.iters,
-                         duration_s=args.duration, checkpoint_dir=check_checkpoint_dir(args.checkpoints),
-                         optimize=OptimizeConfig(compile=args.compile))
+                         duration_s=args.duration, checkpoint_dir=check_checkpoint_dir(args.checkpoints))
     config = SessionsConfig(tuple(s.strip() for s in args.scenarios.split(",") if s.strip()), parse_seeds(args.scenario_seeds, "--scenario-seeds"),
                             tuple(i.strip() for i in args.init.split(",") if i.strip()), base, args.recordings)
     check_initializers([i for i in config.inits if i != PREVIOUS], base.checkpoint_dir, base.device)

@@ -46,9 +46,9 @@ class PrimitiveSdf(AnalyticField):
     def _tensors(self, device, dtype) -> dict:
         key = (str(device), dtype)
         if key not in self._cache:
-            self._cache[key] = {
-                k: tuple(torch.as_tensor(a, dtype=dtype, device=device) for a in arrs) for k, arrs in self._arrays.items()
-            }
+            with torch.inference_mode(False):  # normal tensors wherever first built (as `VoxelSdf._tensors`)
+                self._cache[key] = {k: tuple(torch.as_tensor(a, dtype=dtype, device=device) for a in arrs)
+                                    for k, arrs in self._arrays.items()}
         return self._cache[key]
 
     def value_and_gradient(self, points_3_m: torch.Tensor):

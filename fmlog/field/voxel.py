@@ -62,13 +62,16 @@ class VoxelSdf(AnalyticField):
     def _tensors(self, device: torch.device, dtype: torch.dtype):
         key = (str(device), dtype)
         if key not in self._cache:
-            X, Y, Z = self.shape
-            flat = torch.tensor(self.sdf_m.reshape(-1), dtype=dtype, device=device)  # a copy (sdf_m may be read-only)
-            offsets = torch.as_tensor(_CORNERS @ np.array([Y * Z, Z, 1]), device=device)  # (8,)
-            col = lambda v, t=dtype: torch.as_tensor(np.asarray(v), dtype=t, device=device).view(3, 1)  # noqa: E731
-            n = np.array(self.shape, dtype=np.float64)
-            self._cache[key] = (flat, offsets, col(self.origin_m), col(n - 0.5), col(n - 1), col(n - 2),
-                                col([Y * Z, Z, 1], torch.long))
+            # Normal tensors even when first asked for under inference mode (the optimizer's): a compiled
+            # cost guards on their kind, and a field is queried both inside and outside `optimize`.
+            with torch.inference_mode(False):
+                X, Y, Z = self.shape
+                flat = torch.tensor(self.sdf_m.reshape(-1), dtype=dtype, device=device)  # a copy (sdf_m may be read-only)
+                offsets = torch.as_tensor(_CORNERS @ np.array([Y * Z, Z, 1]), device=device)  # (8,)
+                col = lambda v, t=dtype: torch.as_tensor(np.asarray(v), dtype=t, device=device).view(3, 1)  # noqa: E731
+                n = np.array(self.shape, dtype=np.float64)
+                self._cache[key] = (flat, offsets, col(self.origin_m), col(n - 0.5), col(n - 1), col(n - 2),
+                                    col([Y * Z, Z, 1], torch.long))
         return self._cache[key]
 
     def _corners(self, points_3_m: torch.Tensor):

@@ -11,8 +11,9 @@ results agree within float tolerance, not bit for bit (fused loops sum in anothe
 Warm-up: the first call of each variant (with / without gradient, each collision stride; the seed
 axis is dynamic, so the seed count does not add variants) compiles: 45-60 s for a plan's variants
 in a fresh process on 2 cores, 10-15 s once inductor's on-disk cache (`TORCHINDUCTOR_CACHE_DIR`,
-default under the temp dir) holds them. Worth it for many plans in one process (`eval`, sessions,
-benchmarks), not for one `fmlog plan`; hence off by default. Compiled results are bit-identical
+default under the temp dir) holds them. Worth it for many plans of one length in one process (`eval`,
+benchmarks), not for one `fmlog plan`; hence off by default. Not for sessions either: their plans
+change length every tick, and each new length can fail a shape guard and recompile. Compiled results are bit-identical
 from process to process at the same thread count, as eager ones are, so replays stay exact.
 
 Without a C++ compiler (inductor's `cpp.cxx`, default g++), or for a function that fails to compile,

@@ -119,10 +119,10 @@ class TrajectoryCost:
         space = getattr(field, "unknown_space", None)
         self.unknown_fields = [] if space is None else [(f, w) for f, w in (
             (space.unknown, config.unknown_weight), (space.hidden, config.hidden_weight)) if w > 0]  # [(VoxelSdf, weight)]
-        self._index_cache: dict[tuple[int, int], torch.Tensor] = {}
+        self._index_cache: dict[int, torch.Tensor] = {}  # time stride -> the waypoints taken (T is this cost's)
+        for stride in {1, config.collision_time_stride, config.particle_time_stride}:
+            self._time_index(stride)
         if config.compile:  # everything a compiled evaluation reads is built here: torch.compile traces no numpy
-            for stride in {1, config.collision_time_stride, config.particle_time_stride}:
-                self._time_index(T, stride)
             for f in [field] + [f for f, _ in self.unknown_fields]:
                 if hasattr(f, "prepare"):
                     f.prepare(device, dtype)
@@ -133,14 +133,15 @@ class TrajectoryCost:
         """q: (S, T, D) -> velocity, acceleration, jerk rows divided by their limits, (S, 3T-6, D)."""
         return along_time(self.diff, q) * self.inv_limit
 
-    def _time_index(self, T: int, stride: int) -> torch.Tensor:
-        key = (T, stride)
-        if key not in self._index_cache:
-            idx = list(range(0, T, stride))
-            if idx[-1] != T - 1:
-                idx.append(T - 1)
-            self._index_cache[key] = torch.as_tensor(idx, device=self.device)
-        return self._index_cache[key]
+    def _time_index(self, stride: int) -> torch.Tensor:
+        """The waypoints (T',) every `stride`-th of this cost's T, and the last. Keyed by the stride alone, so
+        a compiled evaluation's guards do not depend on T (a session's plans change length every tick)."""
+        if stride not in self._index_cache:
+            idx = list(range(0, self.T, stride))
+            if idx[-1] != self.T - 1:
+                idx.append(self.T - 1)
+            self._index_cache[stride] = torch.as_tensor(idx, device=self.device)
+        return self._index_cache[stride]
 
     def _motion(self, q: torch.Tensor, time_stride: int, with_grad: bool, swept: bool | None = None,
                 self_every: int = 1) -> dict:
@@ -148,7 +149,7 @@ class TrajectoryCost:
 
         Self-collision is taken on every self_every-th of those configurations.
         """
-        qs = q if time_stride == 1 else q.index_select(1, self._time_index(q.shape[1], time_stride))
+        qs = q if time_stride == 1 else q.index_select(1, self._time_index(time_stride))
         c, tape = self.kin.forward(qs)  # (S, T', 3, K)
         co = c[..., self.obstacle_sphere]  # (S, T', 3, K')
         m = {"c": c, "tape": tape, "swept": (self.config.swept_collision if swept is None else swept) and co.shape[1] > 1,
@@ -258,7 +259,7 @@ class TrajectoryCost:
         if time_stride == 1:
             g_q += g_qs
         else:
-            g_q.index_add_(1, self._time_index(q.shape[1], time_stride), g_qs)
+            g_q.index_add_(1, self._time_index(time_stride), g_qs)
         return total, terms, g_q
 
     def terms(self, q: torch.Tensor, time_stride: int | None = None) -> dict[str, torch.Tensor]:
