@@ -4,7 +4,7 @@ Runs realtime sessions (the world moves while the planner thinks) on scenario pr
 initializer and rate, and prints per (init, rate): ticks, deadline misses (share), latency per tick
 (perception = segment + reconstruct, seeding, optimization, total: mean / p95 / max, wall clock), the
 CPU seconds of this process per tick, and the sustained rate 1 / p95 latency. The planner runs in
-this one process (torch on one thread, as the session workers do); the load of the machine (os
+this one process, torch on `--threads` threads (default 1; 2 is one planner on both cores); the load of the machine (os
 load average, printed) inflates wall figures, CPU seconds per tick do not depend on it.
 
     python benchmarks/bench_session_rate.py --scenarios human-reach,sliding-box --seeds 0,1 \
@@ -28,6 +28,7 @@ def main() -> None:
     ap.add_argument("--rates", default="5,10")
     ap.add_argument("--duration", type=float, default=6.0)
     ap.add_argument("--clock", default="realtime")
+    ap.add_argument("--threads", type=int, default=1, help="torch threads of the planner")
     args = ap.parse_args()
 
     import torch
@@ -38,10 +39,11 @@ def main() -> None:
     from fmlog.session.config import SessionConfig
     from fmlog.session.loop import make_session_initializers, run_session
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(args.threads)
     problems = [sample_scenario(sc, int(s), in_collision=configs_in_collision)
                 for sc in args.scenarios.split(",") for s in args.seeds.split(",")]
-    print(f"{len(problems)} problems, clock {args.clock}, duration {args.duration} s, os load average {os.getloadavg()}")
+    print(f"{len(problems)} problems, clock {args.clock}, duration {args.duration} s, {torch.get_num_threads()} torch "
+          f"threads, os load average {os.getloadavg()}")
     print("init | Hz | sessions | ticks | deadline misses | perception / seed / optimize mean s | "
           "latency mean / p95 / max s | CPU s per tick | sustained Hz (1 / p95)")
     for init in args.inits.split(","):
