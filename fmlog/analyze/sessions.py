@@ -6,6 +6,8 @@ success without contact and collision rate with 95 % Wilson intervals, time to g
 that reached it (mean and a t interval), replans, stops, deadline misses and per-tick latency. Paired
 exact McNemar tests of FM-1 / FM-2 against each baseline (linear-batch, transformer-batch, previous)
 on the same sessions: the same scenario and seed (and clock and rate), on success without contact.
+With sessions at several rates (a folder holding e.g. `--rate 5` and `--rate 10` runs), the same
+sessions at each two rates, paired: what the rate costs in success (`rate_pairs`).
 """
 
 from __future__ import annotations
@@ -111,11 +113,48 @@ def session_pairs(df: pl.DataFrame, lefts=FM, rights=BASELINES) -> pl.DataFrame:
         ["s", "scenario", "clock", "rate_hz", "left", "right"]).drop("s")
 
 
+RATE_KEY = ["scenario", "seed", "init", "clock"]
+
+
+def rate_pairs(df: pl.DataFrame) -> pl.DataFrame:
+    """What the replanning rate costs: every two rates of one initializer and clock on the same sessions
+    (scenario, seed), per scenario and "all": success and collision at each, exact McNemar on success."""
+    rows = []
+    if not df.height:
+        return pl.DataFrame()
+    rates = sorted(float(r) for r in df["rate_hz"].unique())
+    for i, lo_hz in enumerate(rates):
+        for hi_hz in rates[i + 1:]:
+            cols = RATE_KEY + ["success", "collision", "deadline_misses"]
+            a = df.filter(pl.col("rate_hz") == lo_hz).select(cols)
+            b = df.filter(pl.col("rate_hz") == hi_hz).select(cols)
+            pairs = a.join(b, on=RATE_KEY, how="inner", suffix="_hi")  # the same session at both rates
+            pairs = pl.concat([pairs, pairs.with_columns(scenario=pl.lit("all"))])
+            for (scenario, init, clock), g in pairs.group_by(["scenario", "init", "clock"]):
+                l, h = g["success"], g["success_hi"]
+                lo_only, hi_only = int((l & ~h).sum()), int((~l & h).sum())
+                n = g.height
+                p = mcnemar_exact(lo_only, hi_only)
+                rows.append({"scenario": scenario, "init": init, "clock": clock, "rate_low_hz": lo_hz,
+                             "rate_high_hz": hi_hz, "n": n, "success_low_rate": 100.0 * float(l.sum()) / n,
+                             "success_high_rate": 100.0 * float(h.sum()) / n,
+                             "collision_low_rate": 100.0 * float(g["collision"].sum()) / n,
+                             "collision_high_rate": 100.0 * float(g["collision_hi"].sum()) / n,
+                             "deadline_misses_low": float(g["deadline_misses"].mean()),
+                             "deadline_misses_high": float(g["deadline_misses_hi"].mean()),
+                             "low_only": lo_only, "high_only": hi_only, "p_value": p,
+                             "verdict": verdict(100.0 * float(l.sum()) / n, 100.0 * float(h.sum()) / n, p, ">")})
+    if not rows:
+        return pl.DataFrame()
+    return pl.DataFrame(rows).with_columns(s=pl.col("scenario") == "all", o=pl.col("init").map_elements(
+        _order, return_dtype=pl.Int64)).sort(["s", "scenario", "clock", "o", "rate_low_hz", "rate_high_hz"]).drop("s", "o")
+
+
 def _f(x, digits=1) -> str:
     return "-" if x is None or (isinstance(x, float) and not np.isfinite(x)) else f"{x:.{digits}f}"
 
 
-def session_markdown(table: pl.DataFrame, pairs: pl.DataFrame, source: str = "") -> str:
+def session_markdown(table: pl.DataFrame, pairs: pl.DataFrame, source: str = "", rates: pl.DataFrame | None = None) -> str:
     lines = [f"## Closed-loop sessions{f' ({source})' if source else ''}", "",
              "Success = reached the goal without any contact (python-fcl over the executed swept motion against the "
              "true moving obstacles); [95 % Wilson interval]. First contact moving: the first contact was with a moving obstacle "
@@ -140,16 +179,27 @@ def session_markdown(table: pl.DataFrame, pairs: pl.DataFrame, source: str = "")
             lines.append(f"| {r['scenario']} | {r['clock']} | {r['rate_hz']:g} | {r['left']} | {r['right']} | {r['n']} | "
                          f"{_f(r['left_rate'])} | {_f(r['right_rate'])} | {r['left_only']} | {r['right_only']} | "
                          f"{r['p_value']:.3g} | {r['verdict']} |")
+    if rates is not None and rates.height:
+        lines += ["", "What the rate costs: the same sessions (scenario, seed, init, clock) at two replanning rates; "
+                  "exact McNemar on success (\"low > high\": the lower rate succeeds more often):", "",
+                  "| scenario | init | clock | Hz low / high | n | success % low / high | collision % low / high | "
+                  "deadline misses low / high | low only | high only | p | low > high |", "|" + "---|" * 12]
+        for r in rates.iter_rows(named=True):
+            lines.append(f"| {r['scenario']} | {r['init']} | {r['clock']} | {r['rate_low_hz']:g} / {r['rate_high_hz']:g} | "
+                         f"{r['n']} | {_f(r['success_low_rate'])} / {_f(r['success_high_rate'])} | "
+                         f"{_f(r['collision_low_rate'])} / {_f(r['collision_high_rate'])} | "
+                         f"{_f(r['deadline_misses_low'])} / {_f(r['deadline_misses_high'])} | {r['low_only']} | "
+                         f"{r['high_only']} | {r['p_value']:.3g} | {r['verdict']} |")
     return "\n".join(lines) + "\n"
 
 
 def write_session_report(folder, out) -> tuple[str, dict]:
     """sessions.md, sessions.csv, session_pairs.csv in `out`; returns (markdown, paths)."""
     df = load_sessions(folder)
-    table, pairs = session_table(df), session_pairs(df)
+    table, pairs, rates = session_table(df), session_pairs(df), rate_pairs(df)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    md = session_markdown(table, pairs, source=str(folder))
+    md = session_markdown(table, pairs, source=str(folder), rates=rates)
     paths = {"sessions.md": out / "sessions.md", "sessions.csv": out / "sessions.csv",
              "session_pairs.csv": out / "session_pairs.csv"}
     paths["sessions.md"].write_text(md)
@@ -158,6 +208,9 @@ def write_session_report(folder, out) -> tuple[str, dict]:
         pairs.write_csv(paths["session_pairs.csv"])
     else:
         paths.pop("session_pairs.csv")
+    if rates.height:
+        paths["session_rates.csv"] = out / "session_rates.csv"
+        rates.write_csv(paths["session_rates.csv"])
     df.write_csv(out / "session_rows.csv")
     paths["session_rows.csv"] = out / "session_rows.csv"
     return md, paths

@@ -60,3 +60,24 @@ def test_sessions_write_resumable_shards_that_the_table_reads(tmp_path):
     table = session_table(df)
     assert table.filter(pl.col("scenario") == "all").height == 2
     assert dataclasses.asdict(config.session)["duration_s"] == 0.4
+
+
+def test_rate_pairs_pair_the_same_sessions_at_two_rates_against_scipy():
+    """What the rate costs: the same (scenario, seed, init, clock) at 5 and 10 Hz; McNemar's counts and p
+    against scipy's binomial test, and no pair across initializers or scenarios."""
+    from fmlog.analyze.sessions import rate_pairs
+
+    at5 = [True] * 7 + [False] * 3
+    at10 = [True] * 3 + [False] * 6 + [True]  # low only: 4, high only: 1
+    rows = [dict(_row("fm-2", s, at5[s]), rate_hz=5.0) for s in range(10)]
+    rows += [dict(_row("fm-2", s, at10[s]), rate_hz=10.0) for s in range(10)]
+    rows += [dict(_row("linear-batch", s, True), rate_hz=10.0) for s in range(10)]  # no 5 Hz partner: no pair
+    df = pl.DataFrame(rows).with_columns(moving_contact=pl.lit(False), stage=pl.lit("session"), log_time_ns=pl.lit(0))
+    rates = rate_pairs(df)
+    r = rates.filter((pl.col("scenario") == "human-reach") & (pl.col("init") == "fm-2")).row(0, named=True)
+    assert (r["n"], r["low_only"], r["high_only"]) == (10, 4, 1)
+    assert (r["success_low_rate"], r["success_high_rate"]) == (70.0, 40.0)
+    assert math.isclose(r["p_value"], stats.binomtest(1, 5, 0.5).pvalue, rel_tol=1e-12)
+    assert rates.filter(pl.col("init") == "linear-batch").height == 0
+    md = session_markdown(session_table(df), session_pairs(df), rates=rates)
+    assert "| human-reach | fm-2 | lockstep | 5 / 10 | 10 | 70.0 / 40.0 |" in md
