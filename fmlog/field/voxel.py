@@ -36,6 +36,10 @@ class VoxelSdf(AnalyticField):
     field knows nothing of it (a field baked from the truth, or one reconstructed without it).
     """
 
+    # Its tensors keep their shapes from problem to problem (one grid size), so a compiled cost built on
+    # it does not recompile per problem (`OptimizeConfig.compile` compiles only on such fields).
+    static_shapes = True
+
     def __init__(self, origin_m, voxel_m: float, sdf_m: np.ndarray, free_distance_m: float = FREE_DISTANCE_M,
                  unknown_space=None):
         origin = np.array(origin_m, dtype=np.float64).reshape(-1)  # own copy

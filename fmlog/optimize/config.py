@@ -74,8 +74,9 @@ class OptimizeConfig:
     # Iterates kept for the best-iterate choice (those below the budget; the last state always counts):
     # each seed returns the last one its own estimate calls feasible (`fmlog.optimize.best`).
     best_check_iterations: tuple[int, ...] = (0, 5, 10, 25, 50, 75)
-    # torch.compile the cost (inductor; `fmlog.optimize.compiled`): ~2x per evaluation on CPU after a warm-up of
-    # 20-50 s per variant (cached on disk: a few seconds in a later process), eager where no compiler runs.
+    # torch.compile the cost and the estimate's bounds (inductor; `fmlog.optimize.compiled`) on a voxel field:
+    # ~2x per evaluation on CPU after a warm-up of 45-60 s (10-15 s from inductor's disk cache); eager where no
+    # compiler runs, and on fields whose shapes change per problem (the true primitives).
     compile: bool = False
     device: str = "cpu"  # "cpu", "cuda", "cuda:N" or "auto"
     dtype: str = "float32"

@@ -122,7 +122,11 @@ class TrajectoryCost:
         self._index_cache: dict[int, torch.Tensor] = {}  # time stride -> the waypoints taken (T is this cost's)
         for stride in {1, config.collision_time_stride, config.particle_time_stride}:
             self._time_index(stride)
-        if config.compile:  # everything a compiled evaluation reads is built here: torch.compile traces no numpy
+        # Compiled only on a field whose shapes do not change from problem to problem (a voxel grid): the true
+        # primitives change their count per kind with every problem, and each change would recompile.
+        self.compiled = config.compile and getattr(field, "static_shapes", False) and all(
+            getattr(f, "static_shapes", False) for f, _ in self.unknown_fields)
+        if self.compiled:  # everything a compiled evaluation reads is built here: torch.compile traces no numpy
             for f in [field] + [f for f, _ in self.unknown_fields]:
                 if hasattr(f, "prepare"):
                     f.prepare(device, dtype)
@@ -217,7 +221,7 @@ class TrajectoryCost:
         With `config.compile` the same formulas run through torch.compile (`fmlog.optimize.compiled`).
         """
         time_stride = self.config.collision_time_stride if time_stride is None else time_stride
-        if self.config.compile:
+        if self.compiled:
             q = q.detach()
             total, terms, grad = compiled.call(TrajectoryCost._evaluate, self, q, time_stride, with_grad, batch=q)
         else:
@@ -294,7 +298,7 @@ class TrajectoryCost:
         has_value = hasattr(self.field, "value")
         field_value = self.field.value if has_value else lambda p: _field_value_and_gradient(self.field, p, False)[0]
         bounds = segment_bounds
-        if self.config.compile and has_value:
+        if self.compiled:
             bounds = lambda geo, fv, q_: compiled.call(segment_bounds, geo, fv, q_, batch=q_)  # noqa: E731
         obs, slf = motion_clearance(self._capsules, lambda p: _field_value_and_gradient(self.field, p, True), q,
                                     skip=skip, field_value=field_value, bounds=bounds)

@@ -52,7 +52,7 @@ def test_compiled_cost_agrees_with_eager():
     between calls (the dynamic seed axis)."""
     if compiled.compiler_problem():
         pytest.skip(compiled.compiler_problem())
-    field = from_primitives_grid(FIELD.obstacles, (-1.0, -1.0, -0.1), 0.05, (40, 40, 24))
+    field = VOXEL
     T = 32
     eager = TrajectoryCost(load_ur5e(), field, START, GOAL, OptimizeConfig(), T, torch.device("cpu"), torch.float32)
     comp = TrajectoryCost(load_ur5e(), field, START, GOAL, OptimizeConfig(compile=True), T, torch.device("cpu"),
@@ -74,15 +74,32 @@ def test_compiled_cost_agrees_with_eager():
     print(f"compile warm-up and 2 calls: {time.perf_counter() - t0:.1f} s")
 
 
+VOXEL = from_primitives_grid(FIELD.obstacles, (-1.0, -1.0, -0.1), 0.05, (40, 40, 24))
+
+
 def test_without_a_compiler_the_cost_runs_eager_and_says_why(monkeypatch):
     monkeypatch.setattr(compiled, "_STATE", {"fns": {}, "broken": {}, "machine": ()})
     monkeypatch.setattr(compiled, "compiler_problem", lambda: "no C++ compiler found (test)")
     q = _seeds(3, 16)
     cfg = OptimizeConfig(iterations=3)
-    eager = optimize(q, START, GOAL, FIELD, cfg, torch.Generator().manual_seed(0))
+    eager = optimize(q, START, GOAL, VOXEL, cfg, torch.Generator().manual_seed(0))
     with pytest.warns(RuntimeWarning, match="optimizer runs eager .no C.. compiler found"):
-        res = optimize(q, START, GOAL, FIELD, OptimizeConfig(iterations=3, compile=True), torch.Generator().manual_seed(0))
+        res = optimize(q, START, GOAL, VOXEL, OptimizeConfig(iterations=3, compile=True), torch.Generator().manual_seed(0))
     assert torch.equal(res.trajectories_rad, eager.trajectories_rad)
+
+
+def test_the_true_primitives_are_never_compiled():
+    """Their tensors change shape with every problem's obstacle counts: a compiled cost would recompile per
+    problem, so a cost on them runs eager even with compile set (bit-identical to compile unset)."""
+    cost = TrajectoryCost(load_ur5e(), FIELD, START, GOAL, OptimizeConfig(compile=True), 16, torch.device("cpu"),
+                          torch.float32)
+    assert not cost.compiled
+    assert TrajectoryCost(load_ur5e(), VOXEL, START, GOAL, OptimizeConfig(compile=True), 16, torch.device("cpu"),
+                          torch.float32).compiled
+    q = _seeds(3, 16)
+    res = optimize(q, START, GOAL, FIELD, OptimizeConfig(iterations=3, compile=True), torch.Generator().manual_seed(0))
+    ref = optimize(q, START, GOAL, FIELD, OptimizeConfig(iterations=3), torch.Generator().manual_seed(0))
+    assert torch.equal(res.trajectories_rad, ref.trajectories_rad)
 
 
 def test_a_function_that_cannot_compile_runs_eager_and_an_error_of_its_own_still_raises(monkeypatch):
