@@ -154,42 +154,46 @@ def _f(x, digits=1) -> str:
     return "-" if x is None or (isinstance(x, float) and not np.isfinite(x)) else f"{x:.{digits}f}"
 
 
+def _md_table(header: list[str], rows) -> list[str]:
+    """Markdown lines of a table: the header, its rule, and one line per row of cells."""
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
+
+
 def session_markdown(table: pl.DataFrame, pairs: pl.DataFrame, source: str = "", rates: pl.DataFrame | None = None) -> str:
     lines = [f"## Closed-loop sessions{f' ({source})' if source else ''}", "",
              "Success = reached the goal without any contact (python-fcl over the executed swept motion against the "
              "true moving obstacles); [95 % Wilson interval]. First contact moving: the first contact was with a moving obstacle "
              "(else a static one the single view missed). Time to goal: sessions that reached it, mean ± 95 % t "
-             "half-width. Latency: perception (segment + reconstruct) + seeding + optimization + decision per tick.", "",
-             "| scenario | init | clock | Hz | n | success % | collision % | first contact moving % | reached % | "
-             "time to goal s | replans | failed | stops | deadline misses | latency mean / p95 s |", "|" + "---|" * 15]
-    for r in table.iter_rows(named=True):
-        lines.append(f"| {r['scenario']} | {r['init']} | {r['clock']} | {r['rate_hz']:g} | {r['n']} | "
-                     f"{_f(r['success_rate'])} [{_f(r['success_low'])}, {_f(r['success_high'])}] | "
-                     f"{_f(r['collision_rate'])} [{_f(r['collision_low'])}, {_f(r['collision_high'])}] | "
-                     f"{_f(r['moving_contact_rate'])} | {_f(100.0 * r['reached'] / r['n'])} | "
-                     f"{_f(r['time_to_goal_s'], 2)} ± {_f(r['time_to_goal_half_s'], 2)} | {_f(r['replans_mean'])} | "
-                     f"{_f(r['failed_replans_mean'])} | "
-                     f"{_f(r['stops_mean'], 2)} | {_f(r['deadline_misses_mean'], 1)} | "
-                     f"{_f(r['latency_mean_s'], 3)} / {_f(r['latency_p95_s'], 3)} |")
+             "half-width. Latency: perception (segment + reconstruct) + seeding + optimization + decision per tick.", ""]
+    lines += _md_table(
+        ["scenario", "init", "clock", "Hz", "n", "success %", "collision %", "first contact moving %", "reached %",
+         "time to goal s", "replans", "failed", "stops", "deadline misses", "latency mean / p95 s"],
+        ([r["scenario"], r["init"], r["clock"], f"{r['rate_hz']:g}", str(r["n"]),
+          f"{_f(r['success_rate'])} [{_f(r['success_low'])}, {_f(r['success_high'])}]",
+          f"{_f(r['collision_rate'])} [{_f(r['collision_low'])}, {_f(r['collision_high'])}]",
+          _f(r["moving_contact_rate"]), _f(100.0 * r["reached"] / r["n"]),
+          f"{_f(r['time_to_goal_s'], 2)} ± {_f(r['time_to_goal_half_s'], 2)}", _f(r["replans_mean"]),
+          _f(r["failed_replans_mean"]), _f(r["stops_mean"], 2), _f(r["deadline_misses_mean"], 1),
+          f"{_f(r['latency_mean_s'], 3)} / {_f(r['latency_p95_s'], 3)}"] for r in table.iter_rows(named=True)))
     if pairs.height:
-        lines += ["", "Paired exact McNemar, success, FM vs baseline on the same sessions (scenario, seed):", "",
-                  "| scenario | clock | Hz | FM | baseline | n | FM % | baseline % | FM only | baseline only | p | FM > baseline |",
-                  "|" + "---|" * 12]
-        for r in pairs.iter_rows(named=True):
-            lines.append(f"| {r['scenario']} | {r['clock']} | {r['rate_hz']:g} | {r['left']} | {r['right']} | {r['n']} | "
-                         f"{_f(r['left_rate'])} | {_f(r['right_rate'])} | {r['left_only']} | {r['right_only']} | "
-                         f"{r['p_value']:.3g} | {r['verdict']} |")
+        lines += ["", "Paired exact McNemar, success, FM vs baseline on the same sessions (scenario, seed):", ""]
+        lines += _md_table(
+            ["scenario", "clock", "Hz", "FM", "baseline", "n", "FM %", "baseline %", "FM only", "baseline only", "p",
+             "FM > baseline"],
+            ([r["scenario"], r["clock"], f"{r['rate_hz']:g}", r["left"], r["right"], str(r["n"]), _f(r["left_rate"]),
+              _f(r["right_rate"]), str(r["left_only"]), str(r["right_only"]), f"{r['p_value']:.3g}", r["verdict"]]
+             for r in pairs.iter_rows(named=True)))
     if rates is not None and rates.height:
         lines += ["", "What the rate costs: the same sessions (scenario, seed, init, clock) at two replanning rates; "
-                  "exact McNemar on success (\"low > high\": the lower rate succeeds more often):", "",
-                  "| scenario | init | clock | Hz low / high | n | success % low / high | collision % low / high | "
-                  "deadline misses low / high | low only | high only | p | low > high |", "|" + "---|" * 12]
-        for r in rates.iter_rows(named=True):
-            lines.append(f"| {r['scenario']} | {r['init']} | {r['clock']} | {r['rate_low_hz']:g} / {r['rate_high_hz']:g} | "
-                         f"{r['n']} | {_f(r['success_low_rate'])} / {_f(r['success_high_rate'])} | "
-                         f"{_f(r['collision_low_rate'])} / {_f(r['collision_high_rate'])} | "
-                         f"{_f(r['deadline_misses_low'])} / {_f(r['deadline_misses_high'])} | {r['low_only']} | "
-                         f"{r['high_only']} | {r['p_value']:.3g} | {r['verdict']} |")
+                  "exact McNemar on success (\"low > high\": the lower rate succeeds more often):", ""]
+        lines += _md_table(
+            ["scenario", "init", "clock", "Hz low / high", "n", "success % low / high", "collision % low / high",
+             "deadline misses low / high", "low only", "high only", "p", "low > high"],
+            ([r["scenario"], r["init"], r["clock"], f"{r['rate_low_hz']:g} / {r['rate_high_hz']:g}", str(r["n"]),
+              f"{_f(r['success_low_rate'])} / {_f(r['success_high_rate'])}",
+              f"{_f(r['collision_low_rate'])} / {_f(r['collision_high_rate'])}",
+              f"{_f(r['deadline_misses_low'])} / {_f(r['deadline_misses_high'])}", str(r["low_only"]),
+              str(r["high_only"]), f"{r['p_value']:.3g}", r["verdict"]] for r in rates.iter_rows(named=True)))
     return "\n".join(lines) + "\n"
 
 
