@@ -55,7 +55,7 @@ from fmlog.scene.types import NUM_WAYPOINTS, TRAJECTORY_DT_S, Problem
 from fmlog.seed import SeedCondition
 from fmlog.session import motion as mo
 from fmlog.session.config import PREVIOUS, SessionConfig
-from fmlog.session.perceive import choose_camera, perceive_tick
+from fmlog.session.perceive import choose_camera, observe_tick, perceive_tick, reconstruct_tick
 from fmlog.session.result import SessionResult, SessionRow, Tick, latency_stats
 
 DT = TRAJECTORY_DT_S
@@ -316,15 +316,12 @@ def _perceive(obstacles, q_now, goal, camera, config: SessionConfig, st: "_State
     that clearance grows by GOAL_CLEARANCE_STEP_M up to goal_clearance_max_m while the optimizer's
     spheres at the goal are in the perceived field (`goal_sphere_clearance_m` < 0: the cost can then
     never be met near the goal; `SessionConfig.goal_clearance_max_m`), and the session keeps it."""
-    def once():
-        return perceive_tick(obstacles, q_now, goal, camera, config.segment, config.reconstruct,
-                             np.random.default_rng(rng_seed), st.goal_clearance_m)
-
-    perception = once()
+    view = observe_tick(obstacles, q_now, camera, config.segment, np.random.default_rng(rng_seed))
+    perception = reconstruct_tick(view, q_now, goal, camera, config.reconstruct, st.goal_clearance_m)
     while (first and st.goal_clearance_m < config.goal_clearance_max_m - 1e-12
            and goal_sphere_clearance_m(perception, goal, config) < 0.0):
         st.goal_clearance_m = min(config.goal_clearance_max_m, st.goal_clearance_m + GOAL_CLEARANCE_STEP_M)
-        perception = once()
+        perception = reconstruct_tick(view, q_now, goal, camera, config.reconstruct, st.goal_clearance_m)  # the same view
     return perception
 
 

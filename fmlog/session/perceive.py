@@ -74,18 +74,44 @@ def capture(obstacles: tuple[Obstacle, ...], q_rad: np.ndarray, camera: Camera) 
     return depth.astype(np.float32), seg.astype(np.int32), time.perf_counter() - t0
 
 
+@dataclass
+class TickView:
+    """One tick's rendered and segmented view, before any reconstruction: depth_m (H, W), segmentation
+    (H, W), the segmentation result (`fmlog.segment`) and the render time [s]."""
+
+    depth_m: np.ndarray
+    segmentation: np.ndarray
+    segmented: object
+    render_s: float
+
+
+def observe_tick(obstacles: tuple[Obstacle, ...], q_rad: np.ndarray, camera: Camera, segment_config,
+                 rng: np.random.Generator) -> TickView:
+    """Render the scene now and segment the view (the robot at q_rad)."""
+    depth, seg, t_render = capture(obstacles, q_rad, camera)
+    s = segment(depth, seg, camera.K, camera.T_base_cam, q_rad, segment_config, rng, camera="session camera")
+    return TickView(depth, seg, s, t_render)
+
+
+def reconstruct_tick(view: TickView, q_rad: np.ndarray, goal_rad: np.ndarray, camera: Camera, reconstruct_config,
+                     goal_clearance_m: float | None = None) -> TickPerception:
+    """The collision field of a view, the robot's volume freed at q_rad and goal_rad (goal_clearance_m [m]:
+    beyond the goal's spheres, None: the reconstruction's robot_clearance_m). A view can be reconstructed
+    again with another clearance without rendering or segmenting it again."""
+    s = view.segmented
+    if goal_clearance_m is not None:
+        reconstruct_config = dataclasses.replace(reconstruct_config, goal_clearance_m=goal_clearance_m)
+    rc = reconstruct([ObservedView(view.depth_m, camera.K, camera.T_base_cam, s.obstacle_xyz_m, name="session camera")],
+                     reconstruct_config, robot_q_rad=np.stack([np.asarray(q_rad, float), np.asarray(goal_rad, float)]))
+    return TickPerception(view.depth_m, view.segmentation, s.points.astype(np.float32), s.xyz_m, s.labels, rc.sdf,
+                          np.asarray(rc.mesh_vertices_m), np.asarray(rc.mesh_triangles),
+                          {"render": view.render_s, "segment": s.time_s, "reconstruct": rc.time_s})
+
+
 def perceive_tick(obstacles: tuple[Obstacle, ...], q_rad: np.ndarray, goal_rad: np.ndarray, camera: Camera,
                   segment_config, reconstruct_config, rng: np.random.Generator,
                   goal_clearance_m: float | None = None) -> TickPerception:
-    """Render the scene now, segment the view, reconstruct the collision field (the robot's volume freed
-    at q_rad and goal_rad; goal_clearance_m [m]: beyond the goal's spheres, None: the reconstruction's
-    robot_clearance_m). Raises PerceptionError (from the stages) when the view holds too little."""
-    depth, seg, t_render = capture(obstacles, q_rad, camera)
-    s = segment(depth, seg, camera.K, camera.T_base_cam, q_rad, segment_config, rng, camera="session camera")
-    if goal_clearance_m is not None:
-        reconstruct_config = dataclasses.replace(reconstruct_config, goal_clearance_m=goal_clearance_m)
-    rc = reconstruct([ObservedView(depth, camera.K, camera.T_base_cam, s.obstacle_xyz_m, name="session camera")],
-                     reconstruct_config, robot_q_rad=np.stack([np.asarray(q_rad, float), np.asarray(goal_rad, float)]))
-    return TickPerception(depth, seg, s.points.astype(np.float32), s.xyz_m, s.labels, rc.sdf,
-                          np.asarray(rc.mesh_vertices_m), np.asarray(rc.mesh_triangles),
-                          {"render": t_render, "segment": s.time_s, "reconstruct": rc.time_s})
+    """Render the scene now, segment the view, reconstruct the collision field (`observe_tick`, then
+    `reconstruct_tick`). Raises PerceptionError (from the stages) when the view holds too little."""
+    view = observe_tick(obstacles, q_rad, camera, segment_config, rng)
+    return reconstruct_tick(view, q_rad, goal_rad, camera, reconstruct_config, goal_clearance_m)

@@ -74,3 +74,24 @@ def test_a_folder_recorded_before_the_fixes_replays_with_the_old_behaviour(tmp_p
     (tmp_path / CONFIG_FILE).write_text(json.dumps(to_dict(SessionConfig())))
     config = load_session_dir(tmp_path)[1]
     assert config.carry_attempt is True and config.goal_clearance_max_m == 0.03
+
+
+def test_the_goal_clearance_grows_on_one_view(problem, monkeypatch):
+    """The first tick's growing goal clearance reconstructs the same rendered view again: one render, and the
+    field it ends with equals a fresh perception at the final clearance (3 cm for this session)."""
+    from fmlog.plan.rng import StageSeeds
+    from fmlog.session import loop, perceive
+    from fmlog.session.perceive import choose_camera, perceive_tick
+
+    config = SessionConfig(init="linear-batch")
+    goal = np.asarray(problem.goal_rad, float)
+    camera = choose_camera(problem, problem.obstacles, config.render, StageSeeds.derive(config.run_seed).numpy("render"))
+    renders = []
+    real_capture = perceive.capture
+    monkeypatch.setattr(perceive, "capture", lambda *a: renders.append(1) or real_capture(*a))
+    st = loop._State(problem.start_rad, config.goal_clearance_m)
+    got = loop._perceive(problem.obstacles, np.asarray(problem.start_rad, float), goal, camera, config, st, 7, True)
+    assert len(renders) == 1 and st.goal_clearance_m == pytest.approx(0.03)
+    ref = perceive_tick(problem.obstacles, np.asarray(problem.start_rad, float), goal, camera, config.segment,
+                        config.reconstruct, np.random.default_rng(7), 0.03)
+    assert np.array_equal(got.sdf.sdf_m, ref.sdf.sdf_m) and np.array_equal(got.points, ref.points)
