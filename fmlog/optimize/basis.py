@@ -35,6 +35,6 @@ def along_time(M: torch.Tensor, q: torch.Tensor) -> torch.Tensor:
 
     The same as `M @ q`, as one (R, T) x (T, S*D) product: torch broadcasts a 2-D left operand by
     copying it once per seed and running S small products, ~5x slower for the cost's (378, 128)
-    difference matrix and 10 seeds (`benchmarks/bench_optimize.py --kernels`)."""
+    difference matrix and 10 seeds (`benchmarks/bench_optimize.py --only kernels`)."""
     S, T, D = q.shape
     return (M @ q.transpose(0, 1).reshape(T, S * D)).view(M.shape[0], S, D).transpose(0, 1).contiguous()

@@ -13,8 +13,9 @@ axis is dynamic, so the seed count does not add variants) compiles: 45-60 s for 
 in a fresh process on 2 cores, 10-15 s once inductor's on-disk cache (`TORCHINDUCTOR_CACHE_DIR`,
 default under the temp dir) holds them. Worth it for many plans of one length in one process (`eval`,
 benchmarks), not for one `fmlog plan`; hence off by default. Not for sessions either: their plans
-change length every tick, and each new length can fail a shape guard and recompile. Compiled results are bit-identical
-from process to process at the same thread count, as eager ones are, so replays stay exact.
+change length every tick, and each new length can fail a shape guard and recompile. Compiled results
+are bit-identical from process to process at the same thread count, as eager ones are, so replays
+stay exact.
 
 Without a C++ compiler (inductor's `cpp.cxx`, default g++), or for a function that fails to compile,
 the optimizer runs eager, with one warning that says why.
@@ -45,8 +46,8 @@ def _compiled(eager):
     if eager not in _STATE["fns"]:
         import torch._dynamo
 
-        # The variants (gradient or not, two strides, two field kinds, the seed count of 1) outnumber
-        # dynamo's default of 8 compiled versions per function.
+        # The variants (gradient or not, two strides, the seed count of 1, the unknown-space terms on or off)
+        # can outnumber dynamo's default of 8 compiled versions per function.
         torch._dynamo.config.cache_size_limit = max(torch._dynamo.config.cache_size_limit, 64)
         _STATE["fns"][eager] = torch.compile(eager, dynamic=None, fullgraph=True)
     return _STATE["fns"][eager]

@@ -30,6 +30,7 @@ import numpy as np
 import torch
 
 from fmlog.robot.geometry import DH_A_M, DH_D_M
+from fmlog.optimize.sphere_fk import LinkPoints
 from fmlog.robot.kinematics import frames_3x4
 
 CHECK_STEP_RAD = 0.01  # the checker's interpolation step (`fmlog.check.CheckConfig.max_step_rad`)
@@ -151,26 +152,6 @@ def _capsule_of(caps, link: int, centre: np.ndarray) -> int:
         if e < dist:
             best, dist = i, e
     return best
-
-
-class LinkPoints:
-    """Fixed points given in their links' frames, mapped to the base frame by one matmul: every point
-    in every frame ((M, 21, 4) x (4, N)), then the point's own link's rows taken. 2.5-4.5x faster on CPU
-    than a (3, 3) x (3,) product per point and configuration (`benchmarks/bench_optimize.py --only kernels`)."""
-
-    def __init__(self, link: torch.Tensor, x_link: torch.Tensor):
-        N = link.shape[0]
-        ones = torch.ones(N, 1, dtype=x_link.dtype, device=x_link.device)
-        self.homog = torch.cat([x_link, ones], 1).t().contiguous()  # (4, N)
-        rows = link[:, None] * 3 + torch.arange(3, device=link.device)  # (N, 3): rows of frame link_n
-        self.take = (rows * N + torch.arange(N, device=link.device)[:, None]).reshape(-1)  # (N*3,) flat (row, n)
-        self.link, self.x_link = link, x_link
-
-    def in_base(self, F: torch.Tensor) -> torch.Tensor:
-        """Frames F (M, 7, 3, 4) -> the points in the base frame (M, N, 3) [m]."""
-        M = F.shape[0]
-        prod = F.reshape(M, 21, 4) @ self.homog  # (M, 21, N)
-        return prod.reshape(M, -1).index_select(-1, self.take).view(M, -1, 3)
 
 
 def obstacle_clearance(geo: CapsuleGeometry, field_value_and_gradient, F: torch.Tensor, field_value=None) -> torch.Tensor:

@@ -20,6 +20,28 @@ import torch
 from fmlog.robot.kinematics import frames_3x4
 
 
+class LinkPoints:
+    """Fixed points given in their links' frames, mapped to the base frame by one matmul: every point in
+    every frame ((..., 21, 4) x (4, N)), then each point's own link's rows taken. 2.5-4.5x faster on CPU
+    than a (3, 3) x (3,) product per point and configuration (`benchmarks/bench_optimize.py --only kernels`).
+    Layout: (..., N, 3), or (..., 3, N) with `coordinate_major` (the sphere model's)."""
+
+    def __init__(self, link: torch.Tensor, x_link: torch.Tensor, coordinate_major: bool = False):
+        N = link.shape[0]
+        ones = torch.ones(N, 1, dtype=x_link.dtype, device=x_link.device)
+        self.homog = torch.cat([x_link, ones], 1).t().contiguous()  # (4, N)
+        rows = link[:, None] * 3 + torch.arange(3, device=link.device)  # (N, 3): the rows of point n's frame
+        take = rows * N + torch.arange(N, device=link.device)[:, None]  # flat index of (row, n) in (21, N)
+        self.take = (take.t() if coordinate_major else take).reshape(-1)
+        self.out_shape = (3, N) if coordinate_major else (N, 3)
+
+    def in_base(self, F: torch.Tensor) -> torch.Tensor:
+        """Frames F (..., 7, 3, 4) -> the points in the base frame (..., N, 3) (or (..., 3, N)) [m]."""
+        lead = F.shape[:-3]
+        prod = F.reshape(*lead, 21, 4) @ self.homog  # (..., 21, N): every point in every frame
+        return prod.reshape(*lead, -1).index_select(-1, self.take).view(*lead, *self.out_shape)
+
+
 @dataclass
 class FkTape:
     """What the backward needs: joint axes z (..., 3, 6), joint origins o (..., 3, 6), centres p (..., 3, K)."""
@@ -44,33 +66,26 @@ class SphereKinematics:
             radius = torch.as_tensor(self.robot.sphere_radius_m, dtype=dtype, device=device)
             joints = torch.arange(1, 7, device=device)
             beyond = (link.unsqueeze(-1) >= joints).to(dtype)  # (K, 6)
-            K = link.shape[0]
-            homog = torch.cat([centre, torch.ones(K, 1, dtype=dtype, device=device)], 1).t().contiguous()  # (4, K)
-            # Flat index of (row 3*link_k + c, column k) in the (7*3, K) product of frames and centres.
-            take = (link[None, :] * 3 + torch.arange(3, device=device)[:, None]) * K + torch.arange(K, device=device)  # (3, K)
-            self._cache[key] = (homog, take.reshape(-1), radius, beyond)
+            self._cache[key] = (LinkPoints(link, centre, coordinate_major=True), radius, beyond)
         return self._cache[key]
 
     def forward(self, q: torch.Tensor) -> tuple[torch.Tensor, FkTape]:
         """q: (..., 6) [rad] -> sphere centres (..., 3, K) [m] (coordinate-major) and the tape for `backward`."""
-        homog, take, _, _ = self.tensors(q.device, q.dtype)
+        points = self.tensors(q.device, q.dtype)[0]
         T = frames_3x4(q.detach())  # (..., 7, 3, 4)
-        K = homog.shape[1]
-        lead = q.shape[:-1]
-        prod = T.reshape(*lead, 21, 4) @ homog  # (..., 21, K): every centre in every frame
-        p = prod.reshape(*lead, 21 * K).index_select(-1, take).reshape(*lead, 3, K)
+        p = points.in_base(T)  # (..., 3, K)
         return p, FkTape(T[..., :6, :, 2].transpose(-1, -2), T[..., :6, :, 3].transpose(-1, -2), p)
 
     def backward(self, tape: FkTape, g: torch.Tensor) -> torch.Tensor:
         """Gradient g (..., 3, K) on the centres -> gradient (..., 6) on q."""
-        beyond = self.tensors(g.device, g.dtype)[3]
+        beyond = self.tensors(g.device, g.dtype)[2]
         a = cross3(tape.p, g) @ beyond  # (..., 3, 6): sum over spheres beyond joint j
         gs = g @ beyond  # (..., 3, 6)
         return (tape.z * (a - cross3(tape.o, gs))).sum(-2)
 
     def radii(self, device, dtype) -> torch.Tensor:
         """(K,) [m]."""
-        return self.tensors(device, dtype)[2]
+        return self.tensors(device, dtype)[1]
 
 
 def cross3(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:

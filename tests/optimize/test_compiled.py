@@ -9,7 +9,8 @@ import torch
 from fmlog.field import PrimitiveSdf, from_primitives_grid
 from fmlog.optimize import OptimizeConfig, TrajectoryCost, compiled, optimize
 from fmlog.optimize.basis import along_time
-from fmlog.optimize.feasibility import LinkPoints, capsule_geometry
+from fmlog.optimize.feasibility import capsule_geometry
+from fmlog.optimize.sphere_fk import LinkPoints
 from fmlog.robot import load_ur5e
 from fmlog.robot.kinematics import frames_3x4
 from fmlog.scene.types import Obstacle
