@@ -39,7 +39,13 @@ def main() -> None:
     ap.add_argument("--checkpoints", default=None)
     ap.add_argument("--writers", default="process,inline", help="recorded kinds to time: process, inline")
     ap.add_argument("--device", default="cpu", help="cpu or cuda: the same code times the planner on a GPU")
+    ap.add_argument("--breakdown", action="store_true",
+                    help="also time, per recorded run, Recorder.close (the wait for the writers) and the "
+                         "recorder's other calls in the planner's thread; the rest of the overhead is what the "
+                         "writers take from the planner beside it")
     args = ap.parse_args()
+    spent = _time_recorder_calls() if args.breakdown else None
+    parts: dict[str, list] = {"close": [], "calls": []}
     writers = [w for w in args.writers.split(",") if w]
     config = PlanConfig(init=args.init, iterations=args.iters, checkpoint_dir=args.checkpoints, device=args.device,
                         render=RenderConfig(width=160, height=120))
@@ -47,10 +53,16 @@ def main() -> None:
     walls: dict[str, dict[tuple[int, int], float]] = {k: {} for k in kinds}
     with tempfile.TemporaryDirectory() as tmp:
         def run(problem, kind: str, name: str) -> float:
+            if spent is not None:
+                spent.clear()
             t0 = time.perf_counter()
             plan_to_dir(problem, config, Path(tmp) / name, record=kind != "unrecorded",
                         writer=kind if kind != "unrecorded" else "inline")
-            return time.perf_counter() - t0
+            wall = time.perf_counter() - t0
+            if spent is not None and kind == "process" and not name.startswith("warm"):
+                parts["close"].append(spent.get("close", 0.0))
+                parts["calls"].append(spent.get("calls", 0.0))
+            return wall
 
         warm = sample_problem(1, 499, in_collision=configs_in_collision)
         first = {k: run(warm, k, f"warm-{k}") for k in kinds}
@@ -76,7 +88,36 @@ def main() -> None:
         else:
             line += " " * 39
         print(line + f" {first[kind]:9.3f}s")
+    if spent is not None and parts["close"]:
+        print(f"  process writer, median per run: close() waits {1000 * np.median(parts['close']):.1f} ms, the "
+              f"recorder's other calls take {1000 * np.median(parts['calls']):.1f} ms in the planner's thread")
     print("  target: recording overhead <= +10 % (`fmlog plan` records with writer=process)")
+
+
+def _time_recorder_calls() -> dict[str, float]:
+    """Wrap Recorder's public methods: the seconds spent in close() and in the other (outermost) calls."""
+    import functools
+
+    from fmlog.record.recorder import Recorder
+
+    spent: dict[str, float] = {}
+    depth = [0]
+    for name, fn in list(vars(Recorder).items()):
+        if not callable(fn) or (name.startswith("_") and name != "__init__"):
+            continue
+
+        def timed(*a, _fn=fn, _key="close" if name == "close" else "calls", **k):
+            depth[0] += 1
+            t0 = time.perf_counter()
+            try:
+                return _fn(*a, **k)
+            finally:
+                depth[0] -= 1
+                if depth[0] == 0:
+                    spent[_key] = spent.get(_key, 0.0) + time.perf_counter() - t0
+
+        setattr(Recorder, name, functools.wraps(fn)(timed))
+    return spent
 
 
 if __name__ == "__main__":

@@ -57,7 +57,8 @@ def run_plan(problem: Problem, config: PlanConfig, out: Path, record: bool = Tru
         write_marker(stage, RUN_KIND, run_id)  # first: the folder is fmlog's from its first file on
         save_problem(problem, stage / PROBLEM_FILE)
         write_json(stage / CONFIG_FILE, to_dict(config))
-        rec = Recorder(stage, name=RECORDING_NAME, metadata=meta, writer=writer) if record else NullRecorder()
+        rec = (Recorder(stage, name=RECORDING_NAME, metadata=meta, writer=writer, expect_motion=True) if record
+               else NullRecorder())
         with rec:
             with rec.set_problem(problem.problem_id):
                 rec.scene(problem)

@@ -115,6 +115,15 @@ def frame_transforms_series(T_parent_child: np.ndarray, parent: str, children, t
     return out
 
 
+def robot_frames_series(q_rad: np.ndarray, parent: str, t_ns) -> list[FrameTransforms]:
+    """The robot's URDF link frames along q_rad (K, 6) [rad] under `parent` (the base) at log times t_ns
+    (K,): `frame_transforms_series` of `geometry.urdf_link_frames`. The kinematics runs here, in the
+    encoder, so a writer process does it, not the planner."""
+    from fmlog.record.geometry import urdf_frame_names, urdf_link_frames
+
+    return frame_transforms_series(urdf_link_frames(q_rad)[:, 1:], parent, urdf_frame_names()[1:], t_ns)
+
+
 def serialized_series(build, *args) -> list[bytes]:
     """[m.SerializeToString() for m in build(*args)]: the encoder of a message series written at once
     (`McapSink.encode_write_series`)."""
@@ -138,6 +147,15 @@ def robot_links_update(entity_prefix: str, t_ns: int, rgba, metadata: dict) -> S
         for p0, p1, r in caps:
             _capsule(e, np.asarray(p0), np.asarray(p1), r, rgba)
     return up
+
+
+def tool_lines_update(entity_prefix: str, q_rad: np.ndarray, t_ns: int, rgba, metadata: list[dict],
+                      thickness_px: np.ndarray | None = None) -> SceneUpdate:
+    """`lines_update` of the tool paths of trajectories q_rad (S, T, 6) [rad] (forward kinematics here,
+    in the encoder: a writer process runs it, not the planner)."""
+    from fmlog.robot import load_ur5e
+
+    return lines_update(entity_prefix, load_ur5e().tool_positions(q_rad), t_ns, rgba, metadata, thickness_px)
 
 
 def lines_update(entity_prefix: str, paths_m: np.ndarray, t_ns: int, rgba, metadata: list[dict],

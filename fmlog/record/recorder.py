@@ -55,11 +55,13 @@ class Recorder:
     writer process shared by this process's recorders, `fmlog.record.writer_process`: the encoding
     runs on another core, which is what takes recording off a planning run's wall clock; `close()`
     waits for the files). Messages are stamped, validated and ordered here either way.
+    expect_motion: the run ends with `motion` (a planning run): the .rrd's blueprint opens on the
+    motion's timeline from the start, instead of being sent again when the file closes.
     """
 
     def __init__(self, run_dir, name: str = "run", metadata: dict | None = None, mcap: bool = True,
                  rerun: bool = True, compression: str = "lz4", rerun_recording: str | None = None,
-                 rrd: str = "all", writer: str = "inline"):
+                 rrd: str = "all", writer: str = "inline", expect_motion: bool = False):
         from fmlog.record.rrd_filter import check_rrd
 
         rrd = check_rrd(rrd) if rerun else "none"
@@ -103,7 +105,7 @@ class Recorder:
         if rrd != "none":
             factory = streams.held_rerun_stream if rrd == "failures" else streams.rerun_stream
             self._rerun = build(self.run_dir / f"{name}.rrd", factory, self.run, self.metadata, rerun_recording,
-                                flush_stages=writer == "process")
+                                flush_stages=writer == "process", expect_motion=expect_motion)
             self._rerun.set_time(tp.TIMELINE_STAGE, 0)
             if rrd == "failures":
                 self._held = self._rerun
@@ -328,7 +330,6 @@ class Recorder:
         those frames; the URDF as attachment `ur5e.urdf`; /seed/lines and /optimize/lines, one line-strip
         entity per seed. Rerun: /robot/links/<link> on the `trajectory_time` timeline, /robot/joints."""
         from fmlog.record import foxglove as fx
-        from fmlog.record.geometry import urdf_frame_names, urdf_link_frames
         from fmlog.robot import load_ur5e
 
         q = _shape("q_rad", q_rad, 2, 6).astype(np.float64)
@@ -347,19 +348,18 @@ class Recorder:
             self._mcap.attachment(tp.URDF_ATTACHMENT, "application/xml", load_ur5e().urdf_path.read_bytes(), t0)
             self._write(tp.ROBOT_LINKS, "foxglove.SceneUpdate", fx.serialized, fx.robot_links_update, "robot", t0,
                         (1.0, 0.55, 0.0, 1.0), {"best_seed": -1 if best_seed is None else int(best_seed)}, t_ns=t0)
-            names, frames = urdf_frame_names(), urdf_link_frames(q)  # (T, 8, 4, 4)
-            times = [t0 + k * step_ns for k in range(len(frames))]
+            times = [t0 + k * step_ns for k in range(len(q))]
+            # the kinematics of the frames and of the tool paths runs in the encoders (the writer process)
             self._write_series(tp.ROBOT_FRAMES, "foxglove.FrameTransforms", fx.serialized_series,
-                               (fx.frame_transforms_series, frames[:, 1:], fx.BASE_FRAME, names[1:], times), times)
+                               (fx.robot_frames_series, q, fx.BASE_FRAME, times), times)
             for topic, qs in candidates:
-                ee = load_ur5e().tool_positions(qs)  # (S, T, 3)
                 result = topic == tp.OPTIMIZE_LINES
                 rgba = [(0.2, 0.85, 0.35, 1.0) if (result and f) else (0.95, 0.35, 0.3, 0.8) if result else
                         (0.7, 0.7, 0.75, 0.7) for f in ok]
                 width = np.where(np.arange(len(qs)) == (-1 if best_seed is None else best_seed), 5.0, 2.0)
                 meta = [{"seed": s, "feasible": bool(ok[s]), "best": s == best_seed} for s in range(len(qs))]
-                self._write(topic, "foxglove.SceneUpdate", fx.serialized, fx.lines_update, topic.split("/")[1], ee, t0,
-                            rgba, meta, width, t_ns=t0)
+                self._write(topic, "foxglove.SceneUpdate", fx.serialized, fx.tool_lines_update, topic.split("/")[1],
+                            np.array(qs, dtype=np.float64), t0, rgba, meta, width, t_ns=t0)
             self._last_t = max(self._last_t, t0 + (len(q) - 1) * step_ns)  # log times stay in file order
         if self._rerun is not None:
             self._rerun.motion(q, float(dt_s), None if best_seed is None else int(best_seed))

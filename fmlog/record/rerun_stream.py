@@ -11,6 +11,7 @@ as the seed's cost series, so each can be shown or hidden by its index.
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 from pathlib import Path
@@ -88,6 +89,27 @@ def blueprint(num_cameras: int, timeline: str = tp.TIMELINE_OPT_ITER) -> rrb.Blu
     )
 
 
+@functools.lru_cache(maxsize=64)
+def _link_capsules(label: str) -> dict[str, rr.Capsules3D]:
+    """The robot's capsules in their URDF link frames (`geometry.link_local_capsules`), one archetype per
+    frame, labelled `label`. Built once per label and process: the geometry never changes, and building
+    the seven archetypes took ~2.5 ms of every plan's close."""
+    from fmlog.record.geometry import link_local_capsules
+
+    caps: dict[str, list] = {}
+    for frame, p0, p1, r, _ in link_local_capsules():
+        caps.setdefault(frame, []).append((p0, p1, r))
+    out = {}
+    for frame, rows in caps.items():
+        p0, p1 = np.array([c[0] for c in rows]), np.array([c[1] for c in rows])
+        quat = quat_wxyz_from_z_to(p1 - p0)
+        out[frame] = rr.Capsules3D(lengths=np.linalg.norm(p1 - p0, axis=-1), radii=[c[2] for c in rows], translations=p0,
+                                   quaternions=[rr.Quaternion(xyzw=[*v[1:], v[0]]) for v in quat],
+                                   colors=[ROBOT_RGBA] * len(p0), labels=[label] * len(p0), show_labels=False,
+                                   fill_mode="solid")
+    return out
+
+
 def _classes(table: dict) -> rr.AnnotationContext:
     return rr.AnnotationContext([rr.AnnotationInfo(id=k, label=n, color=c) for k, (n, c) in table.items()])
 
@@ -100,10 +122,13 @@ class RerunStream:
     Optimizer iterations are buffered and sent as columns when the stage flushes (one call per
     entity instead of one per iteration and entity): a killed run's .rrd loses at most the cost plot
     of the stage it was in (the MCAP, the system of record, keeps every message).
+    expect_motion: the run ends with `motion` (a planning run does): the blueprint opens on
+    `trajectory_time` from its first send, so the file's close sends no second one (a blueprint
+    costs the close ~8 ms, its own send and its share of Rerun's disconnect; benchmarks/bench_plan.py).
     """
 
     def __init__(self, path: Path, run: str, metadata: dict, recording_id: str | None = None,
-                 flush_stages: bool = False):
+                 flush_stages: bool = False, expect_motion: bool = False):
         self.path = Path(path)
         self.flush_stages = flush_stages  # flush Rerun's batcher at every stage's end (cheap in a writer process)
         self.part = self.path.with_name(f".{self.path.name}.part")
@@ -117,7 +142,7 @@ class RerunStream:
         self._metric_keys: dict[str, tuple] = {}  # stage -> numeric keys of its first row
         self._metric_named: set[str] = set()
         self._blueprint_timeline = tp.TIMELINE_OPT_ITER
-        self._moving = False  # a motion was logged (the blueprint then opens on trajectory_time)
+        self._moving = bool(expect_motion)  # a motion was (or will be) logged: the blueprint opens on trajectory_time
         self.rec.save(self.part)  # the blueprint follows at the first flush, once the cameras are known
         self.rec.send_recording_name(run)
         self.rec.send_property("fmlog", rr.AnyValues(**{k: v if isinstance(v, str) else json.dumps(v)
@@ -230,7 +255,7 @@ class RerunStream:
         """The robot along q_rad (T, 6) [rad]: each URDF link an entity `/robot/links/<link>` whose
         transform follows the plan on `trajectory_time` (waypoint k at k * dt_s), holding its capsules
         in the link's frame; the joint angles as `/robot/joints` series. Other timelines: the values now."""
-        from fmlog.record.geometry import link_local_capsules, urdf_frame_names, urdf_link_frames
+        from fmlog.record.geometry import urdf_frame_names, urdf_link_frames
         from fmlog.robot.geometry import JOINT_NAMES
 
         self._send_iterates()
@@ -241,22 +266,14 @@ class RerunStream:
         indexes += [rr.TimeColumn(t, sequence=[v] * T) for t, v in self._times.items()]
         names, frames = urdf_frame_names(), urdf_link_frames(q)  # (T, 8, 4, 4)
         xyzw = quat_wxyz_from_matrix(frames[..., :3, :3])[..., [1, 2, 3, 0]]  # (T, 8, 4): one vectorized call
-        caps: dict[str, list] = {}
-        for frame, p0, p1, r, name in link_local_capsules():
-            caps.setdefault(frame, []).append((p0, p1, r, name))
         label = "best plan" + ("" if best_seed is None else f" (seed {best_seed})")
+        caps = _link_capsules(label)
         for j, frame in enumerate(names):
             entity = f"{tp.ROBOT_LINKS}/{frame}"
             self.rec.send_columns(entity, indexes=indexes,
                                   columns=rr.Transform3D.columns(translation=frames[:, j, :3, 3], quaternion=xyzw[:, j]))
             if frame in caps:
-                p0 = np.array([c[0] for c in caps[frame]])
-                p1 = np.array([c[1] for c in caps[frame]])
-                quat = quat_wxyz_from_z_to(p1 - p0)
-                self.rec.log(entity, rr.Capsules3D(lengths=np.linalg.norm(p1 - p0, axis=-1), radii=[c[2] for c in caps[frame]],
-                                                   translations=p0, quaternions=[rr.Quaternion(xyzw=[*v[1:], v[0]]) for v in quat],
-                                                   colors=[ROBOT_RGBA] * len(p0), labels=[label] * len(p0), show_labels=False,
-                                                   fill_mode="solid"))
+                self.rec.log(entity, caps[frame])
         self.rec.log(tp.ROBOT_JOINTS, rr.SeriesLines(names=list(JOINT_NAMES), colors=list(SEED_RGB[:len(JOINT_NAMES)])), static=True)
         self.rec.send_columns(tp.ROBOT_JOINTS, indexes=indexes,
                               columns=rr.Scalars.columns(scalars=q.reshape(-1)).partition([q.shape[1]] * T))

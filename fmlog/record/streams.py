@@ -25,20 +25,20 @@ def mcap_stream(path: Path, run: str, compression: str = "lz4") -> McapStream:
 
 
 def rerun_stream(path: Path, run: str, metadata: dict, recording_id: str | None = None,
-                 flush_stages: bool = False) -> RerunStream:
+                 flush_stages: bool = False, expect_motion: bool = False) -> RerunStream:
     """The .rrd stream of one recording, every problem kept (`--rrd all`; a `RerunSink`)."""
     from fmlog.record.rerun_stream import RerunStream
 
-    return RerunStream(path, run, metadata, recording_id, flush_stages)
+    return RerunStream(path, run, metadata, recording_id, flush_stages, expect_motion)
 
 
 def held_rerun_stream(path: Path, run: str, metadata: dict, recording_id: str | None = None,
-                      flush_stages: bool = False) -> HeldRerun:
+                      flush_stages: bool = False, expect_motion: bool = False) -> HeldRerun:
     """The .rrd stream that keeps only the problems that failed (`--rrd failures`): a `RerunStream`
     wrapped in `HeldRerun`, which holds each problem's calls until it knows."""
     from fmlog.record.rrd_filter import HeldRerun
 
-    return HeldRerun(rerun_stream(path, run, metadata, recording_id, flush_stages))
+    return HeldRerun(rerun_stream(path, run, metadata, recording_id, flush_stages, expect_motion))
 
 
 StreamFactory = Callable[..., object]  # one of the factories above

@@ -20,7 +20,8 @@ wall clock (a writer *thread* would hold the GIL for the same Python work and sa
 - A dead writer: the recorder's next call raises a `RecordingError` naming the files and the exit code.
 
 Protocol (main -> writer), one pickled tuple per frame of an 8-byte length + payload:
-("open", sid, factory, args, kwargs) (a `fmlog.record.streams` factory, pickled by reference) | ("call", sid, name, args, kwargs) | ("close", sid).
+("open", sid, factory, args, kwargs) (a `fmlog.record.streams` factory, pickled by reference) | ("call", sid, name, args, kwargs) |
+("calls", sid, [(name, args), ...]) (several calls in one frame, in order) | ("close", sid).
 Writer -> main: ("closed", sid, None | (error type name, message)).
 """
 
@@ -34,6 +35,8 @@ import subprocess
 import sys
 import threading
 from pathlib import Path
+
+import numpy as np
 
 from fmlog.errors import RecordingError
 from fmlog.record.streams import StreamFactory
@@ -126,8 +129,11 @@ class WriterProcess:
             self._reply_ready.notify_all()
 
     def send(self, message: tuple) -> None:
-        """Pickle `message` (its arrays as they are now) and write it to the pipe; waits while the pipe is full."""
-        if not self.alive:
+        """Pickle `message` (its arrays as they are now) and write it to the pipe; waits while the pipe is full.
+
+        A writer that has exited is found by the write itself (no reader left: EPIPE), so a call asks no
+        `poll()` of the kernel."""
+        if self.broken is not None:
             raise RecordingError(self._dead_message())
         payload = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
         try:
@@ -257,9 +263,40 @@ class McapStreamProxy(StreamProxy):
 
 class RerunStreamProxy(StreamProxy):
     """`fmlog.record.protocol.RerunSink` in the writer process (a `RerunStream` or, with
-    `end_problem`, a `HeldRerun` there)."""
+    `end_problem`, a `HeldRerun` there).
+
+    `set_time` and `iterate`, two thirds of a plan's calls and each a few bytes, wait here and travel in
+    one frame with the next other call (a stage's flush at the latest): the stream there buffers
+    iterations until that flush anyway, so a killed planner's .rrd loses what it lost before, at most
+    the cost plot of the stage it was in. Each frame saved is a pickle, a lock and a pipe write."""
 
     LANE = "rerun"
+    _DEFERRED = ("set_time", "iterate")
+
+    def __init__(self, path: Path, factory: StreamFactory, *args, **kwargs):
+        self._pending: list[tuple[str, tuple]] = []
+        super().__init__(path, factory, *args, **kwargs)
+
+    def _send(self, name: str, *args) -> None:
+        if self._closed:
+            raise RecordingError(f"{self.path} is closed; {name} was not written")
+        if name in self._DEFERRED:  # copied now, as a frame sent now would be: the caller may reuse its arrays
+            if name == "iterate":
+                cost, terms = args
+                args = (np.array(cost, dtype=np.float64), {k: np.array(v, dtype=np.float64) for k, v in terms.items()})
+            self._pending.append((name, args))
+            return
+        if not self._pending:
+            self._writer.send(("call", self._sid, name, args, {}))
+            return
+        calls, self._pending = [*self._pending, (name, args)], []
+        self._writer.send(("calls", self._sid, calls))
+
+    def begin_close(self) -> None:
+        if not self._closed and self._pending:
+            calls, self._pending = self._pending, []
+            self._writer.send(("calls", self._sid, calls))
+        super().begin_close()
 
     def set_time(self, timeline: str, value: int) -> None:
         self._send("set_time", timeline, value)
@@ -341,6 +378,10 @@ def _serve(inp, out_fd: int) -> None:
             elif op == "call":
                 if sid in streams and sid not in failed:
                     getattr(streams[sid], message[2])(*message[3], **message[4])
+            elif op == "calls":
+                if sid in streams and sid not in failed:
+                    for name, args in message[2]:
+                        getattr(streams[sid], name)(*args)
             elif op == "close":
                 stream = streams.pop(sid, None)
                 if stream is not None:  # after a failed call too: the file keeps what came before it

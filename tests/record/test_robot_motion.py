@@ -105,3 +105,35 @@ def test_rrd_links_move_on_trajectory_time(motion_run):
         (strip,) = [r for r in rrd_rows(d / "run.rrd", f"{tp.OPTIMIZE_RESULT}/{s}") if r.get("LineStrips3D:strips")]
         assert len(strip["LineStrips3D:strips"][0]) == T
     assert rrd_rows(d / "run.rrd", tp.ROBOT_JOINTS)
+
+
+def _blueprint_timelines(rrd) -> list[list[str]]:
+    """Per blueprint the .rrd holds (in file order), the timelines its time panel opens on."""
+    from rerun.chunk import RrdReader
+
+    reader = RrdReader(rrd)
+    out = []
+    for store in reader.blueprints():
+        names = []
+        for c in reader.stream(store=store):
+            batch = c.to_record_batch()
+            if str(c.entity_path) == "/time_panel" and "TimePanelBlueprint:timeline" in batch.schema.names:
+                names += [v for row in batch.column("TimePanelBlueprint:timeline").to_pylist() for v in row]
+        out.append(names)
+    return out
+
+
+@pytest.mark.parametrize("expect_motion", [False, True])
+def test_a_run_that_ends_with_a_motion_sends_one_blueprint_on_its_timeline(tmp_path, expect_motion):
+    """expect_motion (what a planning run passes) sends the motion's blueprint from the first flush on, so the
+    close sends no second one; without it the file also ends on the motion's blueprint, after the first."""
+    rng = np.random.default_rng(0)
+    problem = example_problem()
+    q = np.linspace(problem.start_rad, problem.goal_rad, T)
+    with Recorder(tmp_path, "run", expect_motion=expect_motion) as rec, rec.set_problem(problem.problem_id):
+        with rec.stage("render"):
+            rec.camera(0, rng.random((12, 16), dtype=np.float32), rng.integers(0, 3, (12, 16)), np.eye(3), np.eye(4))
+        rec.motion(q, DT)
+    timelines = _blueprint_timelines(tmp_path / "run.rrd")
+    assert timelines[-1] == [tp.TIMELINE_TRAJECTORY]
+    assert len(timelines) == (1 if expect_motion else 2), timelines

@@ -176,3 +176,17 @@ def test_a_process_writer_leaves_mcap_and_rerun_to_the_writer_process(tmp_path):
     assert scan_file(tmp_path / "a.mcap").state == "complete" and scan_file(tmp_path / "a.rrd").state == "complete"
     metrics = read_metrics(tmp_path)
     assert metrics.filter(metrics["stage"] == "check")["success"].to_list() == [True]
+
+
+def test_deferred_iterations_keep_the_values_of_their_call(tmp_path):
+    """The process writer's Rerun lane holds set_time/iterate calls until the next other call: the cost
+    plot still shows each iteration's values as they were at its call, though the caller reuses its array."""
+    cost = np.zeros(3)
+    with Recorder(tmp_path, name="run", writer="process") as rec:
+        with rec.stage("optimize"):
+            for it in range(5):
+                cost[:] = it  # one buffer, rewritten every iteration (as an optimizer's output tensor may be)
+                rec.iterate(it, cost, {"goal": cost})
+    rows = rrd_rows(tmp_path / "run.rrd", f"{tp.OPTIMIZE_ITERATE}/cost")
+    by_iter = {r[tp.TIMELINE_OPT_ITER_LOCAL]: r["Scalars:scalars"] for r in rows if r.get("Scalars:scalars")}
+    assert by_iter == {it: [float(it)] * 3 for it in range(5)}, by_iter
