@@ -72,6 +72,18 @@ class ConditionEncoder(nn.Module):
         emb = torch.cat([cloud, self.start(start), self.goal(goal)], dim=-1)
         return EncodedCondition(emb, tokens, start, goal, local)
 
+    def without_cloud(self, enc: EncodedCondition) -> EncodedCondition:
+        """`enc` with every row's cloud replaced by the learned "no cloud" condition: what `forward` gives
+        with drop_cloud all True (the same values: the cloud's features are multiplied by 0 there), but
+        without running PointNet++ again (the unconditional branch of classifier-free guidance)."""
+        if self.null is None:
+            raise ConfigError("without_cloud needs a network built with ModelConfig.null_cloud=True (train with cloud dropout)")
+        n = self.null["global"].shape[0]
+        emb = torch.cat([self.null["global"].expand(len(enc.embedding), n), enc.embedding[:, n:]], dim=-1)
+        tokens = self.null["token"].expand_as(enc.cloud_tokens)
+        local = None if enc.local_tokens is None else self.null["local"].expand_as(enc.local_tokens)
+        return EncodedCondition(emb, tokens, enc.start, enc.goal, local)
+
 
 class TimeEmbedding(nn.Module):
     """t: (B,) in [0, 1] -> (B, dim): sinusoidal features (DiT style, t scaled by 1000) then a 2-layer MLP."""

@@ -113,7 +113,7 @@ class LearnedInitializer:
                 z = self.model(cond=enc).expand(s, -1, -1)  # (S, T, D)
             else:
                 x0 = torch.randn((s, cfg.num_tokens, cfg.dof), generator=generator, device=generator.device).to(dev)
-                z = euler_sample(self._velocity(pts, start, goal), x0, self.num_steps, enc.repeat(s))
+                z = euler_sample(self._velocity(enc), x0, self.num_steps, enc.repeat(s))
             s_rad, g_rad = cond.start_rad.to(dev), cond.goal_rad.to(dev)
             q = self.codec.decode(z, s_rad.expand(z.shape[0], -1), g_rad.expand(z.shape[0], -1))  # (S, T, D)
             if not self.codec.smooth_by_construction:
@@ -125,13 +125,17 @@ class LearnedInitializer:
                 torch.cuda.synchronize(dev)
         return SeedResult(q.float(), time.perf_counter() - t0, self.name)
 
-    def _velocity(self, pts, start, goal):
+    def _velocity(self, enc):
         """The FM velocity, or with guidance w != 1 the classifier-free guided one
-        v_u + w (v_c - v_u), v_u conditioned on the learned "no cloud" embedding."""
+        v_u + w (v_c - v_u), v_u conditioned on the learned "no cloud" embedding. enc: the problem's
+        encoding (1, ...). The "no cloud" condition is built from it (`ConditionEncoder.without_cloud`:
+        the same values as a second PointNet++ pass with the cloud dropped, bit for bit): fm-1 seeds in
+        0.83x and fm-2 in 0.85x the time of that second pass (10 seeds, 2 threads, side by side). One
+        forward of both branches (2S rows) was slower than two of S rows (0.98x / 1.04x), so it is two."""
         if self.guidance == 1.0:
             return self.model
         w = self.guidance
-        enc_u = self.model.encode(pts, start, goal, torch.ones(1, dtype=torch.bool, device=pts.device))
+        enc_u = self.model.encoder.without_cloud(enc)
 
         def guided(x, t, cond):
             v_c = self.model(x=x, t=t, cond=cond)

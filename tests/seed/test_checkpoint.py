@@ -147,3 +147,37 @@ def test_a_shipped_guidance_is_what_fm_k_samples_with(tmp_path):
                     sampling={"guidance": 2.0})
     with pytest.raises(CheckpointError, match="sampling.guidance.*cloud dropout"):
         load_checkpoint(tmp_path / "bad")
+
+
+def test_guided_sampling_reuses_the_encoding_for_its_no_cloud_branch():
+    """The "no cloud" condition built from a problem's encoding equals encoding it with drop_cloud (bit for
+    bit), so the guided velocity is v_u + w (v_c - v_u) with v_u from a second PointNet++ pass, bit for bit;
+    with w = 1 the velocity is the conditional one alone."""
+    import dataclasses
+
+    from fmlog.seed.initializers import LearnedInitializer
+
+    torch.manual_seed(0)
+    net = build_network("fm", dataclasses.replace(MODEL_PRESETS["tiny"], null_cloud=True))
+    with torch.no_grad():
+        for p in net.parameters():
+            p.add_(0.05 * torch.randn_like(p))
+    net = net.eval()
+    pts = torch.cat([torch.rand(1, 256, 3) - 0.5, torch.randint(0, 2, (1, 256, 1)).float()], dim=-1)
+    start, goal = torch.rand(1, 6), torch.rand(1, 6)
+    with torch.inference_mode():
+        enc = net.encode(pts, start, goal)
+        dropped = net.encode(pts, start, goal, torch.ones(1, dtype=torch.bool))
+        built = net.encoder.without_cloud(enc)
+        for a, b in zip(dataclasses.astuple(dropped), dataclasses.astuple(built)):
+            assert torch.equal(a, b)
+        w, s = 2.5, 4
+        init = LearnedInitializer("fm-1", net, JointNormalizer(torch.zeros(6), torch.ones(6)), 1, True, guidance=w)
+        x, t = torch.randn(s, net.cfg.num_tokens, 6), torch.full((s,), 0.3)
+        cond = enc.repeat(s)
+        want = (1 - w) * net(x=x, t=t, cond=dropped.repeat(s)) + w * net(x=x, t=t, cond=cond)
+        got = init._velocity(enc)(x=x, t=t, cond=cond)
+        assert torch.equal(got, want)
+        assert not torch.allclose(got, net(x=x, t=t, cond=cond), atol=1e-3)  # guidance changes the velocity
+        plain = LearnedInitializer("fm-1", net, JointNormalizer(torch.zeros(6), torch.ones(6)), 1, True)
+        assert torch.equal(plain._velocity(enc)(x=x, t=t, cond=cond), net(x=x, t=t, cond=cond))
