@@ -7,6 +7,7 @@ FM time -> sinusoidal features + MLP (time_dim).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -36,6 +37,13 @@ class EncodedCondition:
         """Broadcast every problem to S seeds: (B, ...) -> (B*S, ...)."""
         return EncodedCondition(*(None if x is None else x.repeat_interleave(s, dim=0) for x in
                                   (self.embedding, self.cloud_tokens, self.start, self.goal, self.local_tokens)))
+
+    def for_seeds(self, s: int) -> "EncodedCondition":
+        """One problem (B = 1) for S seeds: `repeat(s)`, except that local_tokens stay (1, P1, C1 + 3), one
+        memory shared by every row, so the FM network's cross-attention projects it once, not S times."""
+        if len(self.embedding) != 1:
+            raise ValueError(f"for_seeds: the condition holds {len(self.embedding)} problems; it takes one")
+        return dataclasses.replace(self.repeat(s), local_tokens=self.local_tokens)
 
 
 class ConditionEncoder(nn.Module):

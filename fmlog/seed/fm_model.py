@@ -53,10 +53,11 @@ class FlowMatchingNet(nn.Module):
 
     def forward(self, x: torch.Tensor, t: torch.Tensor, cond: EncodedCondition) -> torch.Tensor:
         """x: (B, K, D) normalized x_t (K tokens: waypoints or control points), t: (B,) or scalar in
-        [0, 1] -> velocity (B, K, D)."""
+        [0, 1] -> velocity (B, K, D). cond.local_tokens may hold one memory (1, P1, ...) for every row
+        (`EncodedCondition.for_seeds`): it is then projected once."""
         t = t.expand(x.shape[0]) if t.ndim == 0 else t
         c = torch.cat([cond.embedding, self.time(t)], dim=-1)  # (B, cond_dim)
-        mem = None if self.memory is None else self.memory(cond.local_tokens)  # (B, P1, C)
+        mem = None if self.memory is None else self.memory(cond.local_tokens)  # (B or 1, P1, C)
         h = self.lift(x) + self.pos
         skips = []
         for blk in self.in_blocks:

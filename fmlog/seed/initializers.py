@@ -113,7 +113,7 @@ class LearnedInitializer:
                 z = self.model(cond=enc).expand(s, -1, -1)  # (S, T, D)
             else:
                 x0 = torch.randn((s, cfg.num_tokens, cfg.dof), generator=generator, device=generator.device).to(dev)
-                z = euler_sample(self._velocity(enc), x0, self.num_steps, enc.repeat(s))
+                z = euler_sample(self._velocity(enc), x0, self.num_steps, enc.for_seeds(s))
             s_rad, g_rad = cond.start_rad.to(dev), cond.goal_rad.to(dev)
             q = self.codec.decode(z, s_rad.expand(z.shape[0], -1), g_rad.expand(z.shape[0], -1))  # (S, T, D)
             if not self.codec.smooth_by_construction:
@@ -139,6 +139,6 @@ class LearnedInitializer:
 
         def guided(x, t, cond):
             v_c = self.model(x=x, t=t, cond=cond)
-            return (1 - w) * self.model(x=x, t=t, cond=enc_u.repeat(x.shape[0])) + w * v_c
+            return (1 - w) * self.model(x=x, t=t, cond=enc_u.for_seeds(x.shape[0])) + w * v_c
 
         return guided

@@ -9,6 +9,7 @@ embedding through a zero-initialized linear layer, so every block starts as the 
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 
@@ -33,7 +34,8 @@ class SETransformerBlock(nn.Module):
     """x: (B, T, C) latent tokens, c: (B, cond_dim) condition embedding -> (B, T, C).
 
     cross_attention: an extra AdaLN-Zero sublayer between self-attention and MLP where the tokens
-    attend to `memory` (B, P, C) (local point-cloud tokens); off, the block is the paper's.
+    attend to `memory` (B, P, C) (local point-cloud tokens), or (1, P, C) shared by every row (one
+    problem's seeds: its keys and values are projected once, `_cross_shared`); off, the block is the paper's.
     """
 
     def __init__(self, dim: int, cond_dim: int, num_heads: int, mlp_ratio: float, num_tokens: int, se_reduction: int,
@@ -61,9 +63,29 @@ class SETransformerBlock(nn.Module):
         if self.cross is not None:
             shift_x, scale_x, gate_x = mods[6:]
             h = modulate(self.norm_x(x), shift_x, scale_x)
-            x = x + gate_x.unsqueeze(1) * self.cross(h, memory, memory, need_weights=False)[0]
+            if len(memory) == 1 and len(h) > 1:
+                x = x + gate_x.unsqueeze(1) * self._cross_shared(h, memory)
+            else:
+                x = x + gate_x.unsqueeze(1) * self.cross(h, memory, memory, need_weights=False)[0]
         h = modulate(self.norm2(x), shift_m, scale_m)
         return x + gate_m.unsqueeze(1) * self.se(self.mlp(h))
+
+
+    def _cross_shared(self, h: torch.Tensor, memory: torch.Tensor) -> torch.Tensor:
+        """`self.cross(h, memory, memory)` for queries h (B, T, C) and one memory (1, P, C) shared by the B
+        rows: nn.MultiheadAttention's own weights and arithmetic (no dropout at sampling), the keys and
+        values projected once instead of B times (they were ~40 % of an fm forward of 10 seeds)."""
+        mha = self.cross
+        B, T, C = h.shape
+        H = mha.num_heads
+        w, b = mha.in_proj_weight, mha.in_proj_bias
+        q = F.linear(h, w[:C], b[:C]).view(B, T, H, C // H).transpose(1, 2)  # (B, H, T, d)
+        k, v = F.linear(memory, w[C:], b[C:]).chunk(2, dim=-1)  # (1, P, C) each
+        P = memory.shape[1]
+        k = k.reshape(1, P, H, C // H).transpose(1, 2).expand(B, -1, -1, -1)  # (B, H, P, d)
+        v = v.reshape(1, P, H, C // H).transpose(1, 2).expand(B, -1, -1, -1)
+        o = F.scaled_dot_product_attention(q, k, v)  # (B, H, T, d)
+        return mha.out_proj(o.transpose(1, 2).reshape(B, T, C))
 
 
 class FinalLayer(nn.Module):

@@ -62,3 +62,29 @@ def test_ball_query_returns_only_points_inside_radius():
     for p in range(5):  # the first hits are the lowest-index points inside the ball
         inside = torch.nonzero(torch.linalg.norm(xyz[0] - centres[0, p], dim=-1) <= 0.2).flatten()[:8]
         assert idx[0, p, : len(inside)].tolist() == inside.tolist()
+
+
+def test_one_shared_memory_gives_what_a_repeated_memory_gives():
+    """Cross-attention to one memory (1, P, C) shared by B rows (`EncodedCondition.for_seeds`: one problem's
+    seeds) gives nn.MultiheadAttention's answer on the memory repeated B times, in the block and in the net."""
+    import dataclasses
+
+    torch.manual_seed(0)
+    blk = SETransformerBlock(dim=32, cond_dim=40, num_heads=4, mlp_ratio=2.0, num_tokens=16, se_reduction=8,
+                             cross_attention=True)
+    torch.nn.init.normal_(blk.ada[1].weight, std=0.2)  # modulation on, so the cross-attention sublayer counts
+    x, c, mem = torch.randn(5, 16, 32), torch.randn(5, 40), torch.randn(1, 24, 32)
+    with torch.inference_mode():
+        shared, repeated = blk(x, c, mem), blk(x, c, mem.expand(5, -1, -1).contiguous())
+        assert torch.allclose(shared, repeated, atol=1e-6, rtol=1e-5)
+        assert not torch.allclose(shared, blk(x, c, torch.randn(1, 24, 32)), atol=1e-3)  # the memory matters
+    net = build_network("fm", dataclasses.replace(MODEL_PRESETS["tiny"], cross_attention=True)).eval()
+    with torch.no_grad():
+        for p in net.parameters():
+            p.add_(0.05 * torch.randn_like(p))
+    with torch.inference_mode():
+        enc = net.encode(torch.cat([torch.rand(1, 128, 3) - 0.5, torch.randint(0, 2, (1, 128, 1)).float()], -1),
+                         torch.randn(1, 6), torch.randn(1, 6))
+        xt, t = torch.randn(4, net.cfg.num_tokens, 6), torch.rand(4)
+        assert enc.for_seeds(4).local_tokens.shape[0] == 1
+        assert torch.allclose(net(x=xt, t=t, cond=enc.for_seeds(4)), net(x=xt, t=t, cond=enc.repeat(4)), atol=1e-6, rtol=1e-5)
