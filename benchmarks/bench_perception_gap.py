@@ -28,7 +28,8 @@ Each problem is one JSON line in `--out` (the run is resumable: finished problem
 success at every (initializer, budget). `--where-lost FILE` re-plans the problems an initializer
 solves on the truth but not on the perceived field and says where each colliding seed's contact
 with the true obstacle lies for camera 0 (seen, hidden by the robot or by an obstacle, outside the
-image). The script uses only `perceive` / `seed_and_optimize`, so
+image); `--seeds-hit FILE` re-plans the same problems and counts the seeds that hit an obstacle
+before any optimization, and after it on either field. The script uses only `perceive` / `seed_and_optimize`, so
 it runs unchanged against older code (`PYTHONPATH=<old checkout>`).
 
 `--set NAME=VALUE` overrides a ReconstructConfig field, `--opt NAME=VALUE` an OptimizeConfig field of
@@ -256,6 +257,41 @@ def where_lost(path: Path, init: str, budget: int, cameras: int, overrides: dict
     print({k: int(v) for k, v in total.items()})
 
 
+def seeds_hit(path: Path, init: str, budget: int, cameras: int, overrides: dict) -> None:
+    """For the problems of `path` that `init` solves at `budget` on the truth but not on the perceived field:
+    plan again at 0 and `budget` iterations on both fields and count, over the seeds, those that hit a true
+    obstacle (self-collisions excluded) before any optimization and after it. A perceived plan's colliding
+    seed whose own seed was clear is one the optimizer moved into the obstacle (a trust region near the
+    seed could keep it out); one whose seed already hit is one the perceived field gave no reason to leave."""
+    import collections
+
+    from fmlog.field import PrimitiveSdf
+    from fmlog.plan.plan import Perception, PlanConfig, seed_and_optimize
+    from fmlog.seed import make_initializer
+
+    rows = [r for r in load_rows(path) if r["plans"][f"true/{init}/{budget}"]["success"]
+            and not r["plans"][f"perceived/{init}/{budget}"]["success"]]
+    initializer, total = make_initializer(init), collections.Counter()
+    print(f"{len(rows)} problems of {path} solved by {init} at {budget} iterations on the truth only")
+    for r in rows:
+        problem, seeds, perception, _ = perceive_problem(r["env"], r["seed"], cameras, overrides)
+        truth = Perception(points=perception.points, sdf=PrimitiveSdf(problem.obstacles), times_s=dict(perception.times_s))
+        hits = {}
+        for name, perc in (("perceived", perception), ("true", truth)):
+            res = seed_and_optimize(problem, perc, PlanConfig(init=init, num_seeds=10, iterations=budget),
+                                    CaptureRecorder(), seeds, initializer=initializer, budgets=(0, budget))
+            for b in (0, budget):
+                hits[name, b] = [not v.collision_free and not str(v.obstacle).startswith("self")
+                                 for v in res.by_budget[b].verdicts]
+        seed, p, t = hits["perceived", 0], hits["perceived", budget], hits["true", budget]
+        row = {"seeds": len(seed), "seed hits": sum(seed), f"hits after {budget} perceived": sum(p),
+               f"hits after {budget} true": sum(t), "perceived hits whose seed hit": sum(a and b for a, b in zip(p, seed)),
+               "perceived hits whose seed was clear": sum(a and not b for a, b in zip(p, seed))}
+        total.update(row)
+        print(f"  {r['problem_id']}: {row}", flush=True)
+    print({k: int(v) for k, v in total.items()})
+
+
 def measure_problem(env: int, seed: int, initializers: dict, cameras: int, overrides: dict, opt_overrides=None,
                     fields=("perceived", "true")) -> dict:
     problem, seeds, perception, rec = perceive_problem(env, seed, cameras, overrides)
@@ -367,8 +403,10 @@ def main(argv=None) -> int:
     ap.add_argument("--where-lost", type=Path, metavar="FILE",
                     help="where the perceived plans of FILE's problems lost to the truth hit the obstacles (use the "
                          "--cameras / --set of the run that wrote FILE)")
-    ap.add_argument("--init", default="fm-2", help="with --where-lost")
-    ap.add_argument("--budget", type=int, default=25, choices=BUDGETS, help="with --where-lost")
+    ap.add_argument("--seeds-hit", type=Path, metavar="FILE",
+                    help="for FILE's problems lost to the truth: did the seeds hit the obstacles before optimizing?")
+    ap.add_argument("--init", default="fm-2", help="with --where-lost / --seeds-hit")
+    ap.add_argument("--budget", type=int, default=25, choices=BUDGETS, help="with --where-lost / --seeds-hit")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="override a ReconstructConfig field (repeatable; numbers, true/false and strings)")
     ap.add_argument("--opt", action="append", default=[], metavar="NAME=VALUE",
@@ -399,6 +437,10 @@ def main(argv=None) -> int:
     if args.where_lost:
         torch.set_num_threads(1)
         where_lost(args.where_lost, args.init, args.budget, args.cameras, overrides)
+        return 0
+    if args.seeds_hit:
+        torch.set_num_threads(1)
+        seeds_hit(args.seeds_hit, args.init, args.budget, args.cameras, overrides)
         return 0
 
     torch.set_num_threads(1)

@@ -34,6 +34,9 @@ class ReconstructConfig:
     distance transform releases the GIL; the occupancy's many small numpy calls would fight the mesh
     for it, so they run first). The optimizer never reads the mesh, so this takes most of its cost off
     the perception time.
+    shadow_fill_m: "carve" only: occupied voxels grow up to this far (a voxel per step, 6-connected) into the
+    space the robot hides from a view (`carve.robot_shadow`) and no view proves free: an obstacle seen on
+    both sides of the arm, or beside it, continues behind it. 0 (default) grows nothing.
     unknown_space: the field also carries what no camera saw (`fmlog.field.UnknownSpace`: signed
     distances to the never-seen voxels and to those behind the robot's silhouette, on a grid
     unknown_stride times coarser), which the optimizer's soft "unknown" cost reads.
@@ -50,6 +53,7 @@ class ReconstructConfig:
     # None = robot_clearance_m; `reconstruct` applies it to every robot configuration after the first
     goal_clearance_m: float | None = None
     robot_shadow_m: float = 0.0  # "carve" only: space up to this far behind the robot as a camera sees it is occupied
+    shadow_fill_m: float = 0.0  # "carve" only: observed obstacles continue this far into the robot's shadow
     sdf_method: str = "edt"
     mesh_method: str = "tsdf"
     mesh_voxel_m: float = 0.03
@@ -75,6 +79,8 @@ class ReconstructConfig:
             raise ConfigError(f"ReconstructConfig.surface_offset_m={self.surface_offset_m}: allowed [0, voxel_m]")
         if not 0.0 <= self.robot_shadow_m <= 1.0:
             raise ConfigError(f"ReconstructConfig.robot_shadow_m={self.robot_shadow_m}: allowed [0, 1] m")
+        if not 0.0 <= self.shadow_fill_m <= 0.5:
+            raise ConfigError(f"ReconstructConfig.shadow_fill_m={self.shadow_fill_m}: allowed [0, 0.5] m")
         if not 0.0 <= self.robot_clearance_m <= 0.1:
             raise ConfigError(f"ReconstructConfig.robot_clearance_m={self.robot_clearance_m}: allowed [0, 0.1] m")
         g = self.goal_clearance_m

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import trimesh
+from scipy.ndimage import binary_dilation
 
 from fmlog.errors import PerceptionError
 from fmlog.field import FREE_DISTANCE_M, VoxelSdf
@@ -24,6 +25,9 @@ from fmlog.reconstruct.mesh import clean_mesh, error_text, mesh_arrays, tsdf_mes
 from fmlog.reconstruct.unknown import unknown_space
 from fmlog.reconstruct.views import ObservedView
 from fmlog.reconstruct.voxels import edt_sdf, extrude_occupancy, raycast_sdf, surface_mesh
+
+
+_SHADOW_FAR_M = 100.0  # `shadow_fill_m`: the robot's shadow reaches this far behind it (all of it)
 
 
 @dataclass(frozen=True)
@@ -93,12 +97,23 @@ def _occupancy(views, spheres, config: ReconstructConfig):
             for v in views:
                 shadow |= robot_shadow(v, centres, config.robot_shadow_m)
             band = band | shadow.reshape(config.shape)
-        cand = np.flatnonzero(band.reshape(-1))  # only band voxels can be carved
+        hidden = None
+        if config.shadow_fill_m > 0:  # where the robot hides the scene from some view (and no view frees it, below)
+            hidden = np.zeros(band.size, dtype=bool)
+            for v in views:
+                hidden |= robot_shadow(v, centres, _SHADOW_FAR_M)
+        mask = band.reshape(-1) if hidden is None else band.reshape(-1) | hidden
+        cand = np.flatnonzero(mask)  # only band voxels can be carved (and shadow voxels proved free)
         for v in views:
             free[cand] |= free_along_view(v, centres[cand], config.voxel_m)
         free = free.reshape(config.shape)
         carved = int((band & free).sum())
         occ = band & ~free
+        if hidden is not None:
+            steps = int(round(config.shadow_fill_m / config.voxel_m))
+            fillable = hidden.reshape(config.shape) & ~free
+            if steps > 0 and occ.any() and fillable.any():
+                occ = binary_dilation(occ, iterations=steps, mask=occ | fillable)
         if spheres is not None:
             body = robot_volume(spheres, config.robot_clearance_m, config.origin_m, config.voxel_m, config.shape)
             robot = int((occ & body).sum())

@@ -348,6 +348,25 @@ def test_what_the_robot_hides_is_occupied_up_to_the_shadow_depth():
     assert plain.occupancy.sum() < shadowed.occupancy.sum()
 
 
+def test_a_wall_seen_around_the_robot_continues_behind_it_with_shadow_fill():
+    """shadow_fill_m: the wall, seen on every side of the robot's patch, grows into the shadow the robot casts
+    on it and closes the hole there; space in the shadow farther than shadow_fill_m from any seen obstacle,
+    and everything some ray proves free, stays free."""
+    view, config = _robot_in_front_of_a_wall()
+    plain = reconstruct([view], config)
+    filled = reconstruct([view], dataclasses.replace(config, shadow_fill_m=0.24))
+    for y in (0.0, 0.06, -0.09):  # the wall behind the patch (its edge is ~0.18 m from the centre)
+        assert not _occupied_at(plain, config, 1.25, y_m=y) and _occupied_at(filled, config, 1.25, y_m=y), y
+    for x in (0.70, 0.80, 0.88):  # in the shadow, more than 0.24 m in front of the wall: still free
+        assert not _occupied_at(filled, config, x), x
+    for x in (0.45, 0.55):  # between the camera and the robot: seen free
+        assert not _occupied_at(filled, config, x), x
+    assert not _occupied_at(filled, config, 1.05, y_m=0.25)  # beside the patch, in front of the wall: seen free
+    assert np.all(filled.occupancy >= plain.occupancy)  # it only adds
+    with pytest.raises(ConfigError, match="shadow_fill_m"):
+        ReconstructConfig(shadow_fill_m=-0.1)
+
+
 def test_a_forked_child_gets_its_own_mesh_thread(seen):
     """The parent's mesh thread does not exist in a forked child; its reconstruction must not wait for it."""
     import os
