@@ -279,7 +279,9 @@ def seed_and_optimize(problem: Problem, perception: Perception, config: PlanConf
         rec.metrics("optimize", res.summary())
     with rec.stage("check"):
         t0 = time.perf_counter()
-        by_budget = {b: _check_budget(problem, config, rec, times, res, q0, q1, b, goals_rad, seed_goal) for b in budgets}
+        memo: dict = {}  # a trajectory checked at one budget is not checked again at another (the same verdict)
+        by_budget = {b: _check_budget(problem, config, rec, times, res, q0, q1, b, goals_rad, seed_goal, memo)
+                     for b in budgets}
         times["check"] = time.perf_counter() - t0
     final = by_budget[config.iterations]
     outcome = PlanOutcome(config.init, final.success, final.best_seed, q0, q1, final.feasible, final.verdicts, times,
@@ -318,8 +320,10 @@ def optimize_groups(groups, start_rad, goals_rad, field, opt_cfg, generator):
 
 
 def _check_budget(problem, config, rec: RecorderProtocol, times, res, q0, q1, b, goals_rad,
-                  seed_goal) -> BudgetOutcome:
-    """Ground truth of every seed at budget b, each against its own goal; recorded."""
+                  seed_goal, memo: dict | None = None) -> BudgetOutcome:
+    """Ground truth of every seed at budget b, each against its own goal; recorded. memo: verdicts already
+    found for this problem, by (trajectory bytes, goal index): `check` is deterministic, so a trajectory that
+    recurs (the same best iterate at two budgets, identical seeds) takes its verdict from there."""
     if b == config.iterations:
         q, cost, t_opt = q1, res.cost, res.time_s
     elif b == 0:
@@ -327,8 +331,14 @@ def _check_budget(problem, config, rec: RecorderProtocol, times, res, q0, q1, b,
     else:
         snap = res.snapshots[b]
         q, cost, t_opt = snap.trajectories_rad.detach().cpu().float().numpy(), snap.cost, snap.elapsed_s
-    verdicts = [check(problem, traj.astype(np.float64), config.check, goal_rad=goals_rad[g])  # each seed: its goal
-                for traj, g in zip(q, seed_goal)]
+    memo = {} if memo is None else memo
+    verdicts = []
+    for traj, g in zip(q, seed_goal):  # each seed: its goal
+        traj = traj.astype(np.float64)
+        key = (traj.tobytes(), traj.shape, int(g))
+        if key not in memo:
+            memo[key] = check(problem, traj, config.check, goal_rad=goals_rad[g])
+        verdicts.append(memo[key])
     feasible = np.array([v.feasible for v in verdicts], dtype=bool)
     cost = np.zeros(len(q)) if cost is None else cost.detach().cpu().numpy()
     best = int(np.flatnonzero(feasible)[np.argmin(cost[feasible])]) if feasible.any() else int(np.argmin(cost))
