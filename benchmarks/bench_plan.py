@@ -1,7 +1,7 @@
 """Planning run recorded (MCAP + Rerun) vs unrecorded (NullRecorder), side by side.
 
     OMP_NUM_THREADS=2 .venv/bin/python benchmarks/bench_plan.py [--problems 10] [--repeats 2] [--init linear-batch]
-        [--iters 25] [--writers process,inline]
+        [--iters 25] [--writers process,inline] [--breakdown]
 
 Runs every problem `--repeats` times unrecorded and once per recorder writer (`Recorder(writer=)`:
 "process", the default of `fmlog plan`, and "inline"), the kinds in a rotating order so each sees the
@@ -9,7 +9,9 @@ same machine load; same seeds, so the same planning work. Before timing, one run
 the process up: the first recorded run also starts the writer process and the first run imports
 open3d, and both are printed apart (that is what a one-shot `fmlog plan` pays, beside its imports).
 Prints the median, quartiles, and the overhead of recording: the ratio of medians and the median of
-the per-run ratios against the unrecorded run of the same problem and repeat. A figure-printing
+the per-run ratios against the unrecorded run of the same problem and repeat. `--breakdown` also
+prints, for the process writer, the median wait in `close()` and the time of the recorder's other calls
+in the planner's thread (the rest of the overhead is what the writers take beside it). A figure-printing
 script, not a test.
 """
 

@@ -8,14 +8,16 @@ call); the writer replays the calls in order, so protobuf and Arrow encoding, ch
 file writes run on the other core. On two cores that is what takes recording off the planning run's
 wall clock (a writer *thread* would hold the GIL for the same Python work and save nothing).
 
-- Order and back-pressure: each call is written to one pipe before the recorder's call returns,
-  under a lock; the kernel holds up to `PIPE_BYTES` of calls the writer has not read yet, and a
-  recorder that runs that far ahead waits at its next call.
+- Order and back-pressure: each call is written to its lane's pipe before the recorder's call returns
+  (the Rerun lane's `set_time` and `iterate` travel with its next call: `RerunStreamProxy`), under a
+  lock; the kernel holds up to `PIPE_BYTES` of calls the writer has not read yet, and a recorder that
+  runs that far ahead waits at its next call.
 - `close()` waits until the writer has finished the stream's file (summary, index, rename) and
   re-raises, as a `RecordingError`, any error the writer met on that stream.
 - A killed planner: what it wrote is in the pipe, so the writer still reads every call the recorder
-  made, then end-of-file; it finishes every file it holds under its `.part` name (nothing is lost;
-  `fmlog recordings verify` calls the files unfinished) and exits. Until then it share-locks each
+  sent, then end-of-file; it finishes every file it holds under its `.part` name (nothing of the MCAP
+  is lost, of the .rrd at most the current stage's cost plot; `fmlog recordings verify` calls the
+  files unfinished) and exits. Until then it share-locks each
   folder it writes into (`fmlog.outputs.hold_folder`), so no later run cleans that folder up under it.
 - A dead writer: the recorder's next call raises a `RecordingError` naming the files and the exit code.
 
