@@ -29,7 +29,10 @@ success at every (initializer, budget). `--where-lost FILE` re-plans the problem
 solves on the truth but not on the perceived field and says where each colliding seed's contact
 with the true obstacle lies for camera 0 (seen, hidden by the robot or by an obstacle, outside the
 image); `--seeds-hit FILE` re-plans the same problems and counts the seeds that hit an obstacle
-before any optimization, and after it on either field. The script uses only `perceive` / `seed_and_optimize`, so
+before any optimization, and after it on either field. `--oracle hidden|unknown` (with `--fields
+perceived`) adds the true obstacles to the perceived occupancy inside the space the robot hides, or
+inside all the space no view proves free, or everywhere ("all": the cost of the voxel field itself):
+what a perfect completion of that space would buy. The script uses only `perceive` / `seed_and_optimize`, so
 it runs unchanged against older code (`PYTHONPATH=<old checkout>`).
 
 `--set NAME=VALUE` overrides a ReconstructConfig field, `--opt NAME=VALUE` an OptimizeConfig field of
@@ -292,9 +295,71 @@ def seeds_hit(path: Path, init: str, budget: int, cameras: int, overrides: dict)
     print({k: int(v) for k, v in total.items()})
 
 
+ORACLE_SPACES = ("hidden", "unknown", "all", "all-in-robot")
+
+
+def oracle_occupancy(space: str):
+    """A context manager under which `reconstruct` adds the *true* obstacles (the problem's primitives, set on
+    the returned holder as `.obstacles`) to its occupancy inside `space`: "hidden", the voxels the robot
+    hides from some view and no view proves free, "unknown", every voxel no view proves free, or "all", the
+    whole grid (the robot's known volume stays free in each). What a perfect completion of that space could
+    buy: the bound on a learned prior (issue 29, item 2); "all" is what the voxel field itself costs (its
+    3 cm grid, the robot's freed volume), and "all-in-robot" adds the truth inside the robot's freed volume
+    at start and goal too. A benchmark-only experiment: it wraps the reconstruction's occupancy step."""
+    import contextlib
+    import sys
+    import types
+
+    from fmlog.field import PrimitiveSdf
+    from fmlog.reconstruct.carve import robot_shadow, robot_volume, voxel_centres
+    from fmlog.reconstruct.unknown import seen_free
+
+    module = sys.modules["fmlog.reconstruct.reconstruct"]
+    holder = types.SimpleNamespace(obstacles=None)
+    original = module._occupancy
+
+    def with_truth(views, spheres, config):
+        occ, *rest = original(views, spheres, config)
+        if holder.obstacles is None:
+            return (occ, *rest)
+        centres = voxel_centres(tuple(config.origin_m), config.voxel_m, tuple(config.shape))
+        seen = np.zeros(len(centres), dtype=bool)
+        for v in views:
+            seen |= seen_free(v, centres)
+        mask = np.ones(len(centres), dtype=bool) if space.startswith("all") else ~seen
+        if space == "hidden":
+            behind = np.zeros(len(centres), dtype=bool)
+            for v in views:
+                behind |= robot_shadow(v, centres, 100.0)
+            mask &= behind
+        truth = query(PrimitiveSdf(holder.obstacles), centres) <= 0.5 * config.voxel_m
+        add = (mask & truth).reshape(config.shape)
+        if spheres is not None and space != "all-in-robot":
+            add &= ~robot_volume(spheres, config.robot_clearance_m, config.origin_m, config.voxel_m, config.shape)
+        return (occ | add, *rest)
+
+    @contextlib.contextmanager
+    def patched():
+        module._occupancy = with_truth
+        try:
+            yield holder
+        finally:
+            module._occupancy = original
+
+    return patched()
+
+
 def measure_problem(env: int, seed: int, initializers: dict, cameras: int, overrides: dict, opt_overrides=None,
-                    fields=("perceived", "true")) -> dict:
-    problem, seeds, perception, rec = perceive_problem(env, seed, cameras, overrides)
+                    fields=("perceived", "true"), oracle=None) -> dict:
+    if oracle is not None:
+        from fmlog.scene import sample_problem
+        from fmlog.check import configs_in_collision
+
+        with oracle_occupancy(oracle) as holder:
+            holder.obstacles = sample_problem(env, seed, in_collision=configs_in_collision).obstacles
+            problem, seeds, perception, rec = perceive_problem(env, seed, cameras, overrides)
+    else:
+        problem, seeds, perception, rec = perceive_problem(env, seed, cameras, overrides)
     row = {"env": env, "seed": seed, "problem_id": problem.problem_id, "cameras": cameras,
            "times_s": {k: v for k, v in perception.times_s.items()},
            "segment": rec.summaries.get("segment", {}), "reconstruct": rec.summaries.get("reconstruct", {})}
@@ -411,6 +476,9 @@ def main(argv=None) -> int:
                     help="override a ReconstructConfig field (repeatable; numbers, true/false and strings)")
     ap.add_argument("--opt", action="append", default=[], metavar="NAME=VALUE",
                     help="override an OptimizeConfig field of every plan (repeatable; numbers)")
+    ap.add_argument("--oracle", choices=ORACLE_SPACES, default=None,
+                    help="add the true obstacles to the perceived occupancy inside this space (the bound on a "
+                         "perfect completion of it; use with --fields perceived)")
     ap.add_argument("--fields", default="perceived,true",
                     help="fields planned on (default both; `perceived` alone when a change cannot reach the true "
                          "field, whose plans `--compare` then takes from the other file)")
@@ -427,6 +495,8 @@ def main(argv=None) -> int:
             overrides[name] = value.lower() == "true"
         elif name in ("unknown_stride", "min_points", "min_component_faces"):
             overrides[name] = int(value)
+        elif name == "shape":  # e.g. 128x128x80 (with voxel_m=0.015: the default grid at half the voxel)
+            overrides[name] = tuple(int(v) for v in value.split("x"))
         else:
             try:
                 overrides[name] = float(value) if name != "mesh_method" and name != "method" else value
@@ -454,7 +524,7 @@ def main(argv=None) -> int:
             if (env, seed) in done:
                 continue
             t = time.perf_counter()
-            row = measure_problem(env, seed, initializers, args.cameras, overrides, opt_overrides, fields)
+            row = measure_problem(env, seed, initializers, args.cameras, overrides, opt_overrides, fields, args.oracle)
             with args.out.open("a") as f:
                 f.write(json.dumps(row) + "\n")
             print(f"env {env} seed {seed}: {time.perf_counter() - t:.1f} s", flush=True)

@@ -13,6 +13,7 @@ from fmlog.errors import ConfigError
 METHODS = ("carve", "extrude")
 SDF_METHODS = ("edt", "raycast")
 MESH_METHODS = ("tsdf", "voxels", "none")
+ROBOT_BODIES = ("spheres", "capsules")
 
 
 @dataclass(frozen=True)
@@ -52,6 +53,9 @@ class ReconstructConfig:
     # at the goals (configurations the camera does not see the robot at, so no stray robot points to cover):
     # None = robot_clearance_m; `reconstruct` applies it to every robot configuration after the first
     goal_clearance_m: float | None = None
+    # the robot's body freed at its known configurations: "spheres" (the optimizer's sphere model, which
+    # overshoots the capsules) or "capsules" (the checker's capsules), each grown by the clearances above
+    robot_body: str = "spheres"
     robot_shadow_m: float = 0.0  # "carve" only: space up to this far behind the robot as a camera sees it is occupied
     shadow_fill_m: float = 0.0  # "carve" only: observed obstacles continue this far into the robot's shadow
     sdf_method: str = "edt"
@@ -70,7 +74,8 @@ class ReconstructConfig:
             raise ConfigError(f"ReconstructConfig.voxel_m={self.voxel_m}: allowed [0.001, 0.5] m")
         if len(self.origin_m) != 3 or len(self.shape) != 3 or min(self.shape) < 2:
             raise ConfigError(f"ReconstructConfig origin_m={self.origin_m}, shape={self.shape}: need 3 values, sides >= 2")
-        for name, allowed in (("method", METHODS), ("sdf_method", SDF_METHODS), ("mesh_method", MESH_METHODS)):
+        for name, allowed in (("method", METHODS), ("sdf_method", SDF_METHODS), ("mesh_method", MESH_METHODS),
+                              ("robot_body", ROBOT_BODIES)):
             if getattr(self, name) not in allowed:
                 raise ConfigError(f"ReconstructConfig.{name}={getattr(self, name)!r}: allowed {allowed}")
         if not 0.0 <= self.band_m <= 1.0:

@@ -28,6 +28,7 @@ from fmlog.reconstruct.voxels import edt_sdf, extrude_occupancy, raycast_sdf, su
 
 
 _SHADOW_FAR_M = 100.0  # `shadow_fill_m`: the robot's shadow reaches this far behind it (all of it)
+_CAPSULE_STEP_M = 0.01  # `robot_body="capsules"`: sphere spacing along a capsule's axis
 
 
 @dataclass(frozen=True)
@@ -121,13 +122,32 @@ def _occupancy(views, spheres, config: ReconstructConfig):
     return occ, int(band.sum()), carved, robot, t1 - t0, time.perf_counter() - t1
 
 
-def _robot_spheres(robot_q_rad) -> np.ndarray | None:
-    """(F * K, 4) [m] the robot's spheres (xyz, radius) at configurations (F, 6) [rad], None for None / none."""
+def _robot_spheres(robot_q_rad, body: str = "spheres") -> np.ndarray | None:
+    """(F * K, 4) [m] the robot's body as spheres (xyz, radius) at configurations (F, 6) [rad], None for None /
+    none. body "spheres": the optimizer's sphere model (it covers the capsules with some overshoot);
+    "capsules": the checker's capsules, each as spheres of its radius along its axis at most 1 cm apart
+    (their union is the capsule to within 0.2 mm)."""
     if robot_q_rad is None or not len(robot_q_rad):
         return None
     from fmlog.robot import load_ur5e
 
-    return load_ur5e().spheres(np.asarray(robot_q_rad, dtype=np.float64)).reshape(-1, 4)
+    robot = load_ur5e()
+    q = np.asarray(robot_q_rad, dtype=np.float64).reshape(-1, 6)
+    if body == "spheres":
+        return robot.spheres(q).reshape(-1, 4)
+    T = np.asarray(robot.link_poses(q))  # (F, 7, 4, 4)
+    per_config = []
+    for f in range(len(q)):
+        parts = []
+        for c in robot.capsules:
+            p0 = T[f, c.link, :3, :3] @ np.asarray(c.p0_m) + T[f, c.link, :3, 3]
+            p1 = T[f, c.link, :3, :3] @ np.asarray(c.p1_m) + T[f, c.link, :3, 3]
+            n = max(2, int(np.ceil(np.linalg.norm(p1 - p0) / _CAPSULE_STEP_M)) + 1)
+            t = np.linspace(0.0, 1.0, n)[:, None]
+            parts.append(np.concatenate([p0 + t * (p1 - p0), np.full((n, 1), c.radius_m)], axis=1))
+        per_config.append(np.concatenate(parts))
+    K = max(len(p) for p in per_config)  # the same for every configuration
+    return np.concatenate([p[:K] for p in per_config])
 
 
 def _grown(spheres: np.ndarray, num_configs: int, clearance_m, default_m: float) -> np.ndarray:
@@ -160,7 +180,7 @@ def reconstruct(views: Sequence[ObservedView], config: ReconstructConfig, robot_
     lo, hi = np.asarray(config.origin_m), np.asarray(config.upper_m)
     in_grid = int(sum(np.all((v.obstacle_xyz_m >= lo) & (v.obstacle_xyz_m < hi), axis=1).sum() for v in views))
     q = None if robot_q_rad is None else np.asarray(robot_q_rad, dtype=np.float64).reshape(-1, 6)
-    spheres = _robot_spheres(q)  # (F * K, 4) the robot at the configurations it is known to occupy
+    spheres = _robot_spheres(q, config.robot_body)  # (F * K, 4) the robot at the configurations it is known to occupy
     if spheres is not None and config.goal_clearance_m is not None:  # q[0] keeps robot_clearance_m (added later)
         spheres = _grown(spheres, len(q), [config.robot_clearance_m] + [config.goal_clearance_m] * (len(q) - 1),
                          config.robot_clearance_m)

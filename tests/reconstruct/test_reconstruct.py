@@ -389,3 +389,28 @@ def test_a_forked_child_gets_its_own_mesh_thread(seen):
         os.kill(pid, 9)
         pytest.fail("the forked child's reconstruction hung on its parent's mesh thread")
     assert os.waitstatus_to_exitcode(status) == 0
+
+
+def test_the_capsule_body_frees_the_checkers_capsules_and_less_than_the_spheres():
+    """robot_body="capsules": the freed volume at clearance 0 holds every voxel centre inside a capsule (point to
+    axis segment <= radius, computed here) and no centre outside one by more than the sampling's 0.2 mm; the
+    sphere model frees more (it covers the capsules with overshoot)."""
+    from fmlog.reconstruct.carve import robot_volume, voxel_centres
+    from fmlog.reconstruct.reconstruct import _robot_spheres
+    from fmlog.record.geometry import robot_capsules
+
+    config = ReconstructConfig()
+    q = np.array([[0.3, -1.2, 1.5, -1.8, -1.57, 0.0]])
+    caps = robot_volume(_robot_spheres(q, "capsules"), 0.0, config.origin_m, config.voxel_m, config.shape).reshape(-1)
+    spheres = robot_volume(_robot_spheres(q, "spheres"), 0.0, config.origin_m, config.voxel_m, config.shape).reshape(-1)
+    centres = voxel_centres(tuple(config.origin_m), config.voxel_m, tuple(config.shape))
+    p0, p1, r, _ = robot_capsules(q[0])
+    d = np.full(len(centres), np.inf)
+    for a, b, rad in zip(p0, p1, r):  # distance to each capsule's surface (negative inside)
+        t = np.clip((centres - a) @ (b - a) / max(float((b - a) @ (b - a)), 1e-12), 0.0, 1.0)
+        d = np.minimum(d, np.linalg.norm(centres - (a + t[:, None] * (b - a)), axis=1) - rad)
+    assert caps[d <= -1e-3].all() and caps.sum() > 100
+    assert (d[caps] <= 2e-4).all()
+    assert spheres.sum() > caps.sum()
+    with pytest.raises(ConfigError, match="robot_body"):
+        ReconstructConfig(robot_body="boxes")
