@@ -108,7 +108,8 @@ def test_rrd_links_move_on_trajectory_time(motion_run):
 
 
 def _blueprint_timelines(rrd) -> list[list[str]]:
-    """Per blueprint the .rrd holds (in file order), the timelines its time panel opens on."""
+    """Per blueprint the .rrd holds (in the reader's order, which is not the file's), the timelines its time
+    panel opens on."""
     from rerun.chunk import RrdReader
 
     reader = RrdReader(rrd)
@@ -126,7 +127,7 @@ def _blueprint_timelines(rrd) -> list[list[str]]:
 @pytest.mark.parametrize("expect_motion", [False, True])
 def test_a_run_that_ends_with_a_motion_sends_one_blueprint_on_its_timeline(tmp_path, expect_motion):
     """expect_motion (what a planning run passes) sends the motion's blueprint from the first flush on, so the
-    close sends no second one; without it the file also ends on the motion's blueprint, after the first."""
+    close sends no second one; without it the file holds the first flush's (opt_iter) and the close's (the motion's)."""
     rng = np.random.default_rng(0)
     problem = example_problem()
     q = np.linspace(problem.start_rad, problem.goal_rad, T)
@@ -134,6 +135,6 @@ def test_a_run_that_ends_with_a_motion_sends_one_blueprint_on_its_timeline(tmp_p
         with rec.stage("render"):
             rec.camera(0, rng.random((12, 16), dtype=np.float32), rng.integers(0, 3, (12, 16)), np.eye(3), np.eye(4))
         rec.motion(q, DT)
-    timelines = _blueprint_timelines(tmp_path / "run.rrd")
-    assert timelines[-1] == [tp.TIMELINE_TRAJECTORY]
-    assert len(timelines) == (1 if expect_motion else 2), timelines
+    timelines = sorted(_blueprint_timelines(tmp_path / "run.rrd"))
+    want = [[tp.TIMELINE_TRAJECTORY]] if expect_motion else sorted([[tp.TIMELINE_OPT_ITER], [tp.TIMELINE_TRAJECTORY]])
+    assert timelines == want, timelines
