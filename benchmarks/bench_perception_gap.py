@@ -29,7 +29,7 @@ success at every (initializer, budget). `--where-lost FILE` re-plans the problem
 solves on the truth but not on the perceived field and says where each colliding seed's contact
 with the true obstacle lies for camera 0 (seen, hidden by the robot or by an obstacle, outside the
 image); `--seeds-hit FILE` re-plans the same problems and counts the seeds that hit an obstacle
-before any optimization, and after it on either field. `--oracle hidden|unknown` (with `--fields
+before any optimization, and after it on either field. `--oracle hidden|unknown|all|all-in-robot` (with `--fields
 perceived`) adds the true obstacles to the perceived occupancy inside the space the robot hides, or
 inside all the space no view proves free, or everywhere ("all": the cost of the voxel field itself):
 what a perfect completion of that space would buy. The script uses only `perceive` / `seed_and_optimize`, so
@@ -176,8 +176,11 @@ def plan_both(problem, perception, seeds, initializers, cameras, opt_overrides=N
     return out
 
 
-def perceive_problem(env: int, seed: int, cameras: int, overrides: dict):
-    """(problem, stage seeds, Perception, CaptureRecorder) of (env, seed), perceived as `fmlog eval` does."""
+def perceive_problem(env: int, seed: int, cameras: int, overrides: dict, oracle: str | None = None):
+    """(problem, stage seeds, Perception, CaptureRecorder) of (env, seed), perceived as `fmlog eval` does
+    (with `oracle`, under `oracle_occupancy(oracle, problem.obstacles)`)."""
+    import contextlib
+
     import dataclasses
 
     from fmlog.batch.expert_problem import problem_seed
@@ -199,7 +202,15 @@ def perceive_problem(env: int, seed: int, cameras: int, overrides: dict):
     if overrides:
         cfg = dataclasses.replace(cfg, reconstruct=dataclasses.replace(cfg.reconstruct, **overrides))
     rec = CaptureRecorder()
-    return problem, seeds, perceive(problem, cfg, rec, seeds), rec
+    with oracle_occupancy(oracle, problem.obstacles) if oracle else contextlib.nullcontext():
+        perception = perceive(problem, cfg, rec, seeds)
+    return problem, seeds, perception, rec
+
+
+def lost_rows(path: Path, init: str, budget: int) -> list[dict]:
+    """The rows of `path` whose problem `init` solves at `budget` on the truth but not on the perceived field."""
+    return [r for r in load_rows(path) if r["plans"][f"true/{init}/{budget}"]["success"]
+            and not r["plans"][f"perceived/{init}/{budget}"]["success"]]
 
 
 def where_lost(path: Path, init: str, budget: int, cameras: int, overrides: dict) -> None:
@@ -216,8 +227,7 @@ def where_lost(path: Path, init: str, budget: int, cameras: int, overrides: dict
     from fmlog.robot import load_ur5e
     from fmlog.seed import make_initializer
 
-    rows = [r for r in load_rows(path) if r["plans"][f"true/{init}/{budget}"]["success"]
-            and not r["plans"][f"perceived/{init}/{budget}"]["success"]]
+    rows = lost_rows(path, init, budget)
     initializer, robot, total = make_initializer(init), load_ur5e(), collections.Counter()
     print(f"{len(rows)} problems of {path} solved by {init} at {budget} iterations on the truth only")
     for r in rows:
@@ -272,8 +282,7 @@ def seeds_hit(path: Path, init: str, budget: int, cameras: int, overrides: dict)
     from fmlog.plan.plan import Perception, PlanConfig, seed_and_optimize
     from fmlog.seed import make_initializer
 
-    rows = [r for r in load_rows(path) if r["plans"][f"true/{init}/{budget}"]["success"]
-            and not r["plans"][f"perceived/{init}/{budget}"]["success"]]
+    rows = lost_rows(path, init, budget)
     initializer, total = make_initializer(init), collections.Counter()
     print(f"{len(rows)} problems of {path} solved by {init} at {budget} iterations on the truth only")
     for r in rows:
@@ -298,51 +307,43 @@ def seeds_hit(path: Path, init: str, budget: int, cameras: int, overrides: dict)
 ORACLE_SPACES = ("hidden", "unknown", "all", "all-in-robot")
 
 
-def oracle_occupancy(space: str):
-    """A context manager under which `reconstruct` adds the *true* obstacles (the problem's primitives, set on
-    the returned holder as `.obstacles`) to its occupancy inside `space`: "hidden", the voxels the robot
-    hides from some view and no view proves free, "unknown", every voxel no view proves free, or "all", the
-    whole grid (the robot's known volume stays free in each). What a perfect completion of that space could
-    buy: the bound on a learned prior (issue 29, item 2); "all" is what the voxel field itself costs (its
-    3 cm grid, the robot's freed volume), and "all-in-robot" adds the truth inside the robot's freed volume
-    at start and goal too. A benchmark-only experiment: it wraps the reconstruction's occupancy step."""
+def oracle_occupancy(space: str, obstacles):
+    """A context manager under which `reconstruct` adds the *true* obstacles (primitives) to its occupancy
+    inside `space`: "hidden", the voxels the robot hides from some view and no view proves free, "unknown",
+    every voxel no view proves free (`fmlog.reconstruct.unknown.unknown_masks`), or "all", the whole grid
+    (the robot's known volume stays free in each). What a perfect completion of that space could buy: the
+    bound on a learned prior (issue 29, item 2); "all" is what the voxel field itself costs (its 3 cm grid,
+    the robot's freed volume), and "all-in-robot" adds the truth inside the robot's freed volume at start
+    and goal too. A benchmark-only experiment: it wraps the reconstruction's occupancy step."""
     import contextlib
     import sys
-    import types
 
     from fmlog.field import PrimitiveSdf
-    from fmlog.reconstruct.carve import robot_shadow, robot_volume, voxel_centres
-    from fmlog.reconstruct.unknown import seen_free
+    from fmlog.reconstruct.carve import robot_volume, voxel_centres
+    from fmlog.reconstruct.unknown import unknown_masks
 
     module = sys.modules["fmlog.reconstruct.reconstruct"]
-    holder = types.SimpleNamespace(obstacles=None)
     original = module._occupancy
 
     def with_truth(views, spheres, config):
         occ, *rest = original(views, spheres, config)
-        if holder.obstacles is None:
-            return (occ, *rest)
+        if space in ("hidden", "unknown"):
+            unknown, hidden = unknown_masks(views, spheres, config.origin_m, config.voxel_m, config.shape,
+                                            config.robot_clearance_m)
+            mask = hidden if space == "hidden" else unknown
+        else:
+            mask = np.ones(config.shape, dtype=bool)
+            if spheres is not None and space == "all":
+                mask &= ~robot_volume(spheres, config.robot_clearance_m, config.origin_m, config.voxel_m, config.shape)
         centres = voxel_centres(tuple(config.origin_m), config.voxel_m, tuple(config.shape))
-        seen = np.zeros(len(centres), dtype=bool)
-        for v in views:
-            seen |= seen_free(v, centres)
-        mask = np.ones(len(centres), dtype=bool) if space.startswith("all") else ~seen
-        if space == "hidden":
-            behind = np.zeros(len(centres), dtype=bool)
-            for v in views:
-                behind |= robot_shadow(v, centres, 100.0)
-            mask &= behind
-        truth = query(PrimitiveSdf(holder.obstacles), centres) <= 0.5 * config.voxel_m
-        add = (mask & truth).reshape(config.shape)
-        if spheres is not None and space != "all-in-robot":
-            add &= ~robot_volume(spheres, config.robot_clearance_m, config.origin_m, config.voxel_m, config.shape)
-        return (occ | add, *rest)
+        truth = (query(PrimitiveSdf(obstacles), centres) <= 0.5 * config.voxel_m).reshape(config.shape)
+        return (occ | (mask & truth), *rest)
 
     @contextlib.contextmanager
     def patched():
         module._occupancy = with_truth
         try:
-            yield holder
+            yield
         finally:
             module._occupancy = original
 
@@ -351,15 +352,7 @@ def oracle_occupancy(space: str):
 
 def measure_problem(env: int, seed: int, initializers: dict, cameras: int, overrides: dict, opt_overrides=None,
                     fields=("perceived", "true"), oracle=None) -> dict:
-    if oracle is not None:
-        from fmlog.scene import sample_problem
-        from fmlog.check import configs_in_collision
-
-        with oracle_occupancy(oracle) as holder:
-            holder.obstacles = sample_problem(env, seed, in_collision=configs_in_collision).obstacles
-            problem, seeds, perception, rec = perceive_problem(env, seed, cameras, overrides)
-    else:
-        problem, seeds, perception, rec = perceive_problem(env, seed, cameras, overrides)
+    problem, seeds, perception, rec = perceive_problem(env, seed, cameras, overrides, oracle)
     row = {"env": env, "seed": seed, "problem_id": problem.problem_id, "cameras": cameras,
            "times_s": {k: v for k, v in perception.times_s.items()},
            "segment": rec.summaries.get("segment", {}), "reconstruct": rec.summaries.get("reconstruct", {})}

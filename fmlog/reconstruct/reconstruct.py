@@ -7,6 +7,7 @@ what `mesh.ply` holds.
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 from collections.abc import Sequence
@@ -27,8 +28,7 @@ from fmlog.reconstruct.views import ObservedView
 from fmlog.reconstruct.voxels import edt_sdf, extrude_occupancy, raycast_sdf, surface_mesh
 
 
-_SHADOW_FAR_M = 100.0  # `shadow_fill_m`: the robot's shadow reaches this far behind it (all of it)
-_CAPSULE_STEP_M = 0.01  # `robot_body="capsules"`: sphere spacing along a capsule's axis
+_CAPSULE_OVERSHOOT_M = 2e-4  # `robot_body="capsules"`: the spheres standing for a capsule cover it to within this
 
 
 @dataclass(frozen=True)
@@ -102,7 +102,7 @@ def _occupancy(views, spheres, config: ReconstructConfig):
         if config.shadow_fill_m > 0:  # where the robot hides the scene from some view (and no view frees it, below)
             hidden = np.zeros(band.size, dtype=bool)
             for v in views:
-                hidden |= robot_shadow(v, centres, _SHADOW_FAR_M)
+                hidden |= robot_shadow(v, centres, np.inf)  # all of its shadow
         mask = band.reshape(-1) if hidden is None else band.reshape(-1) | hidden
         cand = np.flatnonzero(mask)  # only band voxels can be carved (and shadow voxels proved free)
         for v in views:
@@ -124,9 +124,9 @@ def _occupancy(views, spheres, config: ReconstructConfig):
 
 def _robot_spheres(robot_q_rad, body: str = "spheres") -> np.ndarray | None:
     """(F * K, 4) [m] the robot's body as spheres (xyz, radius) at configurations (F, 6) [rad], None for None /
-    none. body "spheres": the optimizer's sphere model (it covers the capsules with some overshoot);
-    "capsules": the checker's capsules, each as spheres of its radius along its axis at most 1 cm apart
-    (their union is the capsule to within 0.2 mm)."""
+    none. body "spheres": the optimizer's sphere model (it covers the capsules with up to 2 cm of
+    overshoot); "capsules": the checker's capsules, as the same fit (`fmlog.robot.spheres`) with an
+    overshoot of `_CAPSULE_OVERSHOOT_M`."""
     if robot_q_rad is None or not len(robot_q_rad):
         return None
     from fmlog.robot import load_ur5e
@@ -135,19 +135,19 @@ def _robot_spheres(robot_q_rad, body: str = "spheres") -> np.ndarray | None:
     q = np.asarray(robot_q_rad, dtype=np.float64).reshape(-1, 6)
     if body == "spheres":
         return robot.spheres(q).reshape(-1, 4)
-    T = np.asarray(robot.link_poses(q))  # (F, 7, 4, 4)
-    per_config = []
-    for f in range(len(q)):
-        parts = []
-        for c in robot.capsules:
-            p0 = T[f, c.link, :3, :3] @ np.asarray(c.p0_m) + T[f, c.link, :3, 3]
-            p1 = T[f, c.link, :3, :3] @ np.asarray(c.p1_m) + T[f, c.link, :3, 3]
-            n = max(2, int(np.ceil(np.linalg.norm(p1 - p0) / _CAPSULE_STEP_M)) + 1)
-            t = np.linspace(0.0, 1.0, n)[:, None]
-            parts.append(np.concatenate([p0 + t * (p1 - p0), np.full((n, 1), c.radius_m)], axis=1))
-        per_config.append(np.concatenate(parts))
-    K = max(len(p) for p in per_config)  # the same for every configuration
-    return np.concatenate([p[:K] for p in per_config])
+    link, centre_link, radius = _capsule_body()
+    T = np.asarray(robot.link_poses(q))[:, link]  # (F, K, 4, 4)
+    centres = np.einsum("fkij,kj->fki", T[..., :3, :3], centre_link) + T[..., :3, 3]  # (F, K, 3)
+    return np.concatenate([centres, np.broadcast_to(radius[:, None], (*centres.shape[:2], 1))], axis=-1).reshape(-1, 4)
+
+
+@functools.lru_cache(maxsize=1)
+def _capsule_body() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """`fmlog.robot.spheres.fit_sphere_model` of the capsules at `_CAPSULE_OVERSHOOT_M`: link (K,), centres in
+    their links (K, 3) [m], radii (K,) [m]."""
+    from fmlog.robot.spheres import fit_sphere_model
+
+    return fit_sphere_model(_CAPSULE_OVERSHOOT_M)
 
 
 def _grown(spheres: np.ndarray, num_configs: int, clearance_m, default_m: float) -> np.ndarray:

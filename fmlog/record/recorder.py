@@ -359,7 +359,7 @@ class Recorder:
                 width = np.where(np.arange(len(qs)) == (-1 if best_seed is None else best_seed), 5.0, 2.0)
                 meta = [{"seed": s, "feasible": bool(ok[s]), "best": s == best_seed} for s in range(len(qs))]
                 self._write(topic, "foxglove.SceneUpdate", fx.serialized, fx.tool_lines_update, topic.split("/")[1],
-                            np.array(qs, dtype=np.float64), t0, rgba, meta, width, t_ns=t0)
+                            qs, t0, rgba, meta, width, t_ns=t0)
             self._last_t = max(self._last_t, t0 + (len(q) - 1) * step_ns)  # log times stay in file order
         if self._rerun is not None:
             self._rerun.motion(q, float(dt_s), None if best_seed is None else int(best_seed))

@@ -99,15 +99,16 @@ def _link_capsules(label: str) -> dict[str, rr.Capsules3D]:
     caps: dict[str, list] = {}
     for frame, p0, p1, r, _ in link_local_capsules():
         caps.setdefault(frame, []).append((p0, p1, r))
-    out = {}
-    for frame, rows in caps.items():
-        p0, p1 = np.array([c[0] for c in rows]), np.array([c[1] for c in rows])
-        quat = quat_wxyz_from_z_to(p1 - p0)
-        out[frame] = rr.Capsules3D(lengths=np.linalg.norm(p1 - p0, axis=-1), radii=[c[2] for c in rows], translations=p0,
-                                   quaternions=[rr.Quaternion(xyzw=[*v[1:], v[0]]) for v in quat],
-                                   colors=[ROBOT_RGBA] * len(p0), labels=[label] * len(p0), show_labels=False,
-                                   fill_mode="solid")
-    return out
+    return {frame: _capsules3d(np.array([c[0] for c in rows]), np.array([c[1] for c in rows]), [c[2] for c in rows],
+                               ROBOT_RGBA, [label] * len(rows), fill_mode="solid") for frame, rows in caps.items()}
+
+
+def _capsules3d(p0: np.ndarray, p1: np.ndarray, radii, rgba, labels, **kwargs) -> rr.Capsules3D:
+    """Capsules from axis ends p0, p1 (C, 3) [m] and radii (C,) [m], one colour, labels hidden in the view."""
+    q = quat_wxyz_from_z_to(p1 - p0)
+    return rr.Capsules3D(lengths=np.linalg.norm(p1 - p0, axis=-1), radii=radii, translations=p0,
+                         quaternions=[rr.Quaternion(xyzw=[*v[1:], v[0]]) for v in q], colors=[rgba] * len(p0),
+                         labels=labels, show_labels=False, **kwargs)
 
 
 def _classes(table: dict) -> rr.AnnotationContext:
@@ -215,10 +216,7 @@ class RerunStream:
 
     def _robot(self, path: str, q_rad, rgba) -> None:
         p0, p1, r, names = robot_capsules(q_rad)
-        q = quat_wxyz_from_z_to(p1 - p0)
-        self.rec.log(path, rr.Capsules3D(lengths=np.linalg.norm(p1 - p0, axis=-1), radii=r, translations=p0,
-                                         quaternions=[rr.Quaternion(xyzw=[*v[1:], v[0]]) for v in q],
-                                         colors=[rgba] * len(r), labels=names, show_labels=False))
+        self.rec.log(path, _capsules3d(p0, p1, r, rgba, names))
 
     def camera(self, i: int, depth_m, segmentation, K, T_base_cam) -> None:
         base = f"{tp.CAMERA}/{int(i)}"

@@ -7,7 +7,6 @@ FM time -> sinusoidal features + MLP (time_dim).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -43,7 +42,8 @@ class EncodedCondition:
         memory shared by every row, so the FM network's cross-attention projects it once, not S times."""
         if len(self.embedding) != 1:
             raise ValueError(f"for_seeds: the condition holds {len(self.embedding)} problems; it takes one")
-        return dataclasses.replace(self.repeat(s), local_tokens=self.local_tokens)
+        return EncodedCondition(*(None if x is None else x.repeat_interleave(s, dim=0)
+                                  for x in (self.embedding, self.cloud_tokens, self.start, self.goal)), self.local_tokens)
 
 
 class ConditionEncoder(nn.Module):

@@ -74,7 +74,7 @@ class SETransformerBlock(nn.Module):
     def _cross_shared(self, h: torch.Tensor, memory: torch.Tensor) -> torch.Tensor:
         """`self.cross(h, memory, memory)` for queries h (B, T, C) and one memory (1, P, C) shared by the B
         rows: nn.MultiheadAttention's own weights and arithmetic (no dropout at sampling), the keys and
-        values projected once instead of B times (they were ~40 % of an fm forward of 10 seeds)."""
+        values projected once instead of B times (about a third of an fm forward of 10 seeds)."""
         mha = self.cross
         B, T, C = h.shape
         H = mha.num_heads
