@@ -3,9 +3,15 @@
 The only module of fmlog that imports python-fcl. The robot's capsules (DH link frames) become
 `fcl.Capsule`s, obstacles `fcl.Box` / `fcl.Cylinder` / `fcl.Sphere`. fcl is called only on
 (configuration, capsule, obstacle) triples - and (configuration, capsule, capsule) self pairs -
-that a conservative numpy bound cannot rule out: each capsule is covered by a chain of spheres
-(`fmlog.robot.spheres.fit_capsule`, capsule inside their union), and a sphere whose exact distance
-to an obstacle primitive exceeds its radius cannot touch it.
+that a conservative numpy bound cannot rule out:
+- obstacles: each capsule is covered by a chain of spheres (`fmlog.robot.spheres.fit_capsule`, capsule
+  inside their union), and a sphere whose exact distance to an obstacle primitive exceeds its radius
+  cannot touch it (a link's bounding sphere first, then its cover spheres);
+- self pairs: the exact distance between the two capsules' axes (Ericson's closest points), which
+  rules out every pair more than the sum of their radii apart. It calls fcl about a quarter as often as
+  the sphere-pair cull it replaced, for the same verdicts (`benchmarks/bench_check.py`).
+Trajectories are judged in chunks of 64 configurations: arrays of that size stay under glibc's
+default mmap threshold, where chunks of 128 made a fresh process ~1.7x slower in page faults.
 """
 
 from __future__ import annotations
@@ -86,13 +92,15 @@ class RobotGeometry:
             self.link_radius[j] = np.max(np.linalg.norm(c - centre, axis=1) + self.sphere_radius[ks])
             self.link_spheres[j, : len(ks)] = ks
         pairs = set(tuple(sorted(p)) for p in robot.self_collision_pairs)
-        ia, ib = [], []
-        for a in range(len(s_cap)):
-            for b in range(len(s_cap)):
-                if (self.sphere_link[a], self.sphere_link[b]) in pairs:
-                    ia.append(a)
-                    ib.append(b)
-        self.self_a, self.self_b = np.array(ia, dtype=int), np.array(ib, dtype=int)
+        # Self-collision is culled per capsule pair, by the exact distance of their axes: the capsule pairs of
+        # the checked link pairs (each lower link first), their axes' ends and their radii summed.
+        self.capsule_p0 = np.array([c.p0_m for c in caps], float)  # (C, 3) in the link frames
+        self.capsule_p1 = np.array([c.p1_m for c in caps], float)
+        cap_pairs = [(a, b) for a in range(len(caps)) for b in range(a + 1, len(caps))
+                     if tuple(sorted((caps[a].link, caps[b].link))) in pairs]
+        self.self_cap_a = np.array([a for a, _ in cap_pairs], dtype=int)  # (P,)
+        self.self_cap_b = np.array([b for _, b in cap_pairs], dtype=int)
+        self.self_cap_radius = np.array([caps[a].radius_m + caps[b].radius_m for a, b in cap_pairs])
 
     def link_poses(self, q: np.ndarray) -> np.ndarray:
         """q: (M, 6) [rad] -> T_base_link (M, 7, 4, 4)."""
@@ -106,6 +114,29 @@ class RobotGeometry:
     def capsule_transform(self, T_base_link: np.ndarray, m: int, capsule: int) -> fcl.Transform:
         T = T_base_link[m, self.capsule_link[capsule]] @ self.T_link_capsule[capsule]
         return fcl.Transform(T[:3, :3], T[:3, 3])
+
+
+def segment_distance(p0: np.ndarray, p1: np.ndarray, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """Distance (...) [m] between the segments p0-p1 and q0-q1 (..., 3): the closest points of Ericson's
+    Real-Time Collision Detection, 5.1.9 (s from the unclamped solution, t from s, s again where t was clamped)."""
+    d1, d2, r = p1 - p0, q1 - q0, p0 - q0
+    a, e, f = (d1 * d1).sum(-1), (d2 * d2).sum(-1), (d2 * r).sum(-1)
+    b, c = (d1 * d2).sum(-1), (d1 * r).sum(-1)
+    a_, e_ = np.maximum(a, 1e-18), np.maximum(e, 1e-18)
+    den = a * e - b * b
+    s = np.where(den > 1e-18 * a_ * e_, (b * f - c * e) / np.maximum(den, 1e-30), 0.0).clip(0.0, 1.0)
+    t_free = (b * s + f) / e_
+    t = t_free.clip(0.0, 1.0)
+    s = np.where(t_free == t, s, ((b * t - c) / a_).clip(0.0, 1.0))
+    return np.linalg.norm(p0 + s[..., None] * d1 - q0 - t[..., None] * d2, axis=-1)
+
+
+def _unique_rows(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """The distinct rows (a, b, c) of non-negative ints, sorted lexicographically: `np.unique(..., axis=0)`'s
+    answer through one int64 key (np.unique on rows sorts a structured view, several times slower)."""
+    nb, nc = int(b.max()) + 1, int(c.max()) + 1
+    key = np.unique((a.astype(np.int64) * nb + b) * nc + c)
+    return np.stack([key // (nb * nc), key // nc % nb, key % nc], 1)
 
 
 @functools.cache
@@ -199,7 +230,7 @@ class CollisionWorld:
         n, k = np.nonzero(hit)
         if n.size == 0:
             return np.zeros((0, 3), dtype=int)
-        return np.unique(np.stack([m[n], geo.sphere_capsule[ks[n, k]], o[n]], 1), axis=0)
+        return _unique_rows(m[n], geo.sphere_capsule[ks[n, k]], o[n])
 
     def _candidates(self, T: np.ndarray, centres: np.ndarray, self_collision: bool) -> list[tuple[int, int, int, int]]:
         """Candidate triples (m, capsule, obstacle or -1, other capsule or -1), sorted by m."""
@@ -208,13 +239,14 @@ class CollisionWorld:
         if self.obstacles:
             trip = self._obstacle_candidates(T, centres)
             out += [(int(a), int(b), int(c), -1) for a, b, c in trip]
-        if self_collision and geo.self_a.size:
-            gap = np.linalg.norm(centres[:, geo.self_a] - centres[:, geo.self_b], axis=-1)
-            near = gap <= geo.sphere_radius[geo.self_a] + geo.sphere_radius[geo.self_b] + _EPS_M
-            m, p = np.nonzero(near)
-            if m.size:
-                trip = np.unique(np.stack([m, geo.sphere_capsule[geo.self_a[p]], geo.sphere_capsule[geo.self_b[p]]], 1), axis=0)
-                out += [(int(a), int(b), -1, int(c)) for a, b, c in trip]
+        if self_collision and geo.self_cap_a.size:
+            Tc = T[:, geo.capsule_link]  # (M, C, 4, 4)
+            p0 = np.matmul(Tc[..., :3, :3], geo.capsule_p0[:, :, None])[..., 0] + Tc[..., :3, 3]  # (M, C, 3)
+            p1 = np.matmul(Tc[..., :3, :3], geo.capsule_p1[:, :, None])[..., 0] + Tc[..., :3, 3]
+            a, b = geo.self_cap_a, geo.self_cap_b
+            gap = segment_distance(p0[:, a], p1[:, a], p0[:, b], p1[:, b])  # (M, P) between the axes
+            m, p = np.nonzero(gap <= geo.self_cap_radius + _EPS_M)  # m-major, pairs in (a, b) order
+            out += [(int(x), int(y), -1, int(z)) for x, y, z in zip(m, a[p], b[p])]
         out.sort()
         return out
 
@@ -231,7 +263,7 @@ class CollisionWorld:
         self.num_fcl_calls += 1
         return fcl.collide(a, b, self.request, fcl.CollisionResult()) > 0
 
-    def first_hit(self, q: np.ndarray, self_collision: bool = True, chunk: int = 128) -> Hit | None:
+    def first_hit(self, q: np.ndarray, self_collision: bool = True, chunk: int = 64) -> Hit | None:
         """q: (M, 6) [rad], in motion order -> the earliest colliding configuration, or None."""
         q = np.asarray(q, float).reshape(-1, 6)
         for lo in range(0, len(q), chunk):

@@ -148,3 +148,34 @@ def test_bad_inputs():
         check(prob, np.full((4, 6), np.nan))
     with pytest.raises(ConfigError, match="dt_s"):
         CheckConfig(dt_s=0.0)
+
+
+def test_segment_distance_matches_dense_sampling():
+    """The self-collision cull's axis distance against a brute-force minimum over sampled points."""
+    from fmlog.check.world import segment_distance
+
+    rng = np.random.default_rng(3)
+    p0, p1, q0, q1 = (rng.normal(size=(200, 3)) for _ in range(4))
+    p1[:20] = p0[:20]  # degenerate (point) segments
+    q1[20:40] = q0[20:40] + 1e-3 * (p1[20:40] - p0[20:40])  # near-parallel
+    ours = segment_distance(p0, p1, q0, q1)
+    s = np.linspace(0, 1, 401)
+    a = p0[:, None] + s[None, :, None] * (p1 - p0)[:, None]  # (N, 401, 3)
+    b = q0[:, None] + s[None, :, None] * (q1 - q0)[:, None]
+    ref = np.linalg.norm(a[:, :, None] - b[:, None, :], axis=-1).min((1, 2))
+    assert np.all(ours <= ref + 1e-12)  # never above a sampled distance
+    assert np.all(ref - ours <= 2.6e-3 * np.linalg.norm(np.stack([p1 - p0, q1 - q0]), axis=-1).max(0) + 1e-9)
+
+
+def test_self_collision_first_hit_matches_brute_force_fcl():
+    """No obstacles: which configurations self-collide, and the first hit's pair, as fcl finds them on every pair."""
+    rng = np.random.default_rng(11)
+    q = rng.uniform(-math.pi, math.pi, (600, 6))
+    ours = configs_in_collision((), q)
+    ref = _brute_force((), q)
+    assert 0 < ref.sum() < len(q)
+    assert np.array_equal(ours, ref)
+    world = collision_world(())
+    first = int(np.flatnonzero(ref)[0])
+    hit = world.first_hit(q)
+    assert hit is not None and hit.config == first and hit.obstacle == -1
