@@ -10,8 +10,10 @@ that a conservative numpy bound cannot rule out:
 - self pairs: the exact distance between the two capsules' axes (Ericson's closest points), which
   rules out every pair more than the sum of their radii apart. It calls fcl about a quarter as often as
   the sphere-pair cull it replaced, for the same verdicts (`benchmarks/bench_check.py`).
-Trajectories are judged in chunks of 64 configurations: arrays of that size stay under glibc's
-default mmap threshold, where chunks of 128 made a fresh process ~1.7x slower in page faults.
+Trajectories are judged in chunks of 64 configurations. Chunks of 128 made a fresh process's checks
+~1.75x slower (10.9 against 6.2 ms per check, `benchmarks/bench_check.py`), and raising glibc's
+MALLOC_MMAP_THRESHOLD_ / MALLOC_TRIM_THRESHOLD_ undid that: the time went to allocating the larger
+temporaries, not to arithmetic.
 """
 
 from __future__ import annotations
