@@ -53,9 +53,11 @@ def _compiled(eager):
     return _STATE["fns"][eager]
 
 
-def call(eager, *args, batch: torch.Tensor):
+def call(eager, *args, batch: torch.Tensor, seed_axes: tuple = ()):
     """`eager(*args)` through torch.compile, `batch` (an argument) dynamic in its first axis (the seed count,
-    so it adds no variants); eager, with one warning that says why, where compiling cannot work."""
+    so it adds no variants), and so is every (tensor, axis) of `seed_axes` (the other arguments that carry
+    the seed axis: dynamo needs all of them marked, or it finds the count constrained); eager, with one
+    warning that says why, where compiling cannot work."""
     if _STATE["machine"] == ():
         _STATE["machine"] = compiler_problem()
         if _STATE["machine"] is not None:
@@ -66,6 +68,8 @@ def call(eager, *args, batch: torch.Tensor):
         fn = _compiled(eager)
         if batch.shape[0] > 1:  # dynamo specializes a count of 1 anyway
             torch._dynamo.mark_dynamic(batch, 0)
+            for t, axis in seed_axes:
+                torch._dynamo.mark_dynamic(t, axis)
         return fn(*args)
     except Exception as e:  # noqa: BLE001 - compiling failed, or the function itself raised: eager tells which
         out = eager(*args)  # an error of the function itself raises here, as it does without compile

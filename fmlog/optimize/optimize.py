@@ -13,7 +13,7 @@ import time
 import torch
 
 from fmlog.errors import PlanningError
-from fmlog.optimize import lbfgs
+from fmlog.optimize import compiled, lbfgs
 from fmlog.optimize.best import Candidate, Choice, choose
 from fmlog.optimize.basis import along_time, bspline_basis, fit_free_points
 from fmlog.optimize.config import OptimizeConfig
@@ -65,6 +65,13 @@ class _Problem:
         """Free points (s, (C-2)*D) -> cost (s,), its gradient (s, (C-2)*D) and the terms (hand-derived, no autograd)."""
         ev = self.cost.evaluate(self.to_q(x_flat.reshape(-1, *self.shape)), with_grad=True)
         return ev.total, along_time(self.B_free_t, ev.grad_q).reshape(x_flat.shape), ev.terms
+
+    def value_and_grad_all(self, x_flat: torch.Tensor):
+        """`value_and_grad` of every seed for `lbfgs.step_all` under torch.compile: the cost's own eager
+        formulas, which the compiled step traces inline (one graph per iteration)."""
+        total, terms, grad_q = self.cost._evaluate(self.to_q(x_flat.reshape(-1, *self.shape)),
+                                                   self.cfg.collision_time_stride, True)
+        return total, along_time(self.B_free_t, grad_q).reshape(x_flat.shape), terms
 
     def particle_cost(self, x: torch.Tensor) -> torch.Tensor:
         return self.cost.evaluate(self.to_q(x), self.cfg.particle_time_stride).total
@@ -174,8 +181,15 @@ def _iterate(prob: _Problem, x: torch.Tensor, cfg: OptimizeConfig, generator, bo
             book.provide(n_particle, f, terms)  # the L-BFGS start is the last particle iterate
         state = lbfgs.init_state(xf, f, g, terms, cfg.lbfgs_history)
         state.evaluations = 1
+    fused = prob.cost.compiled  # one compiled graph per iteration (`lbfgs.step_all`); eager: `lbfgs.step`
     for it in range(n_particle + 1, cfg.iterations + 1):
-        state = lbfgs.step(state, prob.value_and_grad, cfg)
+        if fused:
+            out = compiled.call(lbfgs.step_all, state.x, state.f, state.g, state.terms, state.s_hist, state.y_hist,
+                                state.rho, state.gamma, state.converged, state.alpha, prob.value_and_grad_all, cfg,
+                                batch=state.x, seed_axes=lbfgs.seed_axes(state))
+            state = lbfgs.apply_step_all(state, out)
+        else:
+            state = lbfgs.step(state, prob.value_and_grad, cfg)
         x = state.x.reshape(S, *prob.shape)
         if it < cfg.iterations:
             q_it = prob.to_q(x)

@@ -119,3 +119,64 @@ def test_a_function_that_cannot_compile_runs_eager_and_an_error_of_its_own_still
 
     with pytest.raises(ValueError, match="bad input"):
         compiled.call(own_error, x, batch=x)
+
+
+def _lbfgs_start(compile_: bool, S=4, T=32):
+    from fmlog.optimize import lbfgs
+    from fmlog.optimize.optimize import _Problem
+
+    cfg = OptimizeConfig(compile=compile_)
+    cost = TrajectoryCost(load_ur5e(), VOXEL, START, GOAL, cfg, T, torch.device("cpu"), torch.float32)
+    prob = _Problem(cost, cfg, T)
+    x = prob.from_q(_seeds(S, T, seed=7)).reshape(S, -1)
+    f, g, terms = prob.value_and_grad(x, torch.arange(S))
+    st = lbfgs.init_state(x, f, g, terms, cfg.lbfgs_history)
+    st.converged[1] = True  # a frozen seed: `step` leaves it out, `step_all` evaluates and discards it
+    return prob, st, cfg
+
+
+def _same_state(a, b, rtol, atol):
+    """Equal within rtol and atol times the field's own scale (y = g' - g cancels: its error is g's)."""
+    scale = {"y_hist": a.g.abs().max(), "rho": a.rho.abs().max(), "gamma": a.gamma.abs().max()}
+    for name in ("x", "f", "g", "s_hist", "y_hist", "rho", "gamma", "alpha"):
+        ref = getattr(a, name)
+        tol = atol * float(max(scale.get(name, ref.abs().max()), 1.0))
+        torch.testing.assert_close(getattr(b, name), ref, rtol=rtol, atol=tol, msg=name)
+    assert torch.equal(a.converged, b.converged) and a.k == b.k and a.evaluations == b.evaluations
+
+
+def test_fixed_shape_lbfgs_step_is_the_step():
+    """`lbfgs.step_all` (every seed evaluated, the frozen one discarded; all m pairs visited) walks the same
+    states as `lbfgs.step` over 8 iterations, eager (to float round-off: the cost's products see 4 seeds
+    instead of 3, and the differences grow from 1e-7 rad as the iterations go on)."""
+    from fmlog.optimize import lbfgs
+
+    prob, a, cfg = _lbfgs_start(False)
+    _, b, _ = _lbfgs_start(False)
+    x_frozen = a.x[1].clone()
+    for _ in range(8):
+        a = lbfgs.step(a, prob.value_and_grad, cfg)
+        b = lbfgs.apply_step_all(b, lbfgs.step_all(b.x, b.f, b.g, b.terms, b.s_hist, b.y_hist, b.rho, b.gamma,
+                                                   b.converged, b.alpha, prob.value_and_grad_all, cfg))
+    _same_state(a, b, rtol=1e-3, atol=1e-3)
+    assert torch.equal(b.x[1], x_frozen) and (a.f[[0, 2, 3]] < 0.1 * _lbfgs_start(False)[1].f[[0, 2, 3]]).all()
+
+
+def test_compiled_lbfgs_step_agrees_with_eager():
+    """One compiled graph per L-BFGS iteration (`OptimizeConfig.compile`) against the eager step, 3 iterations."""
+    if compiled.compiler_problem():
+        pytest.skip(compiled.compiler_problem())
+    from fmlog.optimize import lbfgs
+
+    prob, a, cfg = _lbfgs_start(False)
+    prob_c, b, cfg_c = _lbfgs_start(True)
+    t0 = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)  # a fallback to eager would make this test vacuous
+        for _ in range(3):
+            a = lbfgs.step(a, prob.value_and_grad, cfg)
+            b = lbfgs.apply_step_all(b, compiled.call(lbfgs.step_all, b.x, b.f, b.g, b.terms, b.s_hist, b.y_hist, b.rho,
+                                                      b.gamma, b.converged, b.alpha, prob_c.value_and_grad_all, cfg_c,
+                                                      batch=b.x, seed_axes=lbfgs.seed_axes(b)))
+    _same_state(a, b, rtol=1e-3, atol=1e-4)
+    print(f"compile warm-up and 3 steps: {time.perf_counter() - t0:.1f} s")
