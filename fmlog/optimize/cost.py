@@ -97,8 +97,8 @@ class TrajectoryCost:
         self.q_lo = as_t(robot.joint_limits[:, 0] + config.position_margin_rad)
         self.q_hi = as_t(robot.joint_limits[:, 1] - config.position_margin_rad)
         link = robot.sphere_link_index
-        pairs = [(a, b) for a in range(len(link)) for b in range(len(link))
-                 if (int(link[a]), int(link[b])) in set(robot.self_collision_pairs)]
+        checked = set(robot.self_collision_pairs)
+        pairs = [(a, b) for a in range(len(link)) for b in range(len(link)) if (int(link[a]), int(link[b])) in checked]
         # Centre differences c_a - c_b of every pair as one matmul with a (K, P) +1/-1 matrix.
         pair_matrix = np.zeros((len(link), len(pairs)))
         for j, (a, b) in enumerate(pairs):

@@ -109,6 +109,11 @@ class _Book:
         if it in self.cfg.best_check_iterations and it < self.cfg.iterations:
             self.candidates.append(Candidate(it, q, cost, terms))
 
+    def wants_q(self, it: int) -> bool:
+        """Whether iteration `it`'s trajectories are kept (a candidate, a snapshot, or recorded), its cost known."""
+        return (it in self.cfg.best_check_iterations or it in self.snap_at or
+                (self.cfg.record_trajectories and it % self.cfg.record_stride == 0))
+
     def elapsed_s(self) -> float:
         """Optimizer wall time so far, bookkeeping excluded (syncs a GPU: only at snapshots and the end)."""
         _sync(self.device)
@@ -191,8 +196,8 @@ def _iterate(prob: _Problem, x: torch.Tensor, cfg: OptimizeConfig, generator, bo
         else:
             state = lbfgs.step(state, prob.value_and_grad, cfg)
         x = state.x.reshape(S, *prob.shape)
-        if it < cfg.iterations:
-            q_it = prob.to_q(x)
+        if it < cfg.iterations:  # the trajectories only where they are kept: their cost is the state's
+            q_it = prob.to_q(x) if book.wants_q(it) else None
             book.candidate(it, q_it, state.f, state.terms)
             book.keep(it, "lbfgs", q_it, state.f, state.terms)
     _sync(device)
