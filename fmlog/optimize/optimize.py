@@ -189,10 +189,7 @@ def _iterate(prob: _Problem, x: torch.Tensor, cfg: OptimizeConfig, generator, bo
     fused = prob.cost.compiled  # one compiled graph per iteration (`lbfgs.step_all`); eager: `lbfgs.step`
     for it in range(n_particle + 1, cfg.iterations + 1):
         if fused:
-            out = compiled.call(lbfgs.step_all, state.x, state.f, state.g, state.terms, state.s_hist, state.y_hist,
-                                state.rho, state.gamma, state.converged, state.alpha, prob.value_and_grad_all, cfg,
-                                batch=state.x, seed_axes=lbfgs.seed_axes(state))
-            state = lbfgs.apply_step_all(state, out)
+            state = lbfgs.step_moving(state, prob.value_and_grad_all, cfg, compiled.call)
         else:
             state = lbfgs.step(state, prob.value_and_grad, cfg)
         x = state.x.reshape(S, *prob.shape)

@@ -154,12 +154,17 @@ def test_fixed_shape_lbfgs_step_is_the_step():
     prob, a, cfg = _lbfgs_start(False)
     _, b, _ = _lbfgs_start(False)
     x_frozen = a.x[1].clone()
+    _, c, _ = _lbfgs_start(False)
+    eager = lambda fn, *args, batch, seed_axes: fn(*args)  # noqa: E731 - compiled.call's signature, eager
     for _ in range(8):
         a = lbfgs.step(a, prob.value_and_grad, cfg)
         b = lbfgs.apply_step_all(b, lbfgs.step_all(b.x, b.f, b.g, b.terms, b.s_hist, b.y_hist, b.rho, b.gamma,
                                                    b.converged, b.alpha, prob.value_and_grad_all, cfg))
+        c = lbfgs.step_moving(c, prob.value_and_grad_all, cfg, eager)  # the frozen seed left out
     _same_state(a, b, rtol=1e-3, atol=1e-3)
-    assert torch.equal(b.x[1], x_frozen) and (a.f[[0, 2, 3]] < 0.1 * _lbfgs_start(False)[1].f[[0, 2, 3]]).all()
+    _same_state(a, c, rtol=1e-3, atol=1e-3)
+    assert torch.equal(b.x[1], x_frozen) and torch.equal(c.x[1], x_frozen)
+    assert (a.f[[0, 2, 3]] < 0.1 * _lbfgs_start(False)[1].f[[0, 2, 3]]).all()
 
 
 def test_compiled_lbfgs_step_agrees_with_eager():
@@ -175,8 +180,6 @@ def test_compiled_lbfgs_step_agrees_with_eager():
         warnings.simplefilter("error", RuntimeWarning)  # a fallback to eager would make this test vacuous
         for _ in range(3):
             a = lbfgs.step(a, prob.value_and_grad, cfg)
-            b = lbfgs.apply_step_all(b, compiled.call(lbfgs.step_all, b.x, b.f, b.g, b.terms, b.s_hist, b.y_hist, b.rho,
-                                                      b.gamma, b.converged, b.alpha, prob_c.value_and_grad_all, cfg_c,
-                                                      batch=b.x, seed_axes=lbfgs.seed_axes(b)))
+            b = lbfgs.step_moving(b, prob_c.value_and_grad_all, cfg_c, compiled.call)
     _same_state(a, b, rtol=1e-3, atol=1e-4)
     print(f"compile warm-up and 3 steps: {time.perf_counter() - t0:.1f} s")
