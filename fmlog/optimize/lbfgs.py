@@ -171,7 +171,8 @@ def step_moving(st: LbfgsState, value_and_grad_all, cfg: OptimizeConfig, call) -
     (`compiled.call`); the frozen seeds are left out, as `step` leaves them out (at 100 iterations most seeds
     of a plan are frozen, and evaluating them anyway made `fmlog eval`'s optimizer ~10 % slower)."""
     moving = torch.nonzero(~st.converged).flatten()
-    if moving.numel() == 0:
+    if moving.numel() == 0:  # every seed frozen: nothing is evaluated, the memories shift as in `step`
+        st.s_hist, st.y_hist, st.rho = _shift_frozen(st.s_hist, st.y_hist, st.rho, st.converged)
         st.k += 1
         return st
     if moving.numel() == st.x.shape[0]:

@@ -165,6 +165,9 @@ def test_fixed_shape_lbfgs_step_is_the_step():
     _same_state(a, c, rtol=1e-3, atol=1e-3)
     assert torch.equal(b.x[1], x_frozen) and torch.equal(c.x[1], x_frozen)
     assert (a.f[[0, 2, 3]] < 0.1 * _lbfgs_start(False)[1].f[[0, 2, 3]]).all()
+    a.converged[:], c.converged[:] = True, True  # every seed frozen: no evaluation, the same memories
+    a, c = lbfgs.step(a, prob.value_and_grad, cfg), lbfgs.step_moving(c, prob.value_and_grad_all, cfg, eager)
+    _same_state(a, c, rtol=1e-3, atol=1e-3)
 
 
 def test_compiled_lbfgs_step_agrees_with_eager():
