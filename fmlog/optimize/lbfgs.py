@@ -171,41 +171,30 @@ def step_moving(st: LbfgsState, value_and_grad_all, cfg: OptimizeConfig, call) -
     (`compiled.call`); the frozen seeds are left out, as `step` leaves them out (at 100 iterations most seeds
     of a plan are frozen, and evaluating them anyway made `fmlog eval`'s optimizer ~10 % slower)."""
     moving = torch.nonzero(~st.converged).flatten()
-    if moving.numel() == 0:  # every seed frozen: nothing is evaluated, the memories shift as in `step`
-        st.s_hist, st.y_hist, st.rho = _shift_frozen(st.s_hist, st.y_hist, st.rho, st.converged)
-        st.k += 1
-        return st
     if moving.numel() == st.x.shape[0]:
-        sub = st
-    else:
-        sub = LbfgsState(st.x[moving], st.f[moving], st.g[moving], {k: v[moving] for k, v in st.terms.items()},
-                         st.s_hist[:, moving], st.y_hist[:, moving], st.rho[:, moving], st.gamma[moving],
-                         st.converged[moving], st.alpha[moving])
+        return apply_step_all(st, call(step_all, st.x, st.f, st.g, st.terms, st.s_hist, st.y_hist, st.rho, st.gamma,
+                                       st.converged, st.alpha, value_and_grad_all, cfg, batch=st.x,
+                                       seed_axes=seed_axes(st)))
+    sub = LbfgsState(st.x[moving], st.f[moving], st.g[moving], {k: v[moving] for k, v in st.terms.items()},
+                     st.s_hist[:, moving], st.y_hist[:, moving], st.rho[:, moving], st.gamma[moving],
+                     st.converged[moving], st.alpha[moving])
+    # Every memory shifts by an empty pair, as `step` shifts a frozen seed's; the moving seeds' rows are
+    # overwritten by their step below.
+    st.s_hist, st.y_hist, st.rho = (torch.cat([torch.zeros_like(h[:1]), h[:-1]]) for h in (st.s_hist, st.y_hist, st.rho))
+    st.k += 1
+    if moving.numel() == 0:
+        return st
     out = call(step_all, sub.x, sub.f, sub.g, sub.terms, sub.s_hist, sub.y_hist, sub.rho, sub.gamma, sub.converged,
                sub.alpha, value_and_grad_all, cfg, batch=sub.x, seed_axes=seed_axes(sub))
-    if sub is st:
-        return apply_step_all(st, out)
     x, f, g, terms, s_hist, y_hist, rho, gamma, converged, alpha = out
     st.x, st.f, st.g = st.x.index_copy(0, moving, x), st.f.index_copy(0, moving, f), st.g.index_copy(0, moving, g)
     st.terms = {k: v.index_copy(0, moving, terms[k]) for k, v in st.terms.items()}
     st.s_hist, st.y_hist = st.s_hist.index_copy(1, moving, s_hist), st.y_hist.index_copy(1, moving, y_hist)
     st.rho = st.rho.index_copy(1, moving, rho)
-    # frozen seeds shift their memory too (a pair of zeros in front), as `step` shifts every seed's
-    st.s_hist, st.y_hist, st.rho = _shift_frozen(st.s_hist, st.y_hist, st.rho, st.converged)
     st.gamma, st.alpha = st.gamma.index_copy(0, moving, gamma), st.alpha.index_copy(0, moving, alpha)
     st.converged = st.converged.index_copy(0, moving, converged)
-    st.k += 1
     st.evaluations += 1
     return st
-
-
-def _shift_frozen(s_hist, y_hist, rho, frozen):
-    """The memory of the `frozen` seeds (S,) shifted by one empty pair, as `_memory` shifts it in `step`."""
-    def shift(h):
-        mask = frozen.view(1, -1, *([1] * (h.ndim - 2)))
-        return torch.where(mask, torch.cat([torch.zeros_like(h[:1]), h[:-1]]), h)
-
-    return shift(s_hist), shift(y_hist), shift(rho)
 
 
 def seed_axes(st: LbfgsState) -> tuple:

@@ -70,7 +70,6 @@ class SETransformerBlock(nn.Module):
         h = modulate(self.norm2(x), shift_m, scale_m)
         return x + gate_m.unsqueeze(1) * self.se(self.mlp(h))
 
-
     def _cross_shared(self, h: torch.Tensor, memory: torch.Tensor) -> torch.Tensor:
         """`self.cross(h, memory, memory)` for queries h (B, T, C) and one memory (1, P, C) shared by the B
         rows: nn.MultiheadAttention's own weights and arithmetic (no dropout at sampling), the keys and
